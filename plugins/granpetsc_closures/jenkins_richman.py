@@ -1,0 +1,145 @@
+"""Jenkins–Richman (1985) constitutive relations, thesis Eq. 3.4–3.9 (closures.md §4).
+
+Near-elastic kinetic theory of dense smooth inelastic spheres.  θ is the granular temperature per unit
+mass (m²/s², the thesis's T); G = φχ with χ = g0(φ) from :mod:`granpetsc_closures.radial_distribution`.
+No Dufour-like term (μ_φ = 0) and no first-order cooling (ζ_U = 0).
+"""
+
+import math
+import numbers
+
+import numpy as np
+
+from granpetsc.errors import ParameterError
+
+from .radial_distribution import RADIAL_DISTRIBUTIONS
+
+_SQRT_PI = math.sqrt(math.pi)
+
+
+def _positive_finite(name, value, what):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(name, f"{name} must be a number ({what}), got {value!r}")
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ParameterError(name, f"{name} must be a finite number > 0 ({what}), got {value!r}")
+    return value
+
+
+class JenkinsRichman:
+    """Jenkins–Richman closure (thesis Eq. 3.4–3.9, closures.md §4).
+
+    Parameters (SI): ``restitution`` e, 0 < e ≤ 1; ``diameter`` d [m] > 0; ``particle_density``
+    ρ_p [kg/m³] > 0; ``g0`` name of the radial distribution function (``"carnahan_starling"`` or
+    ``"carnahan_starling_torquato"``, thesis Eq. 3.5, the default), or a callable
+    ``phi -> (chi, dchi_dphi)``.
+    """
+
+    name = "jenkins_richman"
+    #: Terms that are identically zero for this closure; the core may skip them.
+    zero_terms = frozenset({"mu_phi", "zeta_U"})
+
+    def __init__(self, restitution, diameter, particle_density, g0="carnahan_starling_torquato"):
+        if isinstance(restitution, bool) or not isinstance(restitution, numbers.Real):
+            raise ParameterError("restitution", f"restitution must be a number, got {restitution!r}")
+        e = float(restitution)
+        if not (0.0 < e <= 1.0):
+            raise ParameterError(
+                "restitution", f"restitution must satisfy 0 < e <= 1, got {restitution!r}"
+            )
+        self.restitution = e
+        self.diameter = _positive_finite("diameter", diameter, "particle diameter in m")
+        self.particle_density = _positive_finite(
+            "particle_density", particle_density, "solid density in kg/m^3"
+        )
+        if callable(g0):
+            self.g0_name = getattr(g0, "__name__", repr(g0))
+            self._g0 = g0
+        elif isinstance(g0, str) and g0 in RADIAL_DISTRIBUTIONS:
+            self.g0_name = g0
+            self._g0 = RADIAL_DISTRIBUTIONS[g0]
+        else:
+            known = ", ".join(sorted(RADIAL_DISTRIBUTIONS))
+            raise ParameterError("g0", f"unknown radial distribution function {g0!r}; known: {known}")
+        #: Particle mass m = ρ_p π d³/6 [kg].
+        self.mass = self.particle_density * math.pi * self.diameter**3 / 6.0
+
+    def __repr__(self):
+        return (
+            f"JenkinsRichman(restitution={self.restitution!r}, diameter={self.diameter!r}, "
+            f"particle_density={self.particle_density!r}, g0={self.g0_name!r})"
+        )
+
+    def chi(self, phi):
+        """Radial distribution at contact and its derivative, ``(chi, dchi_dphi)`` (thesis Eq. 3.5)."""
+        return self._g0(np.asarray(phi, dtype=float))
+
+    def coefficients(self, phi, theta):
+        """Transport coefficients at packing fraction φ and temperature θ [m²/s²].
+
+        φ and θ are broadcast against each other; every returned array has the broadcast shape.
+        Keys (closures.md §4, thesis Eq. 3.4–3.9), ρ = ρ_p φ, G = φχ:
+
+        - ``p``        [Pa]      p = ρθ[1 + 2(1+e)G]                                   (Eq. 3.4)
+        - ``lambda_b`` [Pa s]    λ_b = (8/(3√π)) ρ d G √θ                               (Eq. 3.6)
+        - ``eta``      [Pa s]    η = (ρd√(πθ)/6)[5/(16G) + 1 + (4/5)(1 + 12/π)G]        (Eq. 3.7)
+        - ``kappa``    [kg/(m s)] κ = (15ρd√(πθ)/16)[5/(24G) + 1 + (6/5)(1 + 32/(9π))G]  (Eq. 3.8),
+          for q = −κ∇θ − μ_φ∇φ
+        - ``zeta0``    [1/s]     ζ0 = Γ/((3/2)ρθ), Γ = 12(1−e²)ρGθ^{3/2}/(d√π)          (Eq. 3.9)
+        - ``mu_phi``   [kg m/s³] 0;  ``zeta_U`` [-] 0;  ``chi`` [-] g0(φ)
+        """
+        phi, theta = np.broadcast_arrays(np.asarray(phi, dtype=float), np.asarray(theta, dtype=float))
+        e, d = self.restitution, self.diameter
+        chi, _ = self.chi(phi)
+        chi = np.broadcast_to(chi, phi.shape)
+        G = phi * chi
+        rho = self.particle_density * phi
+        sqrt_theta = np.sqrt(theta)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            p = rho * theta * (1.0 + 2.0 * (1.0 + e) * G)
+            lambda_b = (8.0 / (3.0 * _SQRT_PI)) * rho * d * G * sqrt_theta
+            pref = rho * d * _SQRT_PI * sqrt_theta
+            # ρ/G = ρ_p/χ keeps the dilute terms finite as φ → 0.
+            rho_over_G = self.particle_density / chi
+            dpref = rho_over_G * d * _SQRT_PI * sqrt_theta
+            eta = dpref * (5.0 / 96.0) + (pref / 6.0) * (
+                1.0 + 0.8 * (1.0 + 12.0 / math.pi) * G
+            )
+            kappa = dpref * (75.0 / 384.0) + (15.0 * pref / 16.0) * (
+                1.0 + 1.2 * (1.0 + 32.0 / (9.0 * math.pi)) * G
+            )
+            # ζ0 = Γ/((3/2)ρθ) = 8(1 − e²) G √θ/(d√π)
+            zeta0 = 8.0 * (1.0 - e * e) * G * sqrt_theta / (d * _SQRT_PI)
+        out = {"p": p, "eta": eta, "lambda_b": lambda_b, "kappa": kappa, "zeta0": zeta0, "chi": chi}
+        out = {k: np.array(v, dtype=float) for k, v in out.items()}  # 0-d arrays, never numpy scalars
+        out["mu_phi"] = np.zeros(phi.shape)
+        out["zeta_U"] = np.zeros(phi.shape)
+        return out
+
+    def reduced(self, phi):
+        """Reduced coefficients (closures.md §1 definitions, §4 reduced forms), functions of φ only.
+
+        Keys: ``p_star`` = p/(ρθ) = 1 + 2(1+e)φχ; ``eta_star`` = η/η0 = 1/χ + 3.2φ + (64/25)(1+12/π)φ²χ;
+        ``lambda_star`` = λ_b/η0 = (256/(5π))φ²χ; ``kappa_star`` = κ/κ0 = 1/χ + 4.8φ
+        + (144/25)(1 + 32/(9π))φ²χ; ``mu_star`` = φμ_φ/(θκ0) = 0; ``zeta0_star`` = ζ0/ν0 = (5/12)(1−e²)χ;
+        ``zeta_U`` = 0; ``chi``.  η0 = (5√π/96)ρ_p d√θ, κ0 = (15/4)η0, ν0 = (96/5)(φ/d)√(θ/π).
+        """
+        phi = np.asarray(phi, dtype=float)
+        e = self.restitution
+        chi, _ = self.chi(phi)
+        chi = np.array(np.broadcast_to(chi, phi.shape), dtype=float)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f2 = phi * phi * chi
+            out = {
+                "p_star": 1.0 + 2.0 * (1.0 + e) * phi * chi,
+                "eta_star": 1.0 / chi + 3.2 * phi + (64.0 / 25.0) * (1.0 + 12.0 / math.pi) * f2,
+                "lambda_star": (256.0 / (5.0 * math.pi)) * f2,
+                "kappa_star": 1.0 / chi
+                + 4.8 * phi
+                + (144.0 / 25.0) * (1.0 + 32.0 / (9.0 * math.pi)) * f2,
+                "mu_star": np.zeros(phi.shape),
+                "zeta0_star": (5.0 / 12.0) * (1.0 - e * e) * chi,
+                "zeta_U": np.zeros(phi.shape),
+                "chi": chi,
+            }
+        return {k: np.array(v, dtype=float) for k, v in out.items()}
