@@ -1,0 +1,115 @@
+"""Sinusoidal base vibration (thesis §4.2) and the static base.
+
+Forcing contract: ``position(t)``, ``velocity(t)``, ``acceleration(t)`` give the base motion z_b(t)
+in the lab frame [m, m/s, m/s²], vectorised over numpy ``t`` [s]; attributes ``period`` [s]
+(fundamental, None without drive), ``periods`` (tuple of s), ``rms_velocity`` [m/s],
+``peak_acceleration`` [m/s²].  The shaking-frame body force is −z_b''(t) ẑ (closures.md §2).
+"""
+
+import math
+import numbers
+
+import numpy as np
+
+from granpetsc.errors import ParameterError
+
+#: Standard gravity used to convert a dimensionless acceleration Γ to m/s².
+G_STANDARD = 9.81
+
+
+def _positive(name, value, what):
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(name, f"{name} must be a number ({what}), got {value!r}")
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ParameterError(name, f"{name} must be a finite number > 0 ({what}), got {value!r}")
+    return value
+
+
+class SineForcing:
+    """z_b(t) = a0 cos(ωt), ω = 2πf (thesis §4.2: shaking-frame force +a0ω² cos ωt ẑ).
+
+    ``frequency`` f [Hz] > 0 and exactly one of ``amplitude`` a0 [m], ``acceleration`` Γ = a0ω²/g
+    (peak acceleration in units of g = 9.81 m/s²) or ``velocity`` a0ω (peak base velocity, m/s).
+    """
+
+    name = "sine"
+
+    def __init__(self, frequency, amplitude=None, acceleration=None, velocity=None):
+        self.frequency = _positive("frequency", frequency, "Hz")
+        self.omega = 2.0 * math.pi * self.frequency
+        given = {
+            k: v
+            for k, v in (("amplitude", amplitude), ("acceleration", acceleration), ("velocity", velocity))
+            if v is not None
+        }
+        if len(given) != 1:
+            which = ", ".join(given) if given else "none"
+            raise ParameterError(
+                "amplitude",
+                "give exactly one of amplitude [m], acceleration [units of g] or velocity [m/s]; "
+                f"got {which}",
+            )
+        (key, value), = given.items()
+        units = {"amplitude": "m", "acceleration": "units of g", "velocity": "m/s, peak a0*omega"}
+        value = _positive(key, value, units[key])
+        if key == "amplitude":
+            a0 = value
+        elif key == "acceleration":
+            a0 = value * G_STANDARD / self.omega**2
+        else:
+            a0 = value / self.omega
+        #: Amplitude a0 [m].
+        self.amplitude = a0
+        self.period = 1.0 / self.frequency
+        self.periods = (self.period,)
+        #: Peak velocity a0ω [m/s].
+        self.peak_velocity = a0 * self.omega
+        #: rms base velocity a0ω/√2 [m/s].
+        self.rms_velocity = self.peak_velocity / math.sqrt(2.0)
+        #: Peak acceleration a0ω² [m/s²].
+        self.peak_acceleration = a0 * self.omega**2
+        #: Γ = a0ω²/g (dimensionless).
+        self.gamma = self.peak_acceleration / G_STANDARD
+
+    def __repr__(self):
+        return f"SineForcing(frequency={self.frequency!r}, amplitude={self.amplitude!r})"
+
+    def position(self, t):
+        """z_b = a0 cos(ωt) [m]."""
+        return self.amplitude * np.cos(self.omega * np.asarray(t, dtype=float))
+
+    def velocity(self, t):
+        """dz_b/dt = −a0ω sin(ωt) [m/s]."""
+        return -self.peak_velocity * np.sin(self.omega * np.asarray(t, dtype=float))
+
+    def acceleration(self, t):
+        """d²z_b/dt² = −a0ω² cos(ωt) [m/s²]."""
+        return -self.peak_acceleration * np.cos(self.omega * np.asarray(t, dtype=float))
+
+
+class NoForcing:
+    """Static base: z_b ≡ 0, no period."""
+
+    name = "none"
+    period = None
+    periods = ()
+    amplitude = 0.0
+    rms_velocity = 0.0
+    peak_velocity = 0.0
+    peak_acceleration = 0.0
+
+    def __repr__(self):
+        return "NoForcing()"
+
+    def position(self, t):
+        """z_b = 0 [m]."""
+        return np.zeros(np.shape(t))
+
+    def velocity(self, t):
+        """dz_b/dt = 0 [m/s]."""
+        return np.zeros(np.shape(t))
+
+    def acceleration(self, t):
+        """d²z_b/dt² = 0 [m/s²]."""
+        return np.zeros(np.shape(t))
