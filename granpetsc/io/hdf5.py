@@ -1,0 +1,258 @@
+"""Result files: HDF5 fields on the r–z grid plus an XDMF 3 index for ParaView.
+
+Layout of ``result.h5`` (SI units):
+
+- ``/grid/r``, ``/grid/z``: cell centres [m]; ``/grid/r_edges``, ``/grid/z_edges``: cell faces [m]
+- ``/<group>/<field>``: 2-D datasets shaped (nz, nr), z slowest, attribute ``units`` when known;
+  groups e.g. ``final``, ``cycle_average``, ``phase_00`` … ``phase_11``
+- ``/timeseries/<name>``: 1-D datasets
+- root attributes: scalars and strings as is, dicts/lists as JSON strings (names listed in the
+  root attribute ``_json_attrs``)
+
+Serial h5py only: the caller gathers the fields to rank 0 and calls these functions there.
+"""
+
+import json
+import os
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from .atomic import atomic_output, atomic_write_text, to_builtin
+
+#: Units of the standard field names.
+FIELD_UNITS = {
+    "phi": "1",
+    "theta": "m^2/s^2",
+    "T_star": "1",
+    "u": "m/s",
+    "v": "m/s",
+    "p": "Pa",
+    "n": "1/m^3",
+    "rho": "kg/m^3",
+    "Omega_star": "1",
+}
+
+FORMAT_NAME = "granpetsc-result"
+FORMAT_VERSION = 1
+_RESERVED = {"grid", "timeseries"}
+
+
+def edges_from_centres(centres):
+    """Cell faces [m] from cell centres: midpoints inside, mirrored half-widths at both ends."""
+    c = np.asarray(centres, dtype=float).ravel()
+    if c.size == 0:
+        raise ValueError("grid needs at least one cell")
+    if c.size == 1:
+        half = abs(c[0]) if c[0] != 0 else 0.5
+        return np.array([c[0] - half, c[0] + half])
+    mid = 0.5 * (c[1:] + c[:-1])
+    return np.concatenate(([c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]))
+
+
+def _attr_value(value):
+    """Convert one attribute value to something h5py stores; returns (value, is_json)."""
+    if isinstance(value, (dict, list, tuple)) or value is None:
+        return json.dumps(to_builtin(value)), True
+    if isinstance(value, np.ndarray):
+        return value, False
+    if isinstance(value, os.PathLike):
+        return os.fspath(value), False
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value), False
+    if isinstance(value, (int, float, str, np.generic)):
+        return value, False
+    raise TypeError(f"cannot store attribute value of type {type(value).__name__}")
+
+
+def _set_attrs(obj, attrs):
+    json_keys = []
+    for key, value in attrs.items():
+        stored, is_json = _attr_value(value)
+        obj.attrs[str(key)] = stored
+        if is_json:
+            json_keys.append(str(key))
+    if json_keys:
+        obj.attrs["_json_attrs"] = json.dumps(json_keys)
+
+
+def _get_attrs(obj):
+    out = {}
+    json_keys = set(json.loads(obj.attrs["_json_attrs"])) if "_json_attrs" in obj.attrs else set()
+    for key, value in obj.attrs.items():
+        if key == "_json_attrs":
+            continue
+        if isinstance(value, bytes):
+            value = value.decode()
+        if isinstance(value, np.generic):
+            value = value.item()
+        if key in json_keys:
+            value = json.loads(value)
+        out[key] = value
+    return out
+
+
+def write_result(path, r_centres, z_centres, groups, attrs=None, series=None, *, r_edges=None,
+                 z_edges=None):
+    """Write the result file atomically (see module docstring for the layout).
+
+    ``groups``: {group name: {field name: (nz, nr) array, optional "_attrs": {...}}};
+    ``attrs``: root attributes; ``series``: {name: 1-D array}.  ``r_edges``/``z_edges`` default to
+    :func:`edges_from_centres`.  Returns ``path``.
+    """
+    import h5py
+
+    r = np.asarray(r_centres, dtype=float).ravel()
+    z = np.asarray(z_centres, dtype=float).ravel()
+    nr, nz = r.size, z.size
+    re = edges_from_centres(r) if r_edges is None else np.asarray(r_edges, dtype=float).ravel()
+    ze = edges_from_centres(z) if z_edges is None else np.asarray(z_edges, dtype=float).ravel()
+    if re.size != nr + 1 or ze.size != nz + 1:
+        raise ValueError(f"edges must have nr+1={nr + 1} and nz+1={nz + 1} entries")
+    # Validate everything before touching the file system.
+    for gname, fields in groups.items():
+        if gname in _RESERVED or not gname or "/" in gname:
+            raise ValueError(f"invalid group name {gname!r}")
+        for fname, data in fields.items():
+            if fname == "_attrs":
+                continue
+            if np.shape(data) != (nz, nr):
+                raise ValueError(
+                    f"{gname}/{fname}: shape {np.shape(data)} is not (nz, nr) = {(nz, nr)}"
+                )
+    for sname, data in (series or {}).items():
+        if np.ndim(data) != 1:
+            raise ValueError(f"timeseries {sname!r} must be 1-D, got shape {np.shape(data)}")
+
+    root_attrs = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION}
+    root_attrs.update(attrs or {})
+    with atomic_output(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            grid = f.create_group("grid")
+            for name, arr in (("r", r), ("z", z), ("r_edges", re), ("z_edges", ze)):
+                ds = grid.create_dataset(name, data=arr)
+                ds.attrs["units"] = "m"
+            for gname, fields in groups.items():
+                g = f.create_group(gname)
+                for fname, data in fields.items():
+                    if fname == "_attrs":
+                        _set_attrs(g, data)
+                        continue
+                    ds = g.create_dataset(fname, data=np.asarray(data, dtype=float))
+                    if fname in FIELD_UNITS:
+                        ds.attrs["units"] = FIELD_UNITS[fname]
+            if series:
+                ts = f.create_group("timeseries")
+                for sname, data in series.items():
+                    ts.create_dataset(sname, data=np.asarray(data))
+            _set_attrs(f, root_attrs)
+    return path
+
+
+def read_result(path):
+    """Read a file written by :func:`write_result`.
+
+    Returns {"r", "z", "r_edges", "z_edges": arrays, "groups": {name: {field: array, "_attrs": {...}}},
+    "units": {group: {field: unit}}, "series": {name: array}, "attrs": {...}}.
+    """
+    import h5py
+
+    out = {"groups": {}, "units": {}, "series": {}}
+    with h5py.File(path, "r") as f:
+        for name in ("r", "z", "r_edges", "z_edges"):
+            out[name] = f["grid"][name][()]
+        for gname, g in f.items():
+            if gname in _RESERVED:
+                continue
+            fields = {k: ds[()] for k, ds in g.items()}
+            gattrs = _get_attrs(g)
+            if gattrs:
+                fields["_attrs"] = gattrs
+            out["groups"][gname] = fields
+            out["units"][gname] = {
+                k: (u.decode() if isinstance(u, bytes) else str(u))
+                for k, ds in g.items()
+                if (u := ds.attrs.get("units")) is not None
+            }
+        if "timeseries" in f:
+            out["series"] = {k: ds[()] for k, ds in f["timeseries"].items()}
+        out["attrs"] = _get_attrs(f)
+    return out
+
+
+def _data_item(parent, dims, ref):
+    item = ET.SubElement(
+        parent, "DataItem", Dimensions=dims, NumberType="Float", Precision="8", Format="HDF"
+    )
+    item.text = ref
+    return item
+
+
+def write_xdmf(xdmf_path, h5_filename, nr, nz, r_edges, z_edges, groups, times=None):
+    """Write an XDMF 3 index of a result file for ParaView, atomically.
+
+    One uniform Grid per entry of ``groups`` ({group: [field names]}) on a 2DRectMesh of
+    (nz+1)×(nr+1) nodes, geometry VXVY from ``/grid/r_edges`` and ``/grid/z_edges``, cell-centred
+    scalar Attributes ``h5_filename:/group/field``.  ``h5_filename`` should be relative to the XDMF
+    file (normally the basename).  With ``times`` ({group: t [s]}) the collection is Temporal
+    (groups ordered by time), otherwise Spatial.
+    """
+    nr, nz = int(nr), int(nz)
+    if np.size(r_edges) != nr + 1 or np.size(z_edges) != nz + 1:
+        raise ValueError(f"edges must have nr+1={nr + 1} and nz+1={nz + 1} entries")
+    h5 = str(h5_filename)
+    xdmf = ET.Element("Xdmf", Version="3.0")
+    domain = ET.SubElement(xdmf, "Domain")
+    temporal = times is not None
+    collection = ET.SubElement(
+        domain,
+        "Grid",
+        Name="result",
+        GridType="Collection",
+        CollectionType="Temporal" if temporal else "Spatial",
+    )
+    names = list(groups)
+    if temporal:
+        missing = [g for g in names if g not in times]
+        if missing:
+            raise ValueError(f"times missing for groups {missing}")
+        names.sort(key=lambda g: float(times[g]))
+    for gname in names:
+        grid = ET.SubElement(collection, "Grid", Name=gname, GridType="Uniform")
+        if temporal:
+            ET.SubElement(grid, "Time", Value=repr(float(times[gname])))
+        ET.SubElement(grid, "Topology", TopologyType="2DRectMesh", NumberOfElements=f"{nz + 1} {nr + 1}")
+        geom = ET.SubElement(grid, "Geometry", GeometryType="VXVY")
+        _data_item(geom, str(nr + 1), f"{h5}:/grid/r_edges")
+        _data_item(geom, str(nz + 1), f"{h5}:/grid/z_edges")
+        for fname in groups[gname]:
+            attr = ET.SubElement(grid, "Attribute", Name=fname, AttributeType="Scalar", Center="Cell")
+            _data_item(attr, f"{nz} {nr}", f"{h5}:/{gname}/{fname}")
+    ET.indent(xdmf)
+    text = '<?xml version="1.0" ?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n' + ET.tostring(
+        xdmf, encoding="unicode"
+    ) + "\n"
+    atomic_write_text(xdmf_path, text)
+    return xdmf_path
+
+
+def xdmf_groups(result_path):
+    """{group: [2-D field names]} of a result file, for :func:`write_xdmf`."""
+    import h5py
+
+    with h5py.File(result_path, "r") as f:
+        return {
+            g: [k for k, ds in f[g].items() if ds.ndim == 2]
+            for g in f
+            if g not in _RESERVED
+        }
+
+
+__all__ = [
+    "FIELD_UNITS",
+    "edges_from_centres",
+    "read_result",
+    "write_result",
+    "write_xdmf",
+    "xdmf_groups",
+]
