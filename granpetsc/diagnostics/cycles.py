@@ -1,0 +1,169 @@
+"""Cycle bookkeeping during a run: phase snapshots, cycle averages, periodic-state detection, budget.
+
+The tracker is the TS monitor. After each accepted step it walks the phase instants crossed by the
+step (interpolating the state with ``TS.interpolate``), accumulates trapezoidal time integrals of
+the state and of the energy-budget rates, closes a cycle at each multiple of the period and stops
+the run (``TS_CONVERGED_USER``) once the relative L2 change of the cycle-averaged φ and θ between
+consecutive cycles is below ``numerics.periodic_tol`` after ``numerics.min_cycles`` cycles.
+"""
+
+import logging
+import math
+import time
+
+import numpy as np
+from petsc4py import PETSc
+
+from granpetsc.diagnostics.integrals import INTEGRALS, integrals
+from granpetsc.grid import PHI, THETA
+
+log = logging.getLogger("granpetsc.progress")
+
+RATES = ("input_rate", "wall_loss_rate", "dissipation_rate", "base_flux_in", "base_phi",
+         "base_theta")
+
+
+class CycleTracker:
+    """Monitor for :class:`granpetsc.hydro.model.KineticRZModel` runs (scaled units throughout)."""
+
+    def __init__(self, model, t_end):
+        self.model = model
+        self.grid = model.grid
+        self.disc = model.disc
+        num = model.scene.numerics
+        self.period = model.period
+        self.phases = num.output_phases if self.period else 0
+        self.tol = num.periodic_tol
+        self.min_cycles = num.min_cycles
+        self.t_end = t_end
+        self.series = {"t": [], "dt": [], "snes_iterations": []}
+        self.series.update({k: [] for k in INTEGRALS})
+        self.cycles_run = 0
+        self.periodic = False
+        self.cycle_change = None
+        self.changes = []
+        self.last_cycle = None        # dict: average (owned array), phases, budget
+        self._open_cycle()
+        self._prev = None              # (t, owned state copy, integrals)
+        self._work = self.grid.da.createGlobalVec()
+        self._clock = time.perf_counter()
+        self._next_event = 0
+
+    # ----------------------------------------------------------------- events
+    def _event_time(self, k):
+        """Time of the k-th phase instant (k = cycle·phases + phase)."""
+        return k * self.period / self.phases
+
+    def _open_cycle(self):
+        self._avg = None
+        self._span = 0.0
+        self._budget = {k: 0.0 for k in RATES}
+        self._phase_states = {}
+        self._energy_start = None
+
+    def _accumulate(self, t0, x0, i0, t1, x1, i1):
+        dt = t1 - t0
+        if dt <= 0.0:
+            return
+        piece = 0.5 * dt * (x0 + x1)
+        self._avg = piece if self._avg is None else self._avg + piece
+        self._span += dt
+        for k in RATES:
+            self._budget[k] += 0.5 * dt * (i0[k] + i1[k])
+
+    def _state(self, ts, t, X):
+        """(owned state copy, integrals) at time t, interpolating within the last step if needed."""
+        if abs(t - ts.getTime()) <= 1e-14 * max(1.0, abs(t)):
+            vec = X
+        else:
+            ts.interpolate(t, self._work)
+            vec = self._work
+        return self.grid.owned(vec).copy(), integrals(self.disc, t, vec)
+
+    def _close_cycle(self, t, ints):
+        avg = self._avg / self._span
+        budget = dict(self._budget)
+        budget["energy_change"] = ints["energy"] - self._energy_start
+        previous = self.last_cycle
+        self.last_cycle = {"average": avg, "phases": self._phase_states, "budget": budget,
+                           "t_start": t - self._span, "t_end": t}
+        self.cycles_run += 1
+        if previous is not None:
+            num = den = 0.0
+            for c in (PHI, THETA):
+                num += float(np.sum((avg[..., c] - previous["average"][..., c]) ** 2))
+                den += float(np.sum(avg[..., c] ** 2))
+            num, den = self.grid.sum(num), self.grid.sum(den)
+            self.cycle_change = math.sqrt(num / den) if den > 0 else 0.0
+            self.changes.append(self.cycle_change)
+            if self.cycles_run >= self.min_cycles and self.cycle_change < self.tol:
+                self.periodic = True
+        self._open_cycle()
+        self._energy_start = ints["energy"]
+
+    # ---------------------------------------------------------------- monitor
+    def monitor(self, ts, step, t, X):
+        """TS monitor callback: bookkeeping after every accepted step."""
+        x1, i1 = self.grid.owned(X).copy(), integrals(self.disc, t, X)
+        self._record(ts, t, i1)
+        if self._prev is None:
+            self._prev = (t, x1, i1)
+            self._energy_start = i1["energy"]
+            if self.period:
+                self._phase_states[0] = x1
+                self._next_event = 1
+            return
+        t0, x0, i0 = self._prev
+        if self.period:
+            while self._event_time(self._next_event) <= t * (1.0 + 1e-12) + 1e-14:
+                te = min(self._event_time(self._next_event), t)
+                xe, ie = (x1, i1) if te == t else self._state(ts, te, X)
+                self._accumulate(t0, x0, i0, te, xe, ie)
+                phase = self._next_event % self.phases
+                if phase == 0:
+                    self._close_cycle(te, ie)
+                    self._progress(ts, te)
+                self._phase_states[phase] = xe
+                t0, x0, i0 = te, xe, ie
+                self._next_event += 1
+                if self.periodic:
+                    ts.setConvergedReason(PETSc.TS.ConvergedReason.CONVERGED_USER)
+                    break
+        if t > t0:
+            self._accumulate(t0, x0, i0, t, x1, i1)
+        self._prev = (t, x1, i1)
+
+    def _record(self, ts, t, ints):
+        s = self.series
+        s["t"].append(t)
+        s["dt"].append(ts.getTimeStep())
+        s["snes_iterations"].append(ts.getSNESIterations())
+        for k in INTEGRALS:
+            s[k].append(ints[k])
+
+    def _progress(self, ts, t):
+        if self.grid.comm.getRank() != 0:
+            return
+        elapsed = time.perf_counter() - self._clock
+        frac = min(t / self.t_end, 1.0) if self.t_end else 1.0
+        eta = elapsed * (1.0 - frac) / frac if frac > 0 else float("nan")
+        change = "—" if self.cycle_change is None else f"{self.cycle_change:.2e}"
+        log.info("cycle %d  t* = %.4g  dt* = %.3g  steps %d  Newton its %d  change %s  "
+                 "elapsed %.1f s  ETA ≤ %.0f s", self.cycles_run, t, ts.getTimeStep(),
+                 ts.getStepNumber(), ts.getSNESIterations(), change, elapsed, eta)
+
+    # ---------------------------------------------------------------- results
+    def series_arrays(self):
+        """Time series as numpy arrays (identical on every rank)."""
+        return {k: np.asarray(v, dtype=float) for k, v in self.series.items()}
+
+    def budget(self):
+        """Energy budget of the last complete cycle (scaled), with ``imbalance_rel``."""
+        if self.last_cycle is None:
+            return None
+        b = dict(self.last_cycle["budget"])
+        residual = (b["energy_change"] - b["input_rate"] + b["wall_loss_rate"]
+                    + b["dissipation_rate"])
+        scale = abs(b["input_rate"]) if b["input_rate"] else float("nan")
+        b["imbalance_rel"] = abs(residual) / scale
+        return b

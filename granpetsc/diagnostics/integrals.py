@@ -1,0 +1,57 @@
+"""Domain integrals of one state: grain count (thesis Eq. 4.3) and the energy budget (DESIGN §6).
+
+All in scaled units (d, g, ρ_p): energy in ρ_p g d⁴, rates in ρ_p g d⁴ / √(d/g). The total energy
+E = ∫[½φ|u|² + (3/2)φθ + φz] dV changes as dE/dt = P_in + ∮J dA − ∫Γ dV, with P_in = −a(t)∫φv dV
+the work of the shaking-frame force (a = z_b''/g) and J the wall heat fluxes into the gas.
+"""
+
+import math
+
+import numpy as np
+
+INTEGRALS = ("grains", "energy", "input_rate", "wall_loss_rate", "dissipation_rate",
+             "base_flux_in", "base_phi", "base_theta")
+
+
+def local_integrals(disc, t, X):
+    """Rank-local contributions to the domain integrals of state ``X`` at scaled time ``t``."""
+    g = disc.grid
+    T = disc.terms(t, X)
+    vol = g.cell_volumes()
+    phi, theta = T["phi"], T["theta"]
+    u_c, v_c = T["u_centre"], T["v_centre"]
+    z = g.z_centre[1:-1, None]
+    a = disc.frame_acceleration(t)
+    base_area = 2.0 * math.pi * g.r_centre[1:-1] * g.dr
+    side_area = 2.0 * math.pi * g.radius * g.dz
+    flux = T["wall_flux"]
+    flux_in = 0.0
+    base_in = base_phi = base_theta = 0.0
+    if "base" in flux:
+        base_in = float(np.sum(flux["base"] * base_area))
+        base_phi = float(np.sum(T["base_phi"] * base_area))
+        base_theta = float(np.sum(T["base_theta"] * base_area))
+        flux_in += base_in
+    if "lid" in flux:
+        flux_in += float(np.sum(flux["lid"] * base_area))
+    if "side" in flux:
+        flux_in += float(np.sum(flux["side"]) * side_area)
+    return np.array([
+        np.sum(phi * vol) / (math.pi / 6.0),
+        np.sum((0.5 * phi * (u_c ** 2 + v_c ** 2) + 1.5 * phi * theta + phi * z) * vol),
+        -a * np.sum(phi * v_c * vol),
+        -flux_in,
+        np.sum(T["dissipation"] * vol),
+        base_in, base_phi, base_theta,
+    ])
+
+
+def integrals(disc, t, X):
+    """Global domain integrals as a dict (keys :data:`INTEGRALS`); identical on every rank.
+
+    ``base_flux_in``, ``base_phi`` and ``base_theta`` are area-weighted sums over the base; divide
+    by the base area π R² for radial averages.
+    """
+    comm = disc.grid.comm.tompi4py()
+    values = comm.allreduce(local_integrals(disc, t, X))
+    return dict(zip(INTEGRALS, (float(x) for x in values)))

@@ -1,0 +1,65 @@
+"""Discrete hydrostatic column: the exact rest state of the MAC momentum equation.
+
+With u = v = 0 and uniform θ the axial momentum balance on the face between cells j and j+1 is
+(p_{j+1} − p_j)/Δz = −½(φ_j + φ_{j+1})(1 + a), a = z_b''/g. Marching it upward from a base value
+φ_0 and choosing φ_0 so that the column holds a given solid volume gives the state that the
+discretisation keeps at rest to round-off (the well-balanced property, DESIGN §5).
+"""
+
+import numpy as np
+
+from granpetsc.errors import InputError
+
+PHI_CEILING = 0.6399
+
+
+def _solve_monotone(fun, target, lo, hi, iterations=64):
+    """Vectorised bisection for fun(x) = target with fun increasing on [lo, hi]."""
+    lo = np.full_like(target, lo)
+    hi = np.full_like(target, hi)
+    for _ in range(iterations):
+        mid = 0.5 * (lo + hi)
+        above = fun(mid) > target
+        hi = np.where(above, mid, hi)
+        lo = np.where(above, lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def march(phi_base, theta, dz, nz, pressure, gravity=1.0):
+    """Columns φ_j (shape (nz,) + phi_base.shape) from base values by the discrete balance.
+
+    ``pressure(phi, theta)`` is the scaled equation of state; cells above a column's top are 0.
+    """
+    phi_base = np.atleast_1d(np.asarray(phi_base, dtype=float))
+    columns = np.zeros((nz,) + phi_base.shape)
+    columns[0] = phi_base
+    half = 0.5 * dz * gravity
+    theta_arr = np.full_like(phi_base, theta)
+
+    def lhs(x):
+        return pressure(x, theta_arr) + half * x
+
+    for j in range(nz - 1):
+        rhs = pressure(columns[j], theta_arr) - half * columns[j]
+        positive = rhs > lhs(np.zeros_like(rhs))
+        nxt = _solve_monotone(lhs, rhs, 0.0, PHI_CEILING)
+        columns[j + 1] = np.where(positive & (columns[j] > 0), nxt, 0.0)
+    return columns
+
+
+def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0, rounds=8):
+    """The discrete hydrostatic φ_j (length nz) holding ``solid_height`` = Σ φ_j Δz (scaled)."""
+    capacity = PHI_CEILING * dz * nz
+    if not 0.0 < solid_height < capacity:
+        raise InputError(
+            f"the grains need a solid height of {solid_height:.4g} d but the cell holds at most "
+            f"{capacity:.4g} d below the lid; raise cell.height or lower grains.count",
+            key="cell.height")
+    lo, hi = 0.0, PHI_CEILING
+    for _ in range(rounds):
+        candidates = np.linspace(lo, hi, 65)
+        mass = march(candidates, theta, dz, nz, pressure, gravity).sum(axis=0) * dz
+        k = int(np.clip(np.searchsorted(mass, solid_height), 1, len(candidates) - 1))
+        lo, hi = candidates[k - 1], candidates[k]
+    base = np.array([0.5 * (lo + hi)])
+    return march(base, theta, dz, nz, pressure, gravity)[:, 0]

@@ -1,0 +1,187 @@
+"""The axisymmetric kinetic-theory model (entry point ``granpetsc.models: kinetic_rz``).
+
+:class:`KineticRZModel` builds the plugins of a scene, the DMDA grid and the discretisation, then
+integrates in time with PETSc TS (BDF2 with step adaptivity by default) in the frame of the shaking
+cell, tracking grain count, energy budget, phase-resolved and cycle-averaged fields until the
+cycle-to-cycle change falls below ``numerics.periodic_tol`` (or ``numerics.cycles`` run out).
+Every PETSc option it sets is a default: the scene's ``numerics.petsc`` and the command line win.
+"""
+
+import logging
+import math
+import time
+
+import numpy as np
+from petsc4py import PETSc
+
+from granpetsc.config.build import build_closure, build_forcing, build_walls
+from granpetsc.diagnostics.cycles import CycleTracker
+from granpetsc.errors import SolverError
+from granpetsc.grid import PHI, THETA, U, V, Grid
+from granpetsc.hydro.discretisation import RZDiscretisation
+from granpetsc.hydro.hydrostatic import hydrostatic_column
+from granpetsc.hydro.output import build_summary, write_outputs
+from granpetsc.hydro.scales import GRAVITY, Scales
+from granpetsc.petsc_options import set_default
+
+log = logging.getLogger("granpetsc.hydro")
+
+STEPS_PER_PERIOD_MIN = 40  # DESIGN §5: dt_max ≤ period/40
+
+
+class KineticRZModel:
+    """r–z granular Navier–Stokes model of one scene on communicator ``comm`` (petsc4py or mpi4py)."""
+
+    name = "kinetic_rz"
+
+    def __init__(self, scene, comm=None):
+        if comm is None:
+            comm = PETSc.COMM_WORLD
+        elif not isinstance(comm, PETSc.Comm):
+            comm = PETSc.Comm(comm)
+        self.comm = comm
+        self.rank = comm.getRank()
+        self.scene = scene
+        self.forcing = build_forcing(scene)
+        self.closure = build_closure(scene)
+        self.walls = build_walls(scene, self.forcing)
+        g = scene.grains
+        self.scales = Scales(diameter=g.diameter, particle_density=g.density)
+        s = self.scales
+        nr, nz = scene.numerics.grid
+        self.grid = Grid(comm, nr, nz, scene.cell.radius / s.length, scene.cell.height / s.length)
+        period = getattr(self.forcing, "period", None)
+        self.period = None if period is None else period / s.time
+        self.disc = RZDiscretisation(
+            self.grid, s, self.closure, self.walls, self.frame_acceleration,
+            phi_floor=scene.numerics.phi_floor,
+            theta_floor=scene.numerics.theta_floor / s.theta)
+
+    # ------------------------------------------------------------------ physics
+    def frame_acceleration(self, t):
+        """z_b''/g at scaled time t: the shaking-frame body force is −φ(1 + z_b''/g) ẑ."""
+        return float(self.forcing.acceleration(t * self.scales.time)) / self.scales.gravity
+
+    def solid_height(self):
+        """Scaled solid volume per unit base area, N π d³/6 / (π R²) / d."""
+        s = self.scales
+        return self.scene.grains.solid_volume / (math.pi * self.scene.cell.radius ** 2) / s.length
+
+    def initial_theta(self):
+        """Scaled initial temperature: numerics.initial_temperature, else T* = 1."""
+        theta = self.scene.numerics.initial_temperature
+        return 1.0 if theta is None else theta / self.scales.theta
+
+    def hydrostatic_state(self, theta=None):
+        """Global Vec of the discrete hydrostatic column at uniform θ (at rest, radially uniform)."""
+        theta = self.initial_theta() if theta is None else theta
+        g = self.grid
+        column = hydrostatic_column(theta, g.dz, g.nz, self.solid_height(),
+                                    self.disc.pressure,
+                                    gravity=1.0 + self.frame_acceleration(0.0))
+        X = g.da.createGlobalVec()
+        with X as a:
+            x = a.reshape(g.ny, g.nx, 4)
+            x[..., PHI] = column[g.ys:g.ye, None]
+            x[..., THETA] = theta
+            x[..., U] = 0.0
+            x[..., V] = 0.0
+        return X
+
+    # ------------------------------------------------------------------- solver
+    def set_default_options(self):
+        """PETSc defaults of this model (lower precedence than scene and command line)."""
+        dt_max = (self.period / STEPS_PER_PERIOD_MIN) if self.period else 0.05
+        defaults = {
+            "ts_type": "bdf", "ts_bdf_order": 2, "ts_adapt_type": "basic",
+            "ts_adapt_dt_max": dt_max, "ts_rtol": 1e-4, "ts_atol": 1e-6,
+            "ts_max_snes_failures": -1, "ts_max_reject": 100,
+            "snes_type": "newtonls", "snes_linesearch_type": "bt", "snes_fd_color": True,
+            "snes_rtol": 1e-10, "snes_atol": 1e-11, "snes_stol": 1e-14, "snes_max_it": 25,
+            "ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps",
+        }
+        for key, value in defaults.items():
+            set_default(key, value)
+        return dt_max
+
+    def make_ts(self, t_end, dt0=None, monitor=None):
+        """A configured PETSc TS integrating the discretisation from t = 0 to ``t_end`` (scaled)."""
+        dt_max = self.set_default_options()
+        ts = PETSc.TS().create(self.comm)
+        ts.setDM(self.grid.da)
+        ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
+        ts.setIFunction(self.disc.ifunction, self.grid.da.createGlobalVec())
+        ts.setTime(0.0)
+        ts.setTimeStep(dt0 if dt0 is not None else 0.1 * dt_max)
+        ts.setMaxTime(t_end)
+        ts.setMaxSteps(10 ** 9)
+        ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)
+        if monitor is not None:
+            ts.setMonitor(monitor)
+        ts.setFromOptions()
+        return ts
+
+    def integrate(self, X, t_end, dt0=None, monitor=None):
+        """Advance global Vec ``X`` in place to scaled time ``t_end``; returns the TS.
+
+        Raises :class:`SolverError` if PETSc gives up.
+        """
+        ts = self.make_ts(t_end, dt0, monitor)
+        try:
+            ts.solve(X)
+        except PETSc.Error as exc:
+            raise SolverError(self._failure_message(ts, X, f"PETSc error {exc}")) from exc
+        reason = ts.getConvergedReason()
+        if reason < 0:
+            raise SolverError(self._failure_message(ts, X, _reason_name(reason)))
+        return ts
+
+    def _failure_message(self, ts, X, what):
+        s = self.scales
+        fields = self.grid.gather_fields(X)
+        where = ""
+        if fields is not None:
+            phi, theta = fields[..., PHI], fields[..., THETA]
+            jmax, imax = np.unravel_index(np.nanargmax(phi), phi.shape)
+            jmin, imin = np.unravel_index(np.nanargmin(theta), theta.shape)
+            r, z = self.grid.global_r(), self.grid.global_z()
+            where = (f" Last accepted state: max φ = {phi[jmax, imax]:.4g} at r* = {r[imax]:.3g}, "
+                     f"z* = {z[jmax]:.3g}; min T* = {theta[jmin, imin]:.4g} at r* = {r[imin]:.3g}, "
+                     f"z* = {z[jmin]:.3g}.")
+        where = self.comm.tompi4py().bcast(where, root=0)
+        t = ts.getTime()
+        return (f"the time integration stopped ({what}) at t = {t * s.time:.6g} s "
+                f"(t* = {t:.6g}) after {ts.getStepNumber()} steps, last dt = "
+                f"{ts.getTimeStep() * s.time:.3g} s.{where} Try a finer numerics.grid, a smaller "
+                f"-ts_adapt_dt_max, a larger numerics.theta_floor, or a gentler drive.")
+
+    # ---------------------------------------------------------------------- run
+    def run(self, outdir):
+        """Run the scene, write ``outdir``/result.h5 (+ .xdmf); return the summary dict."""
+        scene = self.scene
+        num = scene.numerics
+        wall_start = time.perf_counter()
+        X = self.hydrostatic_state()
+        if num.end_time is not None:
+            t_end = num.end_time / self.scales.time
+        elif self.period:
+            t_end = num.cycles * self.period
+        else:
+            t_end = 50.0
+        tracker = CycleTracker(self, t_end)
+        try:
+            ts = self.integrate(X, t_end, monitor=tracker.monitor)
+        except SolverError:
+            write_outputs(self, outdir, tracker, X, failed=True)
+            raise
+        summary = build_summary(self, tracker, ts, X)
+        summary["wall_time_s"] = time.perf_counter() - wall_start
+        write_outputs(self, outdir, tracker, X, failed=False)
+        return summary
+
+
+def _reason_name(reason):
+    for name in dir(PETSc.TS.ConvergedReason):
+        if not name.startswith("_") and getattr(PETSc.TS.ConvergedReason, name) == reason:
+            return name
+    return f"reason {reason}"

@@ -1,0 +1,159 @@
+"""Results of a kinetic_rz run: summary.json contents and result.h5 / result.xdmf (DESIGN §11).
+
+Fields are gathered to rank 0 in natural order, so the files are the same whatever the rank count.
+SI units in the files; starred quantities are scaled by d and g (z* = z/d, T* = θ/(g d)).
+"""
+
+import math
+import os
+
+import numpy as np
+
+from granpetsc.diagnostics import profiles
+from granpetsc.grid import PHI, THETA, U, V
+from granpetsc.io.hdf5 import write_result, write_xdmf, xdmf_groups
+
+
+def gather_owned(model, owned):
+    """Natural-order (nz, nr, 4) array on rank 0 (None elsewhere) from a rank-local owned array."""
+    work = model.grid.da.createGlobalVec()
+    with work as a:
+        a.reshape(owned.shape)[...] = owned
+    fields = model.grid.gather_fields(work)
+    work.destroy()
+    return fields
+
+
+def si_fields(model, state):
+    """SI output fields of a natural-order scaled state (nz, nr, 4)."""
+    s = model.scales
+    phi, theta = state[..., PHI], state[..., THETA]
+    u_c, v_c = profiles.face_to_centre(state[..., U], state[..., V])
+    p = model.disc.pressure(phi, theta) * s.pressure
+    return {"phi": phi, "theta": theta * s.theta, "T_star": theta, "u": u_c * s.velocity,
+            "v": v_c * s.velocity, "p": p, "u_face": state[..., U] * s.velocity,
+            "v_face": state[..., V] * s.velocity}
+
+
+def build_summary(model, tracker, ts, X):
+    """The summary.json mapping of a finished run (identical on every rank)."""
+    s = model.scales
+    grid = model.grid
+    comm = grid.comm.tompi4py()
+    series = tracker.series_arrays()
+    grains0, grains1 = series["grains"][0], series["grains"][-1]
+    last = tracker.last_cycle
+    source = "cycle_average" if last is not None else "final_state"
+    state = gather_owned(model, last["average"]) if last is not None else grid.gather_fields(X)
+    out = None
+    if comm.rank == 0:
+        r, z = grid.global_r(), grid.global_z()
+        phi_prof = profiles.radial_average(state[..., PHI], r)
+        T_prof = profiles.radial_average(state[..., THETA], r)
+        z_cont = profiles.continuum_limit_height(z, phi_prof, T_prof)
+        continuum = z < z_cont
+        if not np.any(continuum):
+            continuum[:] = True
+        c_dilute = profiles.dilute_sound_speed(T_prof)
+
+        def compressibility(phi):
+            return model.disc.pressure(phi, np.ones_like(phi)) / np.maximum(phi, model.disc.phi_floor)
+
+        c_general = profiles.general_sound_speed(phi_prof, T_prof, compressibility)
+        out = {
+            "profiles": {"source": source, "z_star": z.tolist(), "T_star": T_prof.tolist(),
+                         "phi": phi_prof.tolist(),
+                         "sound_speed_star": c_dilute.tolist(),
+                         "sound_speed_general_star": c_general.tolist()},
+            "sound_speed_star_mean": float(np.mean(c_dilute[continuum])),
+            "sound_speed_general_star_mean": float(np.mean(c_general[continuum])),
+            "continuum_limit_z_star": z_cont,
+        }
+    out = comm.bcast(out, root=0)
+    base_area = math.pi * grid.radius ** 2
+    budget = tracker.budget()
+    if budget is not None:
+        span = last["t_end"] - last["t_start"]
+        base = {"T_star": budget["base_theta"] / base_area / span,
+                "phi": budget["base_phi"] / base_area / span,
+                "heat_flux": budget["base_flux_in"] / base_area / span * s.heat_flux}
+        energy_scale = s.particle_density * s.gravity * s.length ** 4
+        energy_budget = {
+            "base_input": budget["input_rate"] * energy_scale,
+            "wall_loss": budget["wall_loss_rate"] * energy_scale,
+            "dissipation": budget["dissipation_rate"] * energy_scale,
+            "energy_change": budget["energy_change"] * energy_scale,
+            "imbalance_rel": budget["imbalance_rel"],
+            "units": "J per cycle",
+        }
+    else:
+        base = {"T_star": series["base_theta"][-1] / base_area,
+                "phi": series["base_phi"][-1] / base_area,
+                "heat_flux": series["base_flux_in"][-1] / base_area * s.heat_flux}
+        energy_budget = None
+    status = "periodic" if tracker.periodic else "end_time"
+    summary = {
+        "status": status,
+        "model": model.name,
+        "closure": model.scene.closure.name,
+        "ranks": grid.comm.getSize(),
+        "steps": int(ts.getStepNumber()),
+        "function_evaluations": int(model.disc.function_evaluations),
+        "t_end_s": float(ts.getTime() * s.time),
+        "grains": {"initial": grains0, "final": grains1,
+                   "relative_drift": abs(grains1 - grains0) / grains0},
+        "cycles_run": tracker.cycles_run,
+        "periodic_state": bool(tracker.periodic),
+        "cycle_change": tracker.cycle_change,
+        "cycle_changes": list(tracker.changes),
+        "base": base,
+        "energy_budget": energy_budget,
+        "grid": [grid.nr, grid.nz],
+        "drive": {"period_s": None if model.period is None else model.period * s.time,
+                  "gamma": abs(float(getattr(model.forcing, "peak_acceleration", 0.0) or 0.0))
+                  / s.gravity},
+    }
+    summary.update(out)
+    return summary
+
+
+def write_outputs(model, outdir, tracker, X, failed):
+    """Write result.h5 and result.xdmf (or failed_checkpoint.h5 when ``failed``) on rank 0."""
+    grid = model.grid
+    s = model.scales
+    final = grid.gather_fields(X)
+    last = tracker.last_cycle
+    average = gather_owned(model, last["average"]) if last is not None else None
+    phase_states = {}
+    if last is not None and model.scene.output.every_phase:
+        for k in sorted(last["phases"]):
+            phase_states[k] = gather_owned(model, last["phases"][k])
+    if grid.comm.getRank() != 0:
+        return
+    groups = {"final": si_fields(model, final)}
+    groups["final"]["_attrs"] = {"t_s": float(tracker.series["t"][-1] * s.time)}
+    if average is not None:
+        groups["cycle_average"] = si_fields(model, average)
+        groups["cycle_average"]["_attrs"] = {"t_start_s": last["t_start"] * s.time,
+                                             "t_end_s": last["t_end"] * s.time}
+    n = max(tracker.phases, 1)
+    for k, state in phase_states.items():
+        name = f"phase_{k:02d}"
+        groups[name] = si_fields(model, state)
+        groups[name]["_attrs"] = {"phase_rad": 2.0 * math.pi * k / n,
+                                  "t_s": (last["t_start"] + k * model.period / n) * s.time}
+    series = tracker.series_arrays()
+    series["t"] = series["t"] * s.time
+    series["dt"] = series["dt"] * s.time
+    r = grid.global_r() * s.length
+    z = grid.global_z() * s.length
+    name = "failed_checkpoint" if failed else os.path.splitext(model.scene.output.path)[0]
+    h5_path = os.path.join(outdir, name + ".h5")
+    attrs = {"status": "failed" if failed else "complete", "model": model.name,
+             "closure": model.scene.closure.name, "ranks": grid.comm.getSize(),
+             "grid": [grid.nr, grid.nz], "diameter_m": s.length}
+    write_result(h5_path, r, z, groups, attrs=attrs, series=series)
+    if not failed:
+        write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5_path), grid.nr,
+                   grid.nz, np.linspace(0.0, grid.radius * s.length, grid.nr + 1),
+                   np.linspace(0.0, grid.height * s.length, grid.nz + 1), xdmf_groups(h5_path))
