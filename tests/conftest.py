@@ -1,0 +1,86 @@
+"""Shared test helpers: the ``serial_only`` marker, the ``granpetsc`` executable and a valid scene.
+
+Tests run serially and under ``mpiexec -n 2 python -m pytest``; tests that spawn subprocesses are
+marked ``serial_only`` and skipped when MPI.COMM_WORLD has more than one rank.
+"""
+
+import copy
+import os
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+#: A valid scene: the 38.2 Hz NMR cell (thesis ch. 4) on a small grid.
+SCENE_38HZ = {
+    "model": "kinetic_rz",
+    "grains": {"count": 110, "diameter": 2.04e-3, "mass": 5.66e-6, "restitution": 0.68},
+    "cell": {"radius": 4.5e-3, "height": "8d"},
+    "walls": {
+        "base": {"model": "jenkins_louge", "restitution": 0.58},
+        "side": {"model": "jenkins_louge", "restitution": 0.60},
+        "lid": {"model": "adiabatic"},
+    },
+    "forcing": {"model": "sine", "frequency": 38.2, "amplitude": 1.5e-3},
+    "closure": {"model": "jenkins_richman", "g0": "carnahan_starling_torquato"},
+    "numerics": {"grid": [4, 16], "cycles": 2, "min_cycles": 1, "output_phases": 4},
+    "output": {"path": "result.h5", "every_phase": True},
+}
+
+
+def mpi_size() -> int:
+    """Number of MPI ranks of this test process (1 without mpiexec); imports mpi4py only if launched."""
+    for var in ("OMPI_COMM_WORLD_SIZE", "PMIX_SIZE", "PMI_SIZE", "MPI_LOCALNRANKS"):
+        value = os.environ.get(var)
+        if value and value.isdigit():
+            try:
+                from mpi4py import MPI
+
+                return MPI.COMM_WORLD.size
+            except ImportError:
+                return int(value)
+    return 1
+
+
+def write_scene(tmp_path, d, name="scene.yaml") -> Path:
+    """Write the scene mapping ``d`` as YAML to ``tmp_path/name``; returns the path."""
+    path = Path(tmp_path) / name
+    path.write_text(yaml.safe_dump(d, sort_keys=False), encoding="utf-8")
+    return path
+
+
+def pytest_configure(config):
+    config.addinivalue_line(
+        "markers", "serial_only: spawns subprocesses or is otherwise serial; skipped under mpiexec -n >1"
+    )
+
+
+def pytest_collection_modifyitems(config, items):
+    if mpi_size() <= 1:
+        return
+    skip = pytest.mark.skip(reason="serial_only: skipped when MPI.COMM_WORLD.size > 1")
+    for item in items:
+        if "serial_only" in item.keywords:
+            item.add_marker(skip)
+
+
+@pytest.fixture
+def scene_dict():
+    """A fresh, valid scene mapping (the 38.2 Hz cell); mutate freely."""
+    return copy.deepcopy(SCENE_38HZ)
+
+
+@pytest.fixture
+def scene_file(tmp_path, scene_dict):
+    """:data:`SCENE_38HZ` written to ``tmp_path/scene.yaml``."""
+    return write_scene(tmp_path, scene_dict)
+
+
+@pytest.fixture(scope="session")
+def granpetsc_exe():
+    """Path of the ``granpetsc`` console script beside the running interpreter."""
+    exe = Path(sys.executable).parent / "granpetsc"
+    if not exe.exists():
+        pytest.skip(f"console script {exe} not installed (pip install -e .)")
+    return exe

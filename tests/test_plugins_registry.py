@@ -1,0 +1,137 @@
+"""The entry-point plugin registry (granpetsc.plugins) and `granpetsc plugins`."""
+
+import importlib.metadata as metadata
+import subprocess
+import sys
+
+import pytest
+
+from granpetsc import plugins
+from granpetsc.errors import InputError
+
+BUILTINS = {
+    "granpetsc.models": {"kinetic_rz"},
+    "granpetsc.closures": {"jenkins_richman"},
+    "granpetsc.walls": {"jenkins_louge", "adiabatic"},
+    "granpetsc.forcing": {"sine", "none"},
+}
+
+
+def test_available_lists_builtins():
+    for group, names in BUILTINS.items():
+        eps = plugins.available(group)
+        assert names <= set(eps), group
+        assert all(isinstance(ep, metadata.EntryPoint) for ep in eps.values())
+    assert plugins.available("granpetsc.walls")["adiabatic"].value == "granpetsc_walls.adiabatic:AdiabaticWall"
+    assert plugins.names("granpetsc.forcing") == sorted(plugins.available("granpetsc.forcing"))
+
+
+@pytest.mark.serial_only
+def test_available_is_lazy_in_subprocess():
+    code = (
+        "import sys; from granpetsc import plugins; "
+        "[plugins.available(g) for g in plugins.GROUPS]; plugins.describe(); "
+        "print(sorted(m for m in sys.modules if m.startswith(('granpetsc_', 'granpetsc.hydro', 'petsc4py.PETSc'))))"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
+
+
+def test_unknown_group():
+    with pytest.raises(InputError, match="granpetsc.closures"):
+        plugins.available("granpetsc.nonsense")
+
+
+def test_load_by_name():
+    cls = plugins.load("granpetsc.walls", "adiabatic")
+    assert cls.__name__ == "AdiabaticWall"
+    assert plugins.load("granpetsc.forcing", "sine").__name__ == "SineForcing"
+
+
+def test_load_by_class_returns_it():
+    class MyClosure:
+        pass
+
+    assert plugins.load("granpetsc.closures", MyClosure) is MyClosure
+    fn = lambda **kw: kw  # noqa: E731
+    assert plugins.load("granpetsc.forcing", fn) is fn
+
+
+def test_load_module_object_path():
+    cls = plugins.load("granpetsc.walls", "granpetsc_walls.jenkins_louge:JenkinsLougeWall")
+    assert cls.__name__ == "JenkinsLougeWall"
+
+
+def test_unknown_name_lists_installed():
+    with pytest.raises(InputError) as info:
+        plugins.load("granpetsc.walls", "jenkins_lodge")
+    msg = str(info.value)
+    assert "'jenkins_lodge'" in msg
+    assert "adiabatic" in msg and "jenkins_louge" in msg
+    assert "Did you mean 'jenkins_louge'" in msg
+
+
+def test_broken_plugin_names_entry_point(monkeypatch):
+    broken = metadata.EntryPoint(name="broken", value="granpetsc_no_such_module:Thing", group="granpetsc.walls")
+    real = metadata.entry_points
+
+    def fake(**kw):
+        eps = list(real(**kw))
+        if kw.get("group") == "granpetsc.walls":
+            eps.append(broken)
+        return eps
+
+    monkeypatch.setattr(plugins.metadata, "entry_points", fake)
+    assert "broken" in plugins.available("granpetsc.walls")
+    with pytest.raises(InputError) as info:
+        plugins.load("granpetsc.walls", "broken")
+    msg = str(info.value)
+    assert "granpetsc_no_such_module:Thing" in msg and "ModuleNotFoundError" in msg
+
+
+def test_missing_object_in_module():
+    with pytest.raises(InputError, match="AttributeError"):
+        plugins.load("granpetsc.walls", "granpetsc_walls.adiabatic:NoSuchWall")
+
+
+def test_duplicate_names_warn(monkeypatch):
+    dup = metadata.EntryPoint(name="sine", value="elsewhere.forcing:Sine", group="granpetsc.forcing")
+    real = metadata.entry_points
+
+    def fake(**kw):
+        eps = list(real(**kw))
+        if kw.get("group") == "granpetsc.forcing":
+            eps.append(dup)
+        return eps
+
+    monkeypatch.setattr(plugins.metadata, "entry_points", fake)
+    monkeypatch.setattr(plugins, "_warned", set())
+    with pytest.warns(plugins.PluginDuplicateWarning, match="sine"):
+        eps = plugins.available("granpetsc.forcing")
+    assert eps["sine"].value == "granpetsc_forcing.sine:SineForcing"  # first one wins
+
+
+def test_describe_rows():
+    rows = plugins.describe()
+    assert all(len(r) == 5 for r in rows)
+    by_name = {(r[0], r[1]): r for r in rows}
+    for group, names in BUILTINS.items():
+        for name in names:
+            row = by_name[(group, name)]
+            assert ":" in row[2]
+            assert row[3] == "granpetsc"
+            assert row[4] == metadata.version("granpetsc")
+
+
+@pytest.mark.serial_only
+def test_cli_plugins_lists_builtins(granpetsc_exe):
+    proc = subprocess.run([str(granpetsc_exe), "plugins"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    out = proc.stdout
+    for group, names in BUILTINS.items():
+        assert group in out
+        for name in names:
+            assert name in out
+    assert "granpetsc_walls.jenkins_louge:JenkinsLougeWall" in out
+    assert "DISTRIBUTION" in out and "VERSION" in out
+    assert "Traceback" not in proc.stderr
