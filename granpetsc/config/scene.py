@@ -1,0 +1,185 @@
+"""Typed, validated scene (DESIGN §4): the dataclass tree that :func:`granpetsc.config.load_scene` returns.
+
+All values are SI: lengths in m, mass in kg, density in kg/m³, times in s, temperatures per unit mass
+in m²/s².  Instances are frozen; the ``params`` and ``petsc`` dicts are plain dicts and must not be
+mutated.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+#: Random close packing: the largest mean solid fraction a scene may ask for.
+MAX_PACKING = 0.64
+
+#: Wall names of the r–z cell, in the order bottom, side, top.
+WALL_NAMES = ("base", "side", "lid")
+
+
+@dataclass(frozen=True)
+class Grains:
+    """Monodisperse grains: ``count``, ``diameter`` d [m], ``mass`` m [kg], ``restitution`` e in (0, 1]."""
+
+    count: int
+    diameter: float
+    mass: float
+    restitution: float
+
+    @property
+    def density(self) -> float:
+        """Solid (particle) density ρ_p = 6 m / (π d³) [kg/m³]."""
+        return 6.0 * self.mass / (math.pi * self.diameter**3)
+
+    @property
+    def volume(self) -> float:
+        """Volume of one grain π d³/6 [m³]."""
+        return math.pi * self.diameter**3 / 6.0
+
+    @property
+    def solid_volume(self) -> float:
+        """Total solid volume count · π d³/6 [m³]."""
+        return self.count * self.volume
+
+    def to_dict(self) -> dict:
+        """Plain dict (mass, not density)."""
+        return {
+            "count": self.count,
+            "diameter": self.diameter,
+            "mass": self.mass,
+            "restitution": self.restitution,
+        }
+
+
+@dataclass(frozen=True)
+class Cell:
+    """Cylindrical cell: ``radius`` R [m] and lid ``height`` H [m] above the base."""
+
+    radius: float
+    height: float
+
+    @property
+    def volume(self) -> float:
+        """π R² H [m³]."""
+        return math.pi * self.radius**2 * self.height
+
+    def to_dict(self) -> dict:
+        """Plain dict of SI floats."""
+        return {"radius": self.radius, "height": self.height}
+
+
+@dataclass(frozen=True)
+class PluginSpec:
+    """A plugin choice: ``model`` (registry name, ``"module:Object"`` or a class) and its ``params``."""
+
+    model: object
+    params: dict = field(default_factory=dict)
+
+    @property
+    def name(self) -> str:
+        """The plugin's name as written in a scene file."""
+        if isinstance(self.model, str):
+            return self.model
+        return f"{self.model.__module__}:{self.model.__qualname__}"
+
+    def to_dict(self) -> dict:
+        """``{"model": name, **params}``."""
+        return {"model": self.name, **copy.deepcopy(self.params)}
+
+
+@dataclass(frozen=True)
+class Numerics:
+    """Discretisation and run control.
+
+    ``grid`` (nr, nz) cells; ``cycles`` maximum drive cycles; ``min_cycles`` before a periodic state
+    may be declared; ``periodic_tol`` relative cycle-to-cycle change for a periodic state;
+    ``output_phases`` phases per cycle written; ``end_time`` [s] or None (run by cycles);
+    ``initial_temperature`` θ0 [m²/s²] or None (model default); ``phi_floor``, ``theta_floor``
+    positivity floors (φ dimensionless, θ [m²/s²]); ``petsc`` PETSc options (no leading '-').
+    """
+
+    grid: tuple = (16, 64)
+    cycles: int = 20
+    min_cycles: int = 3
+    periodic_tol: float = 1.0e-3
+    output_phases: int = 12
+    end_time: float | None = None
+    initial_temperature: float | None = None
+    phi_floor: float = 1.0e-8
+    theta_floor: float = 1.0e-8
+    petsc: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        """Plain dict; ``grid`` as a list."""
+        return {
+            "grid": list(self.grid),
+            "cycles": self.cycles,
+            "min_cycles": self.min_cycles,
+            "periodic_tol": self.periodic_tol,
+            "output_phases": self.output_phases,
+            "end_time": self.end_time,
+            "initial_temperature": self.initial_temperature,
+            "phi_floor": self.phi_floor,
+            "theta_floor": self.theta_floor,
+            "petsc": dict(self.petsc),
+        }
+
+
+@dataclass(frozen=True)
+class Output:
+    """Output file ``path`` (relative to the run's output directory) and ``every_phase`` writing."""
+
+    path: str = "result.h5"
+    every_phase: bool = True
+
+    def to_dict(self) -> dict:
+        """Plain dict."""
+        return {"path": self.path, "every_phase": self.every_phase}
+
+
+@dataclass(frozen=True)
+class Scene:
+    """A validated scene; ``source_path`` (the YAML file, or None) does not take part in equality."""
+
+    model: object
+    grains: Grains
+    cell: Cell
+    walls: dict
+    forcing: PluginSpec
+    closure: PluginSpec
+    numerics: Numerics = field(default_factory=Numerics)
+    output: Output = field(default_factory=Output)
+    source_path: Path | None = field(default=None, compare=False)
+
+    @property
+    def model_name(self) -> str:
+        """The model's name as written in a scene file."""
+        if isinstance(self.model, str):
+            return self.model
+        return f"{self.model.__module__}:{self.model.__qualname__}"
+
+    @property
+    def mean_packing(self) -> float:
+        """Mean solid fraction of the cell, count · π d³/6 / (π R² H)."""
+        return self.grains.solid_volume / self.cell.volume
+
+    def to_dict(self) -> dict:
+        """The fully resolved scene as plain data (defaults filled, SI floats); YAML round-trips."""
+        return {
+            "model": self.model_name,
+            "grains": self.grains.to_dict(),
+            "cell": self.cell.to_dict(),
+            "walls": {name: spec.to_dict() for name, spec in self.walls.items()},
+            "forcing": self.forcing.to_dict(),
+            "closure": self.closure.to_dict(),
+            "numerics": self.numerics.to_dict(),
+            "output": self.output.to_dict(),
+        }
+
+    def to_yaml(self) -> str:
+        """:meth:`to_dict` as YAML text."""
+        from .yamlio import dump_yaml
+
+        return dump_yaml(self.to_dict())

@@ -1,0 +1,450 @@
+"""Scene file -> validated :class:`~granpetsc.config.scene.Scene` (DESIGN §4).
+
+Every problem raises :class:`~granpetsc.errors.InputError` with ``key`` the dotted scene path at
+fault and a message that says what is allowed.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import numbers
+from pathlib import Path
+
+from granpetsc import plugins
+from granpetsc.errors import InputError
+
+from . import build
+from .scene import MAX_PACKING, WALL_NAMES, Cell, Grains, Numerics, Output, PluginSpec, Scene
+from .units import _show, parse_length
+from .yamlio import load_yaml, parse_value
+
+TOP_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output")
+GRAINS_KEYS = ("count", "diameter", "mass", "density", "restitution")
+CELL_KEYS = ("radius", "height")
+NUMERICS_KEYS = tuple(Numerics().to_dict())
+OUTPUT_KEYS = ("path", "every_phase")
+
+DEFAULT_MODEL = "kinetic_rz"
+DEFAULT_CLOSURE = {"model": "jenkins_richman"}
+DEFAULT_WALLS = {"lid": {"model": "adiabatic"}}
+
+#: Plugin parameters that are lengths (accept "8d", "1.5 mm") in every plugin of a section, besides
+#: any names a plugin class lists in its ``length_params`` attribute.
+LENGTH_PARAMS = {"forcing": ("amplitude",), "walls": (), "closure": ()}
+
+_GROUPS = {"forcing": "granpetsc.forcing", "walls": "granpetsc.walls", "closure": "granpetsc.closures"}
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else str(name)
+
+
+# ----------------------------------------------------------------------------- generic checks
+
+
+def _mapping(value, key: str, what: str) -> dict:
+    if not isinstance(value, dict):
+        where = f"'{key}'" if key else "the top level of a scene file"
+        raise InputError(
+            f"{where} must be a mapping of {what}, got {_show(value)}. "
+            "Write it as indented 'key: value' lines or as a flow mapping {key: value, ...}.",
+            key=key or None,
+        )
+    return value
+
+
+def _check_keys(d: dict, prefix: str, allowed, required=(), where=None) -> None:
+    where = where or (f"'{prefix}'" if prefix else "the top level")
+    for k in d:
+        if not isinstance(k, str):
+            raise InputError(
+                f"keys must be strings, got {_show(k)} in {where}", key=prefix or None
+            )
+        if k not in allowed:
+            close = difflib.get_close_matches(k, list(allowed), n=1, cutoff=0.6)
+            hint = f" Did you mean {close[0]!r}?" if close else ""
+            raise InputError(
+                f"unknown key {k!r} in {where}.{hint} Allowed keys: {', '.join(allowed)}.",
+                key=_join(prefix, k),
+            )
+    for k in required:
+        if k not in d:
+            raise InputError(
+                f"missing required key {k!r} in {where}. Allowed keys: {', '.join(allowed)}.",
+                key=_join(prefix, k),
+            )
+
+
+def _number(value, key: str, what: str, *, minimum=None, exclusive=True, maximum=None, null=False):
+    """A finite real (bool is not a number) in the given range, as float; None if ``null`` allows."""
+    if value is None and null:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        extra = " or null" if null else ""
+        raise InputError(f"expected a number{extra} ({what}), got {_show(value)}.", key=key)
+    value = float(value)
+    if not math.isfinite(value):
+        raise InputError(f"must be a finite number ({what}), got {value!r}.", key=key)
+    _range(value, key, what, minimum, exclusive, maximum)
+    return value
+
+
+def _range(value, key, what, minimum, exclusive, maximum):
+    if minimum is not None:
+        bad = value <= minimum if exclusive else value < minimum
+        if bad:
+            op = ">" if exclusive else ">="
+            raise InputError(f"must be {op} {minimum:g} ({what}), got {value!r}.", key=key)
+    if maximum is not None and value > maximum:
+        raise InputError(f"must be <= {maximum:g} ({what}), got {value!r}.", key=key)
+
+
+def _integer(value, key: str, what: str, *, minimum=1):
+    """An integer >= ``minimum`` (integral floats such as 1e3 are accepted)."""
+    if isinstance(value, float) and value.is_integer():
+        value = int(value)
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise InputError(f"expected an integer ({what}), got {_show(value)}.", key=key)
+    value = int(value)
+    if value < minimum:
+        raise InputError(f"must be an integer >= {minimum} ({what}), got {value}.", key=key)
+    return value
+
+
+def _length(value, key: str, what: str, diameter=None) -> float:
+    value = parse_length(value, key, diameter)
+    if value <= 0.0:
+        raise InputError(f"must be a positive length ({what}), got {value!r} m.", key=key)
+    return value
+
+
+def _restitution(value, key: str, what="coefficient of restitution") -> float:
+    value = _number(value, key, f"{what}, 0 < e <= 1")
+    if not (0.0 < value <= 1.0):
+        raise InputError(
+            f"a {what} must satisfy 0 < e <= 1 (1 is elastic), got {value!r}.", key=key
+        )
+    return value
+
+
+def _bool(value, key: str, what: str) -> bool:
+    if not isinstance(value, bool):
+        raise InputError(f"expected true or false ({what}), got {_show(value)}.", key=key)
+    return value
+
+
+def _string(value, key: str, what: str) -> str:
+    if not isinstance(value, str) or not value.strip():
+        raise InputError(f"expected a non-empty string ({what}), got {_show(value)}.", key=key)
+    return value.strip()
+
+
+# ----------------------------------------------------------------------------- sections
+
+
+def _grains(raw) -> Grains:
+    d = _mapping(raw, "grains", "grain properties")
+    _check_keys(d, "grains", GRAINS_KEYS, required=("count", "diameter", "restitution"))
+    count = _integer(d["count"], "grains.count", "number of grains", minimum=1)
+    diameter = _length(d["diameter"], "grains.diameter", "grain diameter d in m")
+    restitution = _restitution(d["restitution"], "grains.restitution", "grain-grain restitution")
+    if "mass" in d and "density" in d:
+        raise InputError(
+            "give exactly one of grains.mass [kg] and grains.density [kg/m^3], not both "
+            "(mass = density * pi d^3 / 6).",
+            key="grains.density",
+        )
+    volume = math.pi * diameter**3 / 6.0
+    if "mass" in d:
+        mass = _number(d["mass"], "grains.mass", "mass of one grain in kg", minimum=0.0)
+    elif "density" in d:
+        density = _number(d["density"], "grains.density", "solid density in kg/m^3", minimum=0.0)
+        mass = density * volume
+    else:
+        raise InputError(
+            "missing the grain mass: give grains.mass (kg per grain) or grains.density "
+            "(solid density in kg/m^3).",
+            key="grains.mass",
+        )
+    return Grains(count=count, diameter=diameter, mass=mass, restitution=restitution)
+
+
+def _cell(raw, grains: Grains) -> Cell:
+    d = _mapping(raw, "cell", "cell dimensions")
+    _check_keys(d, "cell", CELL_KEYS, required=CELL_KEYS)
+    dia = grains.diameter
+    radius = _length(d["radius"], "cell.radius", "cell radius R", dia)
+    height = _length(d["height"], "cell.height", "lid height H above the base", dia)
+    if radius <= dia:
+        raise InputError(
+            f"the cell radius R = {radius:.4g} m must be larger than the grain diameter "
+            f"d = {dia:.4g} m (the continuum model needs R >> d); increase cell.radius or reduce "
+            "grains.diameter.",
+            key="cell.radius",
+        )
+    if height <= dia:
+        raise InputError(
+            f"the lid height H = {height:.4g} m must be larger than the grain diameter d = {dia:.4g} m.",
+            key="cell.height",
+        )
+    available = MAX_PACKING * math.pi * radius**2 * height
+    if grains.solid_volume >= available:
+        h_min = grains.solid_volume / (MAX_PACKING * math.pi * radius**2)
+        raise InputError(
+            f"the {grains.count} grains do not fit below the lid: their solid volume "
+            f"{grains.solid_volume:.4g} m^3 would fill {grains.solid_volume / (available / MAX_PACKING):.3f} "
+            f"of the cell, more than random close packing ({MAX_PACKING}). The minimum height for "
+            f"this radius is {h_min:.4g} m ({h_min / dia:.3g}d); set cell.height above that (a "
+            "fluidized bed needs several times more), or increase cell.radius or reduce grains.count.",
+            key="cell.height",
+        )
+    return Cell(radius=radius, height=height)
+
+
+def _plugin_spec(raw, section: str, group: str, grains: Grains, default_model=None) -> PluginSpec:
+    """Check a plugin section ``{model: name, **params}`` (a bare name is shorthand)."""
+    if raw is None and default_model is not None:
+        raw = {"model": default_model}
+    if isinstance(raw, str) or isinstance(raw, type):
+        raw = {"model": raw}
+    d = _mapping(raw, section, "a plugin 'model' and its parameters")
+    for k in d:
+        if not isinstance(k, str):
+            raise InputError(f"parameter names must be strings, got {_show(k)}", key=section)
+    model = d.get("model", default_model)
+    if model is None:
+        names = ", ".join(plugins.names(group)) or "(none installed)"
+        raise InputError(
+            f"missing required key 'model' in '{section}': name the plugin to use. Installed "
+            f"{group} plugins: {names}.",
+            key=f"{section}.model",
+        )
+    if not isinstance(model, type):
+        model = _string(model, f"{section}.model", f"name of a {group} plugin")
+    params = {k: copy.deepcopy(v) for k, v in d.items() if k != "model"}
+    cls = build.plugin_class(group, PluginSpec(model=model), section)
+    lengths = set(LENGTH_PARAMS[section.split(".")[0]]) | set(getattr(cls, "length_params", ()) or ())
+    for name in lengths:
+        if name in params and params[name] is not None:
+            params[name] = _length(params[name], f"{section}.{name}", f"{name}, a length", grains.diameter)
+    if "restitution" in params:
+        params["restitution"] = _restitution(params["restitution"], f"{section}.restitution")
+    for name, value in build.default_params(cls, section).items():
+        params.setdefault(name, value)
+    return PluginSpec(model=model, params=params)
+
+
+def _walls(raw, grains: Grains) -> dict:
+    d = dict(DEFAULT_WALLS)
+    if raw is None:
+        raw = {}
+    user = _mapping(raw, "walls", "wall names (base, side, lid) to wall models")
+    _check_keys(user, "walls", WALL_NAMES, required=("base", "side"))
+    d.update(user)
+    return {
+        name: _plugin_spec(d[name], f"walls.{name}", "granpetsc.walls", grains) for name in WALL_NAMES
+    }
+
+
+def _grid(value) -> tuple:
+    key = "numerics.grid"
+    msg = "grid must be two integers [nr, nz] >= 2 (cells in r and in z), e.g. [16, 64]"
+    if not isinstance(value, (list, tuple)) or len(value) != 2:
+        raise InputError(f"{msg}; got {_show(value) if not isinstance(value, list) else value}.", key=key)
+    out = []
+    for n in value:
+        if isinstance(n, float) and n.is_integer():
+            n = int(n)
+        if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 2:
+            raise InputError(f"{msg}; got {list(value)}.", key=key)
+        out.append(int(n))
+    return tuple(out)
+
+
+def _petsc(value) -> dict:
+    key = "numerics.petsc"
+    d = _mapping(value if value is not None else {}, key, "PETSc option names to values")
+    out = {}
+    for k, v in d.items():
+        if not isinstance(k, str) or not k.strip("-").strip():
+            raise InputError(f"PETSc option names must be non-empty strings, got {_show(k)}.", key=key)
+        name = k.strip().lstrip("-")
+        if isinstance(v, (dict, list)):
+            raise InputError(
+                f"the value of PETSc option {name!r} must be a scalar (string, number, true/false or "
+                f"null for a flag), got {_show(v)}; write options flat, e.g. snes_rtol: 1e-8.",
+                key=_join(key, k),
+            )
+        out[name] = v
+    return out
+
+
+def _numerics(raw) -> Numerics:
+    d = _mapping(raw if raw is not None else {}, "numerics", "numerical settings")
+    _check_keys(d, "numerics", NUMERICS_KEYS)
+    base = Numerics().to_dict()
+    base.update(d)
+    k = "numerics."
+    cycles = _integer(base["cycles"], k + "cycles", "maximum number of drive cycles", minimum=1)
+    min_cycles = _integer(base["min_cycles"], k + "min_cycles", "cycles before periodicity", minimum=1)
+    if min_cycles > cycles:
+        raise InputError(
+            f"min_cycles ({min_cycles}) must not exceed cycles ({cycles}).", key=k + "min_cycles"
+        )
+    return Numerics(
+        grid=_grid(base["grid"]),
+        cycles=cycles,
+        min_cycles=min_cycles,
+        periodic_tol=_number(
+            base["periodic_tol"], k + "periodic_tol", "relative cycle-to-cycle change", minimum=0.0
+        ),
+        output_phases=_integer(base["output_phases"], k + "output_phases", "phases per cycle", minimum=1),
+        end_time=_number(base["end_time"], k + "end_time", "end time in s", minimum=0.0, null=True),
+        initial_temperature=_number(
+            base["initial_temperature"],
+            k + "initial_temperature",
+            "initial granular temperature in m^2/s^2",
+            minimum=0.0,
+            null=True,
+        ),
+        phi_floor=_number(
+            base["phi_floor"], k + "phi_floor", "packing-fraction floor", minimum=0.0, maximum=0.1
+        ),
+        theta_floor=_number(base["theta_floor"], k + "theta_floor", "temperature floor in m^2/s^2", minimum=0.0),
+        petsc=_petsc(base["petsc"]),
+    )
+
+
+def _output(raw) -> Output:
+    d = _mapping(raw if raw is not None else {}, "output", "output settings")
+    _check_keys(d, "output", OUTPUT_KEYS)
+    base = Output().to_dict()
+    base.update(d)
+    return Output(
+        path=_string(base["path"], "output.path", "HDF5 file name, relative to the output directory"),
+        every_phase=_bool(base["every_phase"], "output.every_phase", "write every output phase"),
+    )
+
+
+def _model(raw):
+    if raw is None:
+        raw = DEFAULT_MODEL
+    if isinstance(raw, type):
+        return raw
+    name = _string(raw, "model", "name of a granpetsc.models plugin")
+    if ":" in name:
+        return name
+    eps = plugins.available("granpetsc.models")
+    if name not in eps:
+        close = difflib.get_close_matches(name, list(eps), n=1)
+        hint = f" Did you mean {close[0]!r}?" if close else ""
+        raise InputError(
+            f"unknown model {name!r}.{hint} Installed granpetsc.models plugins: "
+            f"{', '.join(eps) or '(none installed)'}.",
+            key="model",
+        )
+    return name
+
+
+# ----------------------------------------------------------------------------- public API
+
+
+def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene:
+    """Validate the raw scene mapping ``d`` and return a :class:`Scene`.
+
+    With ``check_plugins`` (the default) the forcing, walls and closure are built once, exactly as
+    the model builds them, so that their parameter errors are reported here.
+    """
+    d = _mapping(d, "", "sections (model, grains, cell, walls, forcing, closure, numerics, output)")
+    _check_keys(d, "", TOP_KEYS, required=("grains", "cell", "walls", "forcing"))
+    model = _model(d.get("model"))
+    grains = _grains(d["grains"])
+    cell = _cell(d["cell"], grains)
+    forcing = _plugin_spec(d["forcing"], "forcing", "granpetsc.forcing", grains)
+    walls = _walls(d["walls"], grains)
+    closure = _plugin_spec(
+        d.get("closure"), "closure", "granpetsc.closures", grains, default_model=DEFAULT_CLOSURE["model"]
+    )
+    scene = Scene(
+        model=model,
+        grains=grains,
+        cell=cell,
+        walls=walls,
+        forcing=forcing,
+        closure=closure,
+        numerics=_numerics(d.get("numerics")),
+        output=_output(d.get("output")),
+        source_path=Path(source_path) if source_path is not None else None,
+    )
+    if check_plugins:
+        validate_plugins(scene)
+    return scene
+
+
+def validate_plugins(scene: Scene) -> None:
+    """Build the forcing, every wall and the closure once; InputError naming the key on failure."""
+    forcing = build.build_forcing(scene)
+    build.build_walls(scene, forcing)
+    build.build_closure(scene)
+
+
+def apply_overrides(d: dict, overrides=()) -> dict:
+    """Apply ``--set key.path=value`` strings to the raw scene mapping ``d`` (in place; returned).
+
+    The value is read as YAML (``0.7``, ``8d``, ``[8, 32]``, ``null``); missing intermediate mappings
+    are created; the result is validated later, so an unknown key is reported with its path.
+    """
+    for item in overrides:
+        if not isinstance(item, str) or "=" not in item:
+            raise InputError(
+                f"--set expects key.path=value (e.g. --set walls.base.restitution=0.7), got {item!r}.",
+                key=None,
+            )
+        path, _, text = item.partition("=")
+        path = path.strip()
+        parts = path.split(".")
+        if not path or any(not p.strip() for p in parts):
+            raise InputError(
+                f"bad --set key path {path!r}: use dotted scene keys such as numerics.grid.",
+                key=path or None,
+            )
+        value = parse_value(text, path)
+        node = d
+        for i, part in enumerate(parts[:-1]):
+            here = ".".join(parts[: i + 1])
+            child = node.get(part)
+            if child is None:
+                child = node[part] = {}
+            elif isinstance(child, (str, type)) and (
+                here in ("forcing", "closure") or (len(parts) > 2 and parts[0] == "walls" and i == 1)
+            ):
+                child = node[part] = {"model": child}  # plugin shorthand 'lid: adiabatic'
+            elif not isinstance(child, dict):
+                raise InputError(
+                    f"cannot apply --set {path}: '{here}' is {_show(child)}, not a mapping.",
+                    key=path,
+                )
+            node = child
+        node[parts[-1]] = value
+    return d
+
+
+def load_scene(path, overrides=()) -> Scene:
+    """Read, override (``--set`` strings) and validate the YAML scene file ``path``."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InputError(f"scene file {str(path)!r} not found.") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read scene file {str(path)!r}: {exc}.") from None
+    raw = load_yaml(text, str(path))
+    if not isinstance(raw, dict):
+        raise InputError(
+            f"the top level of scene file {str(path)!r} must be a mapping of sections "
+            f"({', '.join(TOP_KEYS)}), got {_show(raw)}.",
+        )
+    apply_overrides(raw, overrides)
+    return scene_from_dict(raw, source_path=path)
