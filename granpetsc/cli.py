@@ -1,0 +1,421 @@
+"""The ``granpetsc`` command: run | check | plugins | doctor (DESIGN §11).
+
+Exit codes: 0 success, 1 missing dependency or internal error, 2 invalid input (nothing written),
+3 solver failure, 130 interrupted.  Errors are one paragraph on stderr from rank 0; set
+``GRANPETSC_DEBUG=1`` for a traceback.  Only the standard library is imported at module level so
+that a missing dependency is reported, not raised.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import sys
+import time
+import traceback
+from pathlib import Path
+
+from granpetsc import __version__
+from granpetsc.errors import GranpetscError, InputError, SolverError
+
+PROG = "granpetsc"
+#: Python modules granpetsc needs from Debian; an ImportError of one of them prints the doctor advice.
+DEPENDENCIES = ("numpy", "yaml", "mpi4py", "petsc4py", "h5py")
+#: Options of ``run`` that are granpetsc's own (value counts); every other '-x' goes to PETSc.
+RUN_OPTIONS = {"-o": 1, "--outdir": 1, "--set": 1, "-h": 0, "--help": 0}
+
+log = logging.getLogger("granpetsc")
+
+
+class _Exit(Exception):
+    """argparse wanted to exit (``--help``, ``--version``) with ``status``."""
+
+    def __init__(self, status):
+        super().__init__(status)
+        self.status = status
+
+
+class _Parser(argparse.ArgumentParser):
+    """ArgumentParser that reports usage errors as InputError instead of exiting."""
+
+    def error(self, message):
+        raise InputError(f"{message}. Usage: {self.format_usage().strip().removeprefix('usage: ')}")
+
+    def exit(self, status=0, message=None):
+        if message:
+            _print(message.rstrip(), err=bool(status))
+        raise _Exit(status)
+
+
+class _State:
+    """Rank of this process: from the MPI launcher's environment until MPI is imported."""
+
+    rank = 0
+
+
+def _env_rank() -> int:
+    for var in ("OMPI_COMM_WORLD_RANK", "PMIX_RANK", "PMI_RANK", "MV2_COMM_WORLD_RANK"):
+        value = os.environ.get(var)
+        if value and value.isdigit():
+            return int(value)
+    return 0
+
+
+def _print(text: str, err: bool = False) -> None:
+    """Print on rank 0 only."""
+    if _State.rank == 0:
+        stream = sys.stderr if err else sys.stdout
+        print(text, file=stream, flush=True)
+
+
+def _error(text: str) -> None:
+    _print(f"{PROG}: error: {text}", err=True)
+
+
+def _debug() -> bool:
+    return os.environ.get("GRANPETSC_DEBUG", "").strip() not in ("", "0", "false", "no")
+
+
+def _missing_dependency(exc: ImportError) -> str | None:
+    name = (exc.name or "").split(".")[0]
+    return name if name in DEPENDENCIES else None
+
+
+def _dependency_advice(names) -> str:
+    from granpetsc.doctor import missing_advice
+
+    return missing_advice(list(names))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``granpetsc``."""
+    parser = _Parser(prog=PROG, description="Kinetic-theory simulations of vibrofluidized granular beds.")
+    parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    run = sub.add_parser(
+        "run",
+        help="run a scene",
+        description="Run SCENE.yaml; writes OUTDIR/result.h5, summary.json, scene.yaml and run.log. "
+        "Any other option starting with '-' (e.g. -ts_type bdf -snes_monitor) is passed to PETSc and "
+        "overrides numerics.petsc in the scene.",
+    )
+    run.add_argument("scene", metavar="SCENE.yaml", help="scene file")
+    run.add_argument("-o", "--outdir", help="output directory (default out/<scene file stem>)")
+    _add_set(run)
+
+    check = sub.add_parser("check", help="validate a scene and print a summary", description="Validate SCENE.yaml only.")
+    check.add_argument("scene", metavar="SCENE.yaml", help="scene file")
+    _add_set(check)
+    check.add_argument("--dump", action="store_true", help="also print the fully resolved scene as YAML")
+
+    sub.add_parser("plugins", help="list installed plugins", description="List every installed plugin.")
+    sub.add_parser("doctor", help="check the installation", description="Check that the dependencies import.")
+    return parser
+
+
+def _add_set(p):
+    p.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY.PATH=VALUE",
+        help="override a scene value, e.g. --set numerics.grid=[8,32] --set walls.base.restitution=0.7",
+    )
+
+
+def main(argv=None) -> int:
+    """Entry point of the ``granpetsc`` console script; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    _State.rank = _env_rank()
+    try:
+        petsc_args = []
+        if argv and argv[0] == "run":
+            from granpetsc.petsc_options import split_petsc_args
+
+            own, petsc_args = split_petsc_args(argv[1:], RUN_OPTIONS)
+            argv = ["run", *own]
+        try:
+            args = build_parser().parse_args(argv)
+        except _Exit as exc:
+            return exc.status
+        if args.command == "run":
+            return cmd_run(args, petsc_args)
+        if args.command == "check":
+            return cmd_check(args)
+        if args.command == "plugins":
+            return cmd_plugins(args)
+        if args.command == "doctor":
+            import io
+
+            from granpetsc.doctor import run_doctor
+
+            return run_doctor(sys.stdout if _State.rank == 0 else io.StringIO())
+        raise InputError(f"unknown command {args.command!r}")
+    except KeyboardInterrupt:
+        _error("interrupted")
+        return 130
+    except InputError as exc:
+        _report(exc)
+        return exc.exit_code
+    except SolverError as exc:
+        _report(exc, prefix="the solver failed: ")
+        return exc.exit_code
+    except GranpetscError as exc:
+        _report(exc)
+        return exc.exit_code
+    except ImportError as exc:
+        name = _missing_dependency(exc)
+        if name is None:
+            return _internal_error(exc)
+        if _debug():
+            traceback.print_exc()
+        _error(_dependency_advice([name]))
+        return 1
+    except Exception as exc:
+        return _internal_error(exc)
+
+
+def _report(exc, prefix="") -> None:
+    if _debug():
+        traceback.print_exc()
+    _error(f"{prefix}{exc}")
+
+
+def _internal_error(exc) -> int:
+    """A bug: print on whichever rank hit it; abort the other ranks of a parallel run."""
+    if _debug():
+        traceback.print_exc()
+    rank = _State.rank
+    where = f" on rank {rank}" if rank else ""
+    print(
+        f"{PROG}: internal error{where}: {type(exc).__name__}: {exc}. This is a bug in granpetsc or a "
+        "plugin; rerun with GRANPETSC_DEBUG=1 for a traceback and report it.",
+        file=sys.stderr,
+        flush=True,
+    )
+    mpi = sys.modules.get("mpi4py.MPI")
+    if mpi is not None:
+        try:
+            if mpi.Is_initialized() and not mpi.Is_finalized() and mpi.COMM_WORLD.size > 1:
+                mpi.COMM_WORLD.Abort(1)
+        except Exception:
+            pass
+    return 1
+
+
+# ----------------------------------------------------------------------------- check
+
+
+def cmd_check(args) -> int:
+    """Validate the scene and print a short summary; 0 if valid (errors raise InputError)."""
+    from granpetsc.config import load_scene
+
+    scene = load_scene(args.scene, args.set)
+    _print(format_summary(scene))
+    if args.dump:
+        _print("---\n" + scene.to_yaml().rstrip())
+    return 0
+
+
+def _params(spec) -> str:
+    if not spec.params:
+        return spec.name
+    inner = ", ".join(f"{k}={v!r}" if isinstance(v, str) else f"{k}={v:g}" if isinstance(v, float) else f"{k}={v}"
+                      for k, v in spec.params.items())
+    return f"{spec.name} ({inner})"
+
+
+def format_summary(scene) -> str:
+    """A few lines describing a validated scene (SI, lengths also in grain diameters d)."""
+    g, c, n = scene.grains, scene.cell, scene.numerics
+    d = g.diameter
+    lines = [
+        f"scene OK: {scene.source_path or '<dict>'}",
+        f"  model     {scene.model_name}",
+        f"  grains    {g.count} grains, d = {d:.4g} m, m = {g.mass:.4g} kg "
+        f"(density {g.density:.5g} kg/m^3), e = {g.restitution:g}",
+        f"  cell      R = {c.radius:.4g} m ({c.radius / d:.3g}d), H = {c.height:.4g} m ({c.height / d:.3g}d), "
+        f"mean packing {scene.mean_packing:.3g}",
+        "  walls     " + "; ".join(f"{name}: {_params(spec)}" for name, spec in scene.walls.items()),
+        f"  forcing   {_params(scene.forcing)}",
+        f"  closure   {_params(scene.closure)}",
+        f"  numerics  grid {n.grid[0]} x {n.grid[1]} (r x z), cycles {n.min_cycles}..{n.cycles}, "
+        f"{n.output_phases} phases/cycle"
+        + (f", end_time {n.end_time:g} s" if n.end_time is not None else "")
+        + (f", petsc: {' '.join(f'-{k} {v}'.strip() for k, v in n.petsc.items())}" if n.petsc else ""),
+        f"  output    {scene.output.path}" + (" (every phase)" if scene.output.every_phase else ""),
+    ]
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- plugins
+
+
+def cmd_plugins(args) -> int:
+    """Print the table of installed plugins (no plugin is imported)."""
+    from granpetsc import plugins
+
+    rows = plugins.describe()
+    header = ("GROUP", "NAME", "MODULE:OBJECT", "DISTRIBUTION", "VERSION")
+    widths = [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))]
+    for row in [header, *rows]:
+        _print("  ".join(str(v).ljust(w) for v, w in zip(row, widths)).rstrip())
+    if not rows:
+        _print("(no plugins installed)")
+    return 0
+
+
+# ----------------------------------------------------------------------------- run
+
+
+def _import_parallel_stack():
+    """Import petsc4py (not yet PETSc), mpi4py.MPI and h5py; report missing ones as one error."""
+    from granpetsc.doctor import ensure_petsc_dir
+
+    ensure_petsc_dir()
+    missing = []
+    mods = {}
+    for name in ("numpy", "yaml", "petsc4py", "mpi4py", "h5py"):
+        try:
+            if name == "mpi4py":
+                from mpi4py import MPI
+
+                mods[name] = MPI
+            else:
+                mods[name] = __import__(name)
+        except ImportError:
+            missing.append(name)
+    if missing:
+        raise _MissingDependencies(missing)
+    return mods["petsc4py"], mods["mpi4py"]
+
+
+class _MissingDependencies(GranpetscError):
+    exit_code = 1
+
+    def __init__(self, names):
+        self.names = names
+        super().__init__(_dependency_advice(names))
+
+
+def _setup_logging(outdir: Path, rank: int) -> list[logging.Handler]:
+    """granpetsc logger: rank-0 console (INFO) and OUTDIR/run.log; other ranks warnings to stderr."""
+    handlers: list[logging.Handler] = []
+    if rank == 0:
+        console = logging.StreamHandler(sys.stdout)
+        console.setLevel(logging.INFO)
+        console.setFormatter(_ConsoleFormatter())
+        handlers.append(console)
+        logfile = logging.FileHandler(outdir / "run.log", mode="w", encoding="utf-8")
+        logfile.setLevel(logging.DEBUG)
+        logfile.setFormatter(logging.Formatter("%(asctime)s %(levelname)-7s %(name)s: %(message)s"))
+        handlers.append(logfile)
+    else:
+        err = logging.StreamHandler(sys.stderr)
+        err.setLevel(logging.WARNING)
+        err.setFormatter(logging.Formatter(f"[rank {rank}] %(levelname)s %(name)s: %(message)s"))
+        handlers.append(err)
+    for h in handlers:
+        log.addHandler(h)
+    log.setLevel(logging.DEBUG if rank == 0 else logging.WARNING)
+    log.propagate = False
+    return handlers
+
+
+def _teardown_logging(handlers) -> None:
+    for h in handlers:
+        log.removeHandler(h)
+        h.close()
+
+
+class _ConsoleFormatter(logging.Formatter):
+    """Plain message for INFO, ``LEVEL: message`` otherwise."""
+
+    def format(self, record):
+        msg = super().format(record)
+        return msg if record.levelno == logging.INFO else f"{record.levelname}: {msg}"
+
+
+def _write_text(path: Path, text: str) -> None:
+    from granpetsc.io.atomic import atomic_write_text
+
+    atomic_write_text(path, text)
+
+
+def _write_json(path: Path, obj) -> None:
+    from granpetsc.io.atomic import write_json
+
+    write_json(path, obj)
+
+
+def _make_outdir(outdir: Path, comm) -> None:
+    """Create OUTDIR on rank 0; every rank raises InputError if that failed."""
+    problem = None
+    if comm.rank == 0:
+        try:
+            outdir.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            problem = f"cannot create the output directory {str(outdir)!r}: {exc.strerror or exc}"
+    problem = comm.bcast(problem, root=0)
+    if problem:
+        raise InputError(f"{problem}. Choose another directory with -o OUTDIR.")
+
+
+def cmd_run(args, petsc_args) -> int:
+    """Validate, then run the scene's model and write scene.yaml, summary.json and run.log."""
+    petsc4py, MPI = _import_parallel_stack()
+    petsc4py.init([sys.argv[0] if sys.argv and sys.argv[0] else PROG, *petsc_args])
+    comm = MPI.COMM_WORLD
+    _State.rank = comm.rank
+
+    from granpetsc import plugins
+    from granpetsc.config import load_scene
+    from granpetsc.petsc_options import apply_scene_options
+
+    scene = load_scene(args.scene, args.set)
+    try:
+        model_cls = plugins.load("granpetsc.models", scene.model)
+    except InputError as exc:
+        raise InputError(str(exc), key="model") from exc.__cause__
+    outdir = Path(args.outdir) if args.outdir else Path("out") / Path(args.scene).stem
+    _make_outdir(outdir, comm)
+
+    handlers = _setup_logging(outdir, comm.rank)
+    try:
+        applied = apply_scene_options(scene.numerics.petsc)
+        log.info("granpetsc %s: %s on %d rank(s) -> %s", __version__, args.scene, comm.size, outdir)
+        if petsc_args:
+            log.info("PETSc command-line options: %s", " ".join(petsc_args))
+        if applied:
+            log.info("PETSc options from the scene: %s", " ".join(f"-{k}" for k in applied))
+        if comm.rank == 0:
+            _write_text(outdir / "scene.yaml", scene.to_yaml())
+        start = time.perf_counter()
+        try:
+            model = model_cls(scene, comm=comm)
+            summary = model.run(outdir)
+        except SolverError as exc:
+            log.error("solver failed after %.1f s: %s", time.perf_counter() - start, exc)
+            raise
+        except InputError as exc:
+            log.error("invalid input: %s", exc)
+            raise
+        wall = time.perf_counter() - start
+        summary = dict(summary or {})
+        summary.setdefault("model", scene.model_name)
+        summary.setdefault("closure", scene.closure.name)
+        summary.setdefault("ranks", comm.size)
+        summary.setdefault("wall_time_s", wall)
+        if comm.rank == 0:
+            _write_json(outdir / "summary.json", summary)
+        log.info("done in %.1f s (status %s); wrote %s", wall, summary.get("status", "?"), outdir)
+        return 0
+    finally:
+        _teardown_logging(handlers)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
