@@ -22,8 +22,6 @@ from granpetsc.errors import GranpetscError, InputError, SolverError
 PROG = "granpetsc"
 #: Python modules granpetsc needs from Debian; an ImportError of one of them prints the doctor advice.
 DEPENDENCIES = ("numpy", "yaml", "mpi4py", "petsc4py", "h5py")
-#: Options of ``run`` that are granpetsc's own (value counts); every other '-x' goes to PETSc.
-RUN_OPTIONS = {"-o": 1, "--outdir": 1, "--set": 1, "-h": 0, "--help": 0}
 
 log = logging.getLogger("granpetsc")
 
@@ -133,7 +131,7 @@ def main(argv=None) -> int:
     try:
         petsc_args = []
         if argv and argv[0] == "run":
-            from granpetsc.petsc_options import split_petsc_args
+            from granpetsc.petsc_options import RUN_OPTIONS, split_petsc_args
 
             own, petsc_args = split_petsc_args(argv[1:], RUN_OPTIONS)
             argv = ["run", *own]

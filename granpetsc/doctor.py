@@ -19,7 +19,7 @@ APT_COMMAND = (
 VENV_ADVICE = (
     "The virtualenv must be made from Debian's Python with access to its packages: "
     "/usr/bin/python3 -m venv --system-site-packages .venv && "
-    ".venv/bin/python -m pip install --no-build-isolation --no-deps -e ."
+    ".venv/bin/python -m pip install --no-build-isolation --no-deps -e . (in the project directory)"
 )
 DEBIAN_PETSC_DIR = "/usr/lib/petsc"
 

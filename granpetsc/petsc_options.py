@@ -67,16 +67,21 @@ def _is_number(token: str) -> bool:
     return True
 
 
+#: Options of ``granpetsc run`` (number of values each takes); the default of :func:`split_petsc_args`.
+RUN_OPTIONS = {"-o": 1, "--outdir": 1, "--set": 1, "-h": 0, "--help": 0}
+
+
 def split_petsc_args(argv, own_options=None):
     """Split ``argv`` into (own arguments, PETSc arguments).
 
-    ``own_options`` maps each option of the caller (``"-o"``, ``"--set"``) to how many values it takes;
+    ``own_options`` maps each option of the caller to how many values it takes (default
+    :data:`RUN_OPTIONS`);
     ``--name=value`` forms are recognised.  Every other token that starts with a single '-' is a PETSc
     option; the token after it is its value unless it starts with '-' (negative numbers are values)
     or is a YAML file name (``*.yaml``/``*.yml``).  Tokens after ``--`` are all the caller's.
     Tokens starting with ``--`` that are not the caller's stay with the caller (argparse reports them).
     """
-    own_options = dict(own_options or {})
+    own_options = dict(RUN_OPTIONS if own_options is None else own_options)
     own, petsc = [], []
     tokens = list(argv)
     i = 0
