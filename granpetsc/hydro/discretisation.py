@@ -78,13 +78,13 @@ class RZDiscretisation:
         """Scaled pressure p/(ρ_p g d) of scaled φ, θ."""
         return self.coefficients(phi, theta)["p"]
 
-    def wall_heat_flux(self, name, phi_wall, theta_wall, t):
+    def wall_heat_flux(self, name, phi_wall, theta_wall, p_wall, t):
         """Scaled energy flux into the gas through wall ``name`` from scaled wall values."""
         s = self.scales
         phic = np.maximum(phi_wall, self.phi_floor)
         thc = np.maximum(theta_wall, self.theta_floor)
-        p_si = self.closure.coefficients(phic, thc * s.theta)["p"]
-        flux = self.walls[name].heat_flux(phic, thc * s.theta, p_si, t * s.time)
+        pc = np.maximum(p_wall, 0.0) * s.pressure
+        flux = self.walls[name].heat_flux(phic, thc * s.theta, pc, t * s.time)
         return np.asarray(flux, dtype=float) / s.heat_flux
 
     # ----------------------------------------------------------- boundaries
@@ -113,6 +113,22 @@ class RZDiscretisation:
             P[-1, :, PHI] = 2.0 * P[-2, :, PHI] - P[-3, :, PHI]
             P[-1, :, THETA] = 2.0 * P[-2, :, THETA] - P[-3, :, THETA]
             P[-1, :, U] = self.reflect["lid"] * P[-2, :, U]
+
+    def _wall_rows(self):
+        """(wall, first interior row/column, second one, sign of q·e_normal) for owned walls.
+
+        The heat-flux component along +z (base, lid) or +r (side) equals sign × (flux into gas).
+        """
+        b = self.grid.bounds
+        inner = slice(1, -1)
+        rows = []
+        if b.base:
+            rows.append(("base", (1, inner), (2, inner), 1.0))
+        if b.lid:
+            rows.append(("lid", (-2, inner), (-3, inner), -1.0))
+        if b.side:
+            rows.append(("side", (inner, -2), (inner, -3), -1.0))
+        return rows
 
     # ---------------------------------------------------------------- terms
     def terms(self, t, X):
@@ -204,24 +220,16 @@ class RZDiscretisation:
             mu = k["mu_phi"]
             qr -= 0.5 * (mu[1:-1, :-1] + mu[1:-1, 1:]) * (phi[1:-1, 1:] - phi[1:-1, :-1]) / dr
             qz -= 0.5 * (mu[:-1, 1:-1] + mu[1:, 1:-1]) * (phi[1:, 1:-1] - phi[:-1, 1:-1]) / dz
-        b = g.bounds
         wall_flux = {}
-        if b.base:
-            out["base_phi"] = 1.5 * phi[1, 1:-1] - 0.5 * phi[2, 1:-1]
-            out["base_theta"] = 1.5 * th[1, 1:-1] - 0.5 * th[2, 1:-1]
-            f = self.wall_heat_flux("base", out["base_phi"], out["base_theta"], t)
-            qz[0, :] = f
-            wall_flux["base"] = f
-        if b.lid:
-            f = self.wall_heat_flux("lid", 1.5 * phi[-2, 1:-1] - 0.5 * phi[-3, 1:-1],
-                                    1.5 * th[-2, 1:-1] - 0.5 * th[-3, 1:-1], t)
-            qz[-1, :] = -f
-            wall_flux["lid"] = f
-        if b.side:
-            f = self.wall_heat_flux("side", 1.5 * phi[1:-1, -2] - 0.5 * phi[1:-1, -3],
-                                    1.5 * th[1:-1, -2] - 0.5 * th[1:-1, -3], t)
-            qr[:, -1] = -f
-            wall_flux["side"] = f
+        for name, inner, second, sign in self._wall_rows():
+            values = [1.5 * f[inner] - 0.5 * f[second] for f in (phi, th, p)]
+            flux = self.wall_heat_flux(name, *values, t)
+            if name in ("base", "lid"):
+                qz[0 if name == "base" else -1, :] = sign * flux
+            else:
+                qr[:, -1] = sign * flux
+            wall_flux[name] = flux
+            out[name + "_phi"], out[name + "_theta"] = values[0], values[1]
         out["wall_flux"] = wall_flux
         rq = re[:, :-1] * qr
         out["heat_conduction"] = ((rq[:, 1:] - rq[:, :-1]) / (rc[:, 1:-1] * dr)

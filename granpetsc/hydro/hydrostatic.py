@@ -13,7 +13,7 @@ from granpetsc.errors import InputError
 PHI_CEILING = 0.6399
 
 
-def _solve_monotone(fun, target, lo, hi, iterations=64):
+def _solve_monotone(fun, target, lo, hi, iterations=54):
     """Vectorised bisection for fun(x) = target with fun increasing on [lo, hi]."""
     lo = np.full_like(target, lo)
     hi = np.full_like(target, hi)
@@ -47,7 +47,7 @@ def march(phi_base, theta, dz, nz, pressure, gravity=1.0):
     return columns
 
 
-def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0, rounds=8):
+def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0, rounds=4):
     """The discrete hydrostatic φ_j (length nz) holding ``solid_height`` = Σ φ_j Δz (scaled)."""
     capacity = PHI_CEILING * dz * nz
     if not 0.0 < solid_height < capacity:
@@ -61,5 +61,7 @@ def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0, round
         mass = march(candidates, theta, dz, nz, pressure, gravity).sum(axis=0) * dz
         k = int(np.clip(np.searchsorted(mass, solid_height), 1, len(candidates) - 1))
         lo, hi = candidates[k - 1], candidates[k]
-    base = np.array([0.5 * (lo + hi)])
+        mass_lo, mass_hi = mass[k - 1], mass[k]
+    weight = (solid_height - mass_lo) / (mass_hi - mass_lo) if mass_hi > mass_lo else 0.5
+    base = np.array([lo + weight * (hi - lo)])
     return march(base, theta, dz, nz, pressure, gravity)[:, 0]
