@@ -1,6 +1,6 @@
 """Cycle bookkeeping during a run: phase snapshots, cycle averages, periodic-state detection, budget.
 
-The tracker is the TS monitor. After each accepted step it walks the phase instants crossed by the
+The tracker is the TS post-step callback. After each accepted step it walks the phase instants crossed by the
 step (interpolating the state with ``TS.interpolate``), accumulates trapezoidal time integrals of
 the state and of the energy-budget rates, closes a cycle at each multiple of the period and stops
 the run (``TS_CONVERGED_USER``) once the relative L2 change of the cycle-averaged φ and θ between
@@ -102,17 +102,21 @@ class CycleTracker:
         self._energy_start = ints["energy"]
 
     # ---------------------------------------------------------------- monitor
-    def monitor(self, ts, step, t, X):
-        """TS monitor callback: bookkeeping after every accepted step."""
+    def start(self, ts, X):
+        """Record the initial state (call once before ``TS.solve``)."""
+        x0, i0 = self.grid.owned(X).copy(), integrals(self.disc, ts.getTime(), X)
+        self._record(ts, ts.getTime(), i0)
+        self._prev = (ts.getTime(), x0, i0)
+        self._energy_start = i0["energy"]
+        if self.period:
+            self._phase_states[0] = x0
+            self._next_event = 1
+
+    def post_step(self, ts):
+        """TS post-step callback: bookkeeping after every accepted step; stops a periodic run."""
+        t, X = ts.getTime(), ts.getSolution()
         x1, i1 = self.grid.owned(X).copy(), integrals(self.disc, t, X)
         self._record(ts, t, i1)
-        if self._prev is None:
-            self._prev = (t, x1, i1)
-            self._energy_start = i1["energy"]
-            if self.period:
-                self._phase_states[0] = x1
-                self._next_event = 1
-            return
         t0, x0, i0 = self._prev
         if self.period:
             while self._event_time(self._next_event) <= t * (1.0 + 1e-12) + 1e-14:

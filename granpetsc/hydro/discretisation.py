@@ -21,6 +21,7 @@ wall plugins (heat flux from 2nd-order extrapolated wall values). Closures are e
 """
 
 import numpy as np
+from petsc4py import PETSc
 
 from granpetsc.grid import PHI, THETA, U, V
 
@@ -89,30 +90,30 @@ class RZDiscretisation:
 
     # ----------------------------------------------------------- boundaries
     def fill_boundaries(self, P):
-        """Ghost values beyond physical boundaries of padded patch ``P`` (ny+2, nx+2, 4), in place."""
+        """Ghost values beyond physical boundaries of padded patch ``P`` (..., ny+2, nx+2, 4), in place."""
         b = self.grid.bounds
         if b.axis:
-            P[:, 0, PHI] = P[:, 1, PHI]
-            P[:, 0, THETA] = P[:, 1, THETA]
-            P[:, 0, U] = 0.0
-            P[:, 0, V] = P[:, 1, V]
+            P[..., :, 0, PHI] = P[..., :, 1, PHI]
+            P[..., :, 0, THETA] = P[..., :, 1, THETA]
+            P[..., :, 0, U] = 0.0
+            P[..., :, 0, V] = P[..., :, 1, V]
         if b.side:
-            P[:, -2, U] = 0.0
-            P[:, -1, U] = 0.0
-            P[:, -1, PHI] = 2.0 * P[:, -2, PHI] - P[:, -3, PHI]
-            P[:, -1, THETA] = 2.0 * P[:, -2, THETA] - P[:, -3, THETA]
-            P[:, -1, V] = self.reflect["side"] * P[:, -2, V]
+            P[..., :, -2, U] = 0.0
+            P[..., :, -1, U] = 0.0
+            P[..., :, -1, PHI] = 2.0 * P[..., :, -2, PHI] - P[..., :, -3, PHI]
+            P[..., :, -1, THETA] = 2.0 * P[..., :, -2, THETA] - P[..., :, -3, THETA]
+            P[..., :, -1, V] = self.reflect["side"] * P[..., :, -2, V]
         if b.base:
-            P[0, :, V] = 0.0
-            P[0, :, PHI] = 2.0 * P[1, :, PHI] - P[2, :, PHI]
-            P[0, :, THETA] = 2.0 * P[1, :, THETA] - P[2, :, THETA]
-            P[0, :, U] = self.reflect["base"] * P[1, :, U]
+            P[..., 0, :, V] = 0.0
+            P[..., 0, :, PHI] = 2.0 * P[..., 1, :, PHI] - P[..., 2, :, PHI]
+            P[..., 0, :, THETA] = 2.0 * P[..., 1, :, THETA] - P[..., 2, :, THETA]
+            P[..., 0, :, U] = self.reflect["base"] * P[..., 1, :, U]
         if b.lid:
-            P[-2, :, V] = 0.0
-            P[-1, :, V] = 0.0
-            P[-1, :, PHI] = 2.0 * P[-2, :, PHI] - P[-3, :, PHI]
-            P[-1, :, THETA] = 2.0 * P[-2, :, THETA] - P[-3, :, THETA]
-            P[-1, :, U] = self.reflect["lid"] * P[-2, :, U]
+            P[..., -2, :, V] = 0.0
+            P[..., -1, :, V] = 0.0
+            P[..., -1, :, PHI] = 2.0 * P[..., -2, :, PHI] - P[..., -3, :, PHI]
+            P[..., -1, :, THETA] = 2.0 * P[..., -2, :, THETA] - P[..., -3, :, THETA]
+            P[..., -1, :, U] = self.reflect["lid"] * P[..., -2, :, U]
 
     def _wall_rows(self):
         """(wall, first interior row/column, second one, sign of q·e_normal) for owned walls.
@@ -123,44 +124,53 @@ class RZDiscretisation:
         inner = slice(1, -1)
         rows = []
         if b.base:
-            rows.append(("base", (1, inner), (2, inner), 1.0))
+            rows.append(("base", (Ellipsis, 1, inner), (Ellipsis, 2, inner), 1.0))
         if b.lid:
-            rows.append(("lid", (-2, inner), (-3, inner), -1.0))
+            rows.append(("lid", (Ellipsis, -2, inner), (Ellipsis, -3, inner), -1.0))
         if b.side:
-            rows.append(("side", (inner, -2), (inner, -3), -1.0))
+            rows.append(("side", (Ellipsis, inner, -2), (Ellipsis, inner, -3), -1.0))
         return rows
 
     # ---------------------------------------------------------------- terms
     def terms(self, t, X):
-        """Every discrete term on the owned block of state ``X`` at scaled time ``t``.
+        """Every discrete term on the owned block of global state ``X`` at scaled time ``t``."""
+        P = self.grid.padded_patch(X)
+        self.fill_boundaries(P)
+        return self.patch_terms(t, P)
 
-        Returns a dict of owned arrays (ny, nx) — face quantities sit at the face stored with
-        each cell — used by the residual and by the diagnostics.
+    def patch_terms(self, t, P):
+        """Every discrete term from a boundary-filled padded patch ``P`` (..., ny+2, nx+2, 4).
+
+        Returns a dict of owned arrays (..., ny, nx) — face quantities sit at the face stored
+        with each cell — used by the residual, the Jacobian and the diagnostics. Leading axes
+        of ``P`` are a batch (the Jacobian evaluates all colours at once).
         """
         g = self.grid
-        P = g.padded_patch(X)
-        self.fill_boundaries(P)
         phi, th, u, v = P[..., PHI], P[..., THETA], P[..., U], P[..., V]
         dr, dz = g.dr, g.dz
-        rc = g.r_centre[None, :]
-        re = g.r_east[None, :]
+        rc = g.r_centre
+        re = g.r_east
         k = self.coefficients(phi, th)
         p, eta, lam, kap = k["p"], k["eta"], k["lambda_b"], k["kappa"]
-        c = (slice(1, -1), slice(1, -1))
-        E = (slice(1, -1), slice(2, None))
-        W = (slice(1, -1), slice(None, -2))
-        N = (slice(2, None), slice(1, -1))
-        S = (slice(None, -2), slice(1, -1))
+        e_ = Ellipsis
+        c = (e_, slice(1, -1), slice(1, -1))
+        E = (e_, slice(1, -1), slice(2, None))
+        W = (e_, slice(1, -1), slice(None, -2))
+        N = (e_, slice(2, None), slice(1, -1))
+        S = (e_, slice(None, -2), slice(1, -1))
+        SE = (e_, slice(None, -2), slice(2, None))
+        NW = (e_, slice(2, None), slice(None, -2))
+        SW = (e_, slice(None, -2), slice(None, -2))
 
         # cell-centred strain rates and stresses on padded cells 1..n+1
         shape = phi.shape
         dudr = np.zeros(shape)
         uor = np.zeros(shape)
         dvdz = np.zeros(shape)
-        q = (slice(1, None), slice(1, None))
-        dudr[q] = (u[1:, 1:] - u[1:, :-1]) / dr
-        uor[q] = 0.5 * (u[1:, 1:] + u[1:, :-1]) / rc[:, 1:]
-        dvdz[q] = (v[1:, 1:] - v[:-1, 1:]) / dz
+        q = (e_, slice(1, None), slice(1, None))
+        dudr[q] = (u[e_, 1:, 1:] - u[e_, 1:, :-1]) / dr
+        uor[q] = 0.5 * (u[e_, 1:, 1:] + u[e_, 1:, :-1]) / rc[1:]
+        dvdz[q] = (v[e_, 1:, 1:] - v[e_, :-1, 1:]) / dz
         div = dudr + uor + dvdz
         bulk = (lam - (2.0 / 3.0) * eta) * div
         trr = 2.0 * eta * dudr + bulk
@@ -169,29 +179,31 @@ class RZDiscretisation:
 
         # corner shear rate, at (r_east[I], z_north[J]) for padded J, I in 0..n
         shear = np.zeros(shape)
-        k_ = (slice(None, -1), slice(None, -1))
-        shear[k_] = (u[1:, :-1] - u[:-1, :-1]) / dz + (v[:-1, 1:] - v[:-1, :-1]) / dr
+        kk = (e_, slice(None, -1), slice(None, -1))
+        shear[kk] = ((u[e_, 1:, :-1] - u[e_, :-1, :-1]) / dz
+                     + (v[e_, :-1, 1:] - v[e_, :-1, :-1]) / dr)
         if g.bounds.axis:
-            shear[:, 0] = 0.0
+            shear[e_, :, 0] = 0.0
         eta_k = np.zeros(shape)
-        eta_k[k_] = 0.25 * (eta[:-1, :-1] + eta[1:, :-1] + eta[:-1, 1:] + eta[1:, 1:])
+        eta_k[kk] = 0.25 * (eta[e_, :-1, :-1] + eta[e_, 1:, :-1] + eta[e_, :-1, 1:]
+                            + eta[e_, 1:, 1:])
         trz = eta_k * shear
 
         out = {"phi": phi[c], "theta": th[c], "u": u[c], "v": v[c], "p": p[c], "div": div[c],
                "u_centre": 0.5 * (u[c] + u[W]), "v_centre": 0.5 * (v[c] + v[S])}
 
         # ---- mass (conservative, central face values)
-        rflux = re[:, :-1] * 0.5 * (phi[:, :-1] + phi[:, 1:]) * u[:, :-1]   # east face of padded cell I
-        zflux = 0.5 * (phi[:-1, :] + phi[1:, :]) * v[:-1, :]        # north face of padded cell J
-        out["mass"] = ((rflux[1:-1, 1:] - rflux[1:-1, :-1]) / (rc[:, 1:-1] * dr)
-                       + (zflux[1:, 1:-1] - zflux[:-1, 1:-1]) / dz)
+        rflux = re[:-1] * 0.5 * (phi[e_, :, :-1] + phi[e_, :, 1:]) * u[e_, :, :-1]
+        zflux = 0.5 * (phi[e_, :-1, :] + phi[e_, 1:, :]) * v[e_, :-1, :]
+        out["mass"] = ((rflux[e_, 1:-1, 1:] - rflux[e_, 1:-1, :-1]) / (rc[1:-1] * dr)
+                       + (zflux[e_, 1:, 1:-1] - zflux[e_, :-1, 1:-1]) / dz)
 
         # ---- radial momentum on east faces
         phi_e = 0.5 * (phi[c] + phi[E])
         rtrr = rc * trr
-        re_c = re[:, 1:-1]
+        re_c = re[1:-1]
         out["u_inertia_coeff"] = np.maximum(phi_e, self.phi_floor)
-        vbar_e = 0.25 * (v[c] + v[E] + v[S] + v[:-2, 2:])
+        vbar_e = 0.25 * (v[c] + v[E] + v[S] + v[SE])
         out["u_advection"] = (u[c] * (u[E] - u[W]) / (2.0 * dr)
                               + vbar_e * (u[N] - u[S]) / (2.0 * dz))
         out["u_momentum"] = ((p[E] - p[c]) / dr
@@ -203,41 +215,45 @@ class RZDiscretisation:
         phi_n = 0.5 * (phi[c] + phi[N])
         rtrz = re * trz
         out["v_inertia_coeff"] = np.maximum(phi_n, self.phi_floor)
-        ubar_n = 0.25 * (u[c] + u[N] + u[W] + u[2:, :-2])
+        ubar_n = 0.25 * (u[c] + u[N] + u[W] + u[NW])
         out["v_advection"] = (ubar_n * (v[E] - v[W]) / (2.0 * dr)
                               + v[c] * (v[N] - v[S]) / (2.0 * dz))
         out["body_force"] = phi_n * (1.0 + self.frame_acceleration(t))
         out["v_momentum"] = ((p[N] - p[c]) / dz
-                             - (rtrz[c] - rtrz[W]) / (rc[:, 1:-1] * dr)
+                             - (rtrz[c] - rtrz[W]) / (rc[1:-1] * dr)
                              - (tzz[N] - tzz[c]) / dz)
 
         # ---- energy
-        kap_r = 0.5 * (kap[1:-1, :-1] + kap[1:-1, 1:])
-        qr = -kap_r * (th[1:-1, 1:] - th[1:-1, :-1]) / dr           # (ny, nx+1): faces 0..nx
-        kap_z = 0.5 * (kap[:-1, 1:-1] + kap[1:, 1:-1])
-        qz = -kap_z * (th[1:, 1:-1] - th[:-1, 1:-1]) / dz           # (ny+1, nx): faces 0..ny
+        kap_r = 0.5 * (kap[e_, 1:-1, :-1] + kap[e_, 1:-1, 1:])
+        qr = -kap_r * (th[e_, 1:-1, 1:] - th[e_, 1:-1, :-1]) / dr    # (..., ny, nx+1): faces 0..nx
+        kap_z = 0.5 * (kap[e_, :-1, 1:-1] + kap[e_, 1:, 1:-1])
+        qz = -kap_z * (th[e_, 1:, 1:-1] - th[e_, :-1, 1:-1]) / dz    # (..., ny+1, nx): faces 0..ny
         if self.has_dufour:
             mu = k["mu_phi"]
-            qr -= 0.5 * (mu[1:-1, :-1] + mu[1:-1, 1:]) * (phi[1:-1, 1:] - phi[1:-1, :-1]) / dr
-            qz -= 0.5 * (mu[:-1, 1:-1] + mu[1:, 1:-1]) * (phi[1:, 1:-1] - phi[:-1, 1:-1]) / dz
+            qr -= (0.5 * (mu[e_, 1:-1, :-1] + mu[e_, 1:-1, 1:])
+                   * (phi[e_, 1:-1, 1:] - phi[e_, 1:-1, :-1]) / dr)
+            qz -= (0.5 * (mu[e_, :-1, 1:-1] + mu[e_, 1:, 1:-1])
+                   * (phi[e_, 1:, 1:-1] - phi[e_, :-1, 1:-1]) / dz)
         wall_flux = {}
         for name, inner, second, sign in self._wall_rows():
             values = [1.5 * f[inner] - 0.5 * f[second] for f in (phi, th, p)]
             flux = self.wall_heat_flux(name, *values, t)
-            if name in ("base", "lid"):
-                qz[0 if name == "base" else -1, :] = sign * flux
+            if name == "base":
+                qz[e_, 0, :] = sign * flux
+            elif name == "lid":
+                qz[e_, -1, :] = sign * flux
             else:
-                qr[:, -1] = sign * flux
+                qr[e_, :, -1] = sign * flux
             wall_flux[name] = flux
             out[name + "_phi"], out[name + "_theta"] = values[0], values[1]
         out["wall_flux"] = wall_flux
-        rq = re[:, :-1] * qr
-        out["heat_conduction"] = ((rq[:, 1:] - rq[:, :-1]) / (rc[:, 1:-1] * dr)
-                                  + (qz[1:] - qz[:-1]) / dz)
+        rq = re[:-1] * qr
+        out["heat_conduction"] = ((rq[e_, :, 1:] - rq[e_, :, :-1]) / (rc[1:-1] * dr)
+                                  + (qz[e_, 1:, :] - qz[e_, :-1, :]) / dz)
         out["theta_advection"] = (0.5 * (u[c] * (th[E] - th[c]) + u[W] * (th[c] - th[W])) / dr
                                   + 0.5 * (v[c] * (th[N] - th[c]) + v[S] * (th[c] - th[S])) / dz)
         sh2 = shear ** 2
-        corner_sh2 = 0.25 * (sh2[c] + sh2[S] + sh2[W] + sh2[:-2, :-2])
+        corner_sh2 = 0.25 * (sh2[c] + sh2[S] + sh2[W] + sh2[SW])
         dc = div[c]
         out["viscous_heating"] = (2.0 * eta[c] * (dudr[c] ** 2 + uor[c] ** 2 + dvdz[c] ** 2
                                                   - dc ** 2 / 3.0)
@@ -251,26 +267,35 @@ class RZDiscretisation:
         return out
 
     # ------------------------------------------------------------- residual
-    def residual_arrays(self, t, X, Xdot_owned):
-        """Owned residual (ny, nx, 4) of the implicit form F(t, X, Ẋ) = 0."""
-        T = self.terms(t, X)
-        g = self.grid
-        F = np.empty((g.ny, g.nx, 4))
-        F[..., PHI] = Xdot_owned[..., PHI] + T["mass"]
-        F[..., U] = (T["u_inertia_coeff"] * (Xdot_owned[..., U] + T["u_advection"])
-                     + T["u_momentum"])
-        F[..., V] = (T["v_inertia_coeff"] * (Xdot_owned[..., V] + T["v_advection"])
+    def patch_residual(self, t, P, xdot, raw):
+        """Residual (..., ny, nx, 4) and the terms, from a boundary-filled padded patch ``P``.
+
+        ``xdot`` are the owned time derivatives and ``raw`` the owned unknowns before the
+        boundary fill (the wall-face velocities are algebraic unknowns held at zero).
+        """
+        T = self.patch_terms(t, P)
+        F = np.empty(raw.shape)
+        F[..., PHI] = xdot[..., PHI] + T["mass"]
+        F[..., U] = T["u_inertia_coeff"] * (xdot[..., U] + T["u_advection"]) + T["u_momentum"]
+        F[..., V] = (T["v_inertia_coeff"] * (xdot[..., V] + T["v_advection"])
                      + T["v_momentum"] + T["body_force"])
-        F[..., THETA] = (T["energy_inertia_coeff"] * (Xdot_owned[..., THETA] + T["theta_advection"])
+        F[..., THETA] = (T["energy_inertia_coeff"] * (xdot[..., THETA] + T["theta_advection"])
                          + T["heat_conduction"] + T["pressure_work"] - T["viscous_heating"]
                          + T["dissipation"])
-        raw = g.owned(X)
-        if g.bounds.side:
-            F[:, -1, U] = raw[:, -1, U]
-        if g.bounds.lid:
-            F[-1, :, V] = raw[-1, :, V]
+        if self.grid.bounds.side:
+            F[..., :, -1, U] = raw[..., :, -1, U]
+        if self.grid.bounds.lid:
+            F[..., -1, :, V] = raw[..., -1, :, V]
         if self.source is not None:
             F -= self.source(t)
+        return F, T
+
+    def residual_arrays(self, t, X, Xdot_owned):
+        """Owned residual (ny, nx, 4) of the implicit form F(t, X, Ẋ) = 0."""
+        P = self.grid.padded_patch(X)
+        raw = P[1:-1, 1:-1].copy()
+        self.fill_boundaries(P)
+        F, _ = self.patch_residual(t, P, Xdot_owned, raw)
         if np.any(raw[..., PHI] >= PHI_MAX):
             F[...] = np.nan  # outside the closure's domain: make SNES/TS reject and retry the step
         return F
@@ -281,3 +306,88 @@ class RZDiscretisation:
         Fa = self.residual_arrays(t, X, self.grid.owned(Xdot))
         with F as f:
             f.reshape(Fa.shape)[...] = Fa
+
+    # ------------------------------------------------------------- Jacobian
+    def _jacobian_layout(self):
+        """Colouring and block-column layout of the owned rows (computed once)."""
+        if getattr(self, "_layout", None) is not None:
+            return self._layout
+        g = self.grid
+        NY, NX = g.ny + 2, g.nx + 2
+        gny, gnx = g.gye - g.gys, g.gxe - g.gxs
+        jg = np.arange(g.ys - 1, g.ye + 1)[:, None] * np.ones((1, NX), dtype=int)
+        ig = np.ones((NY, 1), dtype=int) * np.arange(g.xs - 1, g.xe + 1)[None, :]
+        jl, il = jg - g.gys, ig - g.gxs
+        unknown = (jl >= 0) & (jl < gny) & (il >= 0) & (il < gnx)
+        cell_colour = (ig % 3) + 3 * (jg % 3)
+        J0, I0 = np.meshgrid(np.arange(1, NY - 1), np.arange(1, NX - 1), indexing="ij")
+        cols = np.empty((g.ny, g.nx, 9), dtype=PETSc.IntType)
+        for nb, (dj, di) in enumerate((dj, di) for dj in (-1, 0, 1) for di in (-1, 0, 1)):
+            jj, ii = J0 + dj, I0 + di
+            cols[..., nb] = np.where(unknown[jj, ii], jl[jj, ii] * gnx + il[jj, ii], -1)
+        comp = np.arange(4, dtype=PETSc.IntType)
+        point_cols = np.where(cols[..., None] >= 0, cols[..., None] * 4 + comp, -1)
+        point_cols = np.broadcast_to(point_cols[:, :, None], (g.ny, g.nx, 4, 9, 4))
+        self._layout = {"unknown": unknown, "cell_colour": cell_colour, "J0": J0, "I0": I0,
+                        "jg": jg[1:-1, 1:-1], "ig": ig[1:-1, 1:-1],
+                        "cols": np.ascontiguousarray(point_cols, dtype=PETSc.IntType).reshape(-1, 36),
+                        "rows": np.ascontiguousarray(
+                            ((J0 - g.gys + g.ys - 1) * gnx + (I0 - g.gxs + g.xs - 1))[..., None] * 4
+                            + comp, dtype=PETSc.IntType).reshape(-1, 1)}
+        return self._layout
+
+    def jacobian_blocks(self, t, P0, xdot, shift, batch_cells=60000):
+        """dF/dX + shift·dF/dẊ as (ny, nx, 4, 9, 4) blocks [row cell, row comp, neighbour, col comp].
+
+        Forward differences of the residual for the 36 colours of the 3×3 × dof stencil (the same
+        colouring PETSc's -snes_fd_color uses), evaluated as numpy batches; ∂F/∂Ẋ is diagonal
+        and exact.
+        """
+        g = self.grid
+        L = self._jacobian_layout()
+        raw0 = P0[1:-1, 1:-1].copy()
+        P = P0.copy()
+        self.fill_boundaries(P)
+        F0, T0 = self.patch_residual(t, P, xdot, raw0)
+        h = 1.5e-8 * np.maximum(np.abs(P0), 1e-2) * L["unknown"][..., None]
+        blocks = np.zeros((g.ny, g.nx, 4, 9, 4))
+        colours = [(cc, comp) for cc in range(9) for comp in range(4)]
+        per_batch = max(1, batch_cells // P0[..., 0].size)
+        for start in range(0, len(colours), per_batch):
+            chunk = colours[start:start + per_batch]
+            Pb = np.repeat(P0[None], len(chunk), axis=0)
+            for b, (cc, comp) in enumerate(chunk):
+                mask = L["cell_colour"] == cc
+                Pb[b, ..., comp] += np.where(mask, h[..., comp], 0.0)
+            rawb = Pb[:, 1:-1, 1:-1].copy()
+            self.fill_boundaries(Pb)
+            Fb, _ = self.patch_residual(t, Pb, xdot, rawb)
+            for b, (cc, comp) in enumerate(chunk):
+                a, bb = cc % 3, cc // 3
+                di = (a - L["ig"] + 1) % 3 - 1
+                dj = (bb - L["jg"] + 1) % 3 - 1
+                nb = (dj + 1) * 3 + (di + 1)
+                hc = h[L["J0"] + dj, L["I0"] + di, comp]
+                inv = np.divide(1.0, hc, out=np.zeros_like(hc), where=hc > 0)
+                blocks[L["J0"] - 1, L["I0"] - 1, :, nb, comp] = (Fb[b] - F0) * inv[..., None]
+        diag = np.stack([np.ones((g.ny, g.nx)), T0["energy_inertia_coeff"],
+                         T0["u_inertia_coeff"], T0["v_inertia_coeff"]], axis=-1)
+        if g.bounds.side:
+            diag[:, -1, U] = 0.0
+        if g.bounds.lid:
+            diag[-1, :, V] = 0.0
+        for comp in range(4):
+            blocks[..., comp, 4, comp] += shift * diag[..., comp]
+        return blocks
+
+    def ijacobian(self, ts, t, X, Xdot, shift, J, Pmat):
+        """PETSc TS IJacobian: J ← dF/dX + shift·dF/dẊ (batched coloured differences)."""
+        g = self.grid
+        P0 = g.padded_patch(X).copy()
+        blocks = self.jacobian_blocks(t, P0, g.owned(Xdot), shift)
+        L = self._jacobian_layout()
+        Pmat.setValuesLocalRCV(L["rows"], L["cols"], blocks.reshape(-1, 36),
+                               addv=PETSc.InsertMode.INSERT_VALUES)
+        Pmat.assemble()
+        if J != Pmat:
+            J.assemble()

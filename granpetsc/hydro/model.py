@@ -96,7 +96,7 @@ class KineticRZModel:
             "ts_type": "bdf", "ts_bdf_order": 2, "ts_adapt_type": "basic",
             "ts_adapt_dt_max": dt_max, "ts_rtol": 1e-4, "ts_atol": 1e-6,
             "ts_max_snes_failures": -1, "ts_max_reject": 100,
-            "snes_type": "newtonls", "snes_linesearch_type": "bt", "snes_fd_color": True,
+            "snes_type": "newtonls", "snes_linesearch_type": "bt",
             "snes_rtol": 1e-10, "snes_atol": 1e-11, "snes_stol": 1e-14, "snes_max_it": 25,
             "ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps",
         }
@@ -104,29 +104,34 @@ class KineticRZModel:
             set_default(key, value)
         return dt_max
 
-    def make_ts(self, t_end, dt0=None, monitor=None):
+    def make_ts(self, t_end, dt0=None, post_step=None):
         """A configured PETSc TS integrating the discretisation from t = 0 to ``t_end`` (scaled)."""
         dt_max = self.set_default_options()
         ts = PETSc.TS().create(self.comm)
         ts.setDM(self.grid.da)
         ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
         ts.setIFunction(self.disc.ifunction, self.grid.da.createGlobalVec())
+        jacobian = self.grid.da.createMatrix()
+        ts.setIJacobian(self.disc.ijacobian, jacobian, jacobian)
         ts.setTime(0.0)
         ts.setTimeStep(dt0 if dt0 is not None else 0.1 * dt_max)
         ts.setMaxTime(t_end)
         ts.setMaxSteps(10 ** 9)
         ts.setExactFinalTime(PETSc.TS.ExactFinalTime.MATCHSTEP)
-        if monitor is not None:
-            ts.setMonitor(monitor)
+        if post_step is not None:
+            ts.setPostStep(post_step)
         ts.setFromOptions()
         return ts
 
-    def integrate(self, X, t_end, dt0=None, monitor=None):
+    def integrate(self, X, t_end, dt0=None, tracker=None):
         """Advance global Vec ``X`` in place to scaled time ``t_end``; returns the TS.
 
+        ``tracker`` (a :class:`CycleTracker`) records the run after every step and may stop it.
         Raises :class:`SolverError` if PETSc gives up.
         """
-        ts = self.make_ts(t_end, dt0, monitor)
+        ts = self.make_ts(t_end, dt0, None if tracker is None else tracker.post_step)
+        if tracker is not None:
+            tracker.start(ts, X)
         try:
             ts.solve(X)
         except PETSc.Error as exc:
@@ -170,7 +175,7 @@ class KineticRZModel:
             t_end = 50.0
         tracker = CycleTracker(self, t_end)
         try:
-            ts = self.integrate(X, t_end, monitor=tracker.monitor)
+            ts = self.integrate(X, t_end, tracker=tracker)
         except SolverError:
             write_outputs(self, outdir, tracker, X, failed=True)
             raise
