@@ -98,8 +98,13 @@ class KineticRZModel:
             "ts_max_snes_failures": -1, "ts_max_reject": 100,
             "snes_type": "newtonls", "snes_linesearch_type": "bt",
             "snes_rtol": 1e-10, "snes_atol": 1e-11, "snes_stol": 1e-14, "snes_max_it": 25,
-            "ksp_type": "preonly", "pc_type": "lu", "pc_factor_mat_solver_type": "mumps",
+            "snes_lag_jacobian": 2, "snes_lag_jacobian_persists": True,
+            "ksp_type": "preonly", "pc_type": "lu",
         }
+        if self.comm.getSize() > 1:
+            defaults["pc_factor_mat_solver_type"] = "mumps"
+        else:
+            defaults["pc_factor_mat_ordering_type"] = "nd"
         for key, value in defaults.items():
             set_default(key, value)
         return dt_max
