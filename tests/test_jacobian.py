@@ -1,0 +1,80 @@
+"""The assembled IJacobian (batched coloured differences) against directional differences of the residual.
+
+Runs serially and under mpiexec -n 2 (the rank-boundary ghost columns are then exercised).
+"""
+
+import numpy as np
+import pytest
+
+from conftest import SCENE_38HZ
+from granpetsc.config import scene_from_dict
+from granpetsc.hydro.model import KineticRZModel
+
+
+def perturbed_model_state(grid_shape):
+    d = {**SCENE_38HZ, "numerics": {**SCENE_38HZ["numerics"], "grid": list(grid_shape)}}
+    model = KineticRZModel(scene_from_dict(d))
+    X = model.hydrostatic_state()
+    g = model.grid
+    R, Z = g.owned_coordinates()
+    with X as a:
+        x = a.reshape(g.ny, g.nx, 4)
+        x[..., 1] += 0.05 * np.sin(3.0 * Z)
+        x[..., 2] += 0.1 * np.sin(R) * np.cos(Z)
+        x[..., 3] += 0.1 * np.cos(R + Z)
+    return model, X
+
+
+@pytest.mark.parametrize("grid_shape", [(6, 10), (5, 12)])
+def test_jacobian_matches_directional_difference(grid_shape):
+    model, X = perturbed_model_state(grid_shape)
+    g, disc = model.grid, model.disc
+    Xdot = X.duplicate()
+    Xdot.set(0.3)
+    shift, t = 10.0, 0.1
+    J = g.da.createMatrix()
+    disc.ijacobian(None, t, X, Xdot, shift, J, J)
+    R, Z = g.owned_coordinates()
+    W = X.duplicate()
+    with W as a:
+        a.reshape(g.ny, g.nx, 4)[...] = np.cos(2 * R + Z)[..., None] * np.array([0.01, 0.1, 0.3, 0.2])
+    JW = X.duplicate()
+    J.mult(W, JW)
+    F0, F1 = X.duplicate(), X.duplicate()
+    disc.ifunction(None, t, X, Xdot, F0)
+    h = 1e-6
+    Y, Ydot = X.copy(), Xdot.copy()
+    Y.axpy(h, W)
+    Ydot.axpy(h * shift, W)
+    disc.ifunction(None, t, Y, Ydot, F1)
+    F1.axpy(-1.0, F0)
+    F1.scale(1.0 / h)
+    F1.axpy(-1.0, JW)
+    assert F1.norm() / JW.norm() < 1e-5
+
+
+@pytest.mark.serial_only
+def test_jacobian_equals_column_differences():
+    """Every entry of the assembled matrix against column-by-column differences (tiny grid)."""
+    model, X = perturbed_model_state((4, 6))
+    disc = model.disc
+    Xdot = X.duplicate()
+    Xdot.set(0.3)
+    shift, t = 7.0, 0.2
+    J = model.grid.da.createMatrix()
+    disc.ijacobian(None, t, X, Xdot, shift, J, J)
+    dense = J.convert("dense").getDenseArray()
+    n = X.getSize()
+    F0 = disc.residual_arrays(t, X, model.grid.owned(Xdot)).ravel()
+    h = 1e-7
+    columns = np.empty((n, n))
+    for k in range(n):
+        Y, Ydot = X.copy(), Xdot.copy()
+        with Y as a:
+            a[k] += h
+        with Ydot as a:
+            a[k] += h * shift
+        columns[:, k] = (disc.residual_arrays(t, Y, model.grid.owned(Ydot)).ravel() - F0) / h
+    assert np.abs(dense - columns).max() < 1e-5 * np.abs(columns).max()
+    assert np.array_equal(dense != 0, np.abs(columns) > 0) or np.all(
+        np.abs(dense[(dense != 0) != (np.abs(columns) > 0)]) < 1e-6 * np.abs(columns).max())
