@@ -328,8 +328,13 @@ class RZDiscretisation:
         comp = np.arange(4, dtype=PETSc.IntType)
         point_cols = np.where(cols[..., None] >= 0, cols[..., None] * 4 + comp, -1)
         point_cols = np.broadcast_to(point_cols[:, :, None], (g.ny, g.nx, 4, 9, 4))
-        self._layout = {"unknown": unknown, "cell_colour": cell_colour, "J0": J0, "I0": I0,
-                        "jg": jg[1:-1, 1:-1], "ig": ig[1:-1, 1:-1],
+        colours = []
+        for cc in range(9):
+            di = (cc % 3 - ig[1:-1, 1:-1] + 1) % 3 - 1
+            dj = (cc // 3 - jg[1:-1, 1:-1] + 1) % 3 - 1
+            colours.append((cell_colour == cc, (dj + 1) * 3 + (di + 1), J0 + dj, I0 + di))
+        self._layout = {"unknown": unknown, "colours": colours,
+                        "rows_j": J0 - 1, "rows_i": I0 - 1,
                         "cols": np.ascontiguousarray(point_cols, dtype=PETSc.IntType).reshape(-1, 36),
                         "rows": np.ascontiguousarray(
                             ((J0 - g.gys + g.ys - 1) * gnx + (I0 - g.gxs + g.xs - 1))[..., None] * 4
@@ -351,25 +356,24 @@ class RZDiscretisation:
         F0, T0 = self.patch_residual(t, P, xdot, raw0)
         h = 1.5e-8 * np.maximum(np.abs(P0), 1e-2) * L["unknown"][..., None]
         blocks = np.zeros((g.ny, g.nx, 4, 9, 4))
-        colours = [(cc, comp) for cc in range(9) for comp in range(4)]
+        seeds = [(cc, comp) for cc in range(9) for comp in range(4)]
         per_batch = max(1, batch_cells // P0[..., 0].size)
-        for start in range(0, len(colours), per_batch):
-            chunk = colours[start:start + per_batch]
+        rj, ri = L["rows_j"], L["rows_i"]
+        for start in range(0, len(seeds), per_batch):
+            chunk = seeds[start:start + per_batch]
             Pb = np.repeat(P0[None], len(chunk), axis=0)
             for b, (cc, comp) in enumerate(chunk):
-                mask = L["cell_colour"] == cc
+                mask = L["colours"][cc][0]
                 Pb[b, ..., comp] += np.where(mask, h[..., comp], 0.0)
             rawb = Pb[:, 1:-1, 1:-1].copy()
             self.fill_boundaries(Pb)
             Fb, _ = self.patch_residual(t, Pb, xdot, rawb)
+            Fb -= F0
             for b, (cc, comp) in enumerate(chunk):
-                a, bb = cc % 3, cc // 3
-                di = (a - L["ig"] + 1) % 3 - 1
-                dj = (bb - L["jg"] + 1) % 3 - 1
-                nb = (dj + 1) * 3 + (di + 1)
-                hc = h[L["J0"] + dj, L["I0"] + di, comp]
+                _, nb, cj, ci = L["colours"][cc]
+                hc = h[cj, ci, comp]
                 inv = np.divide(1.0, hc, out=np.zeros_like(hc), where=hc > 0)
-                blocks[L["J0"] - 1, L["I0"] - 1, :, nb, comp] = (Fb[b] - F0) * inv[..., None]
+                blocks[rj, ri, :, nb, comp] = Fb[b] * inv[..., None]
         diag = np.stack([np.ones((g.ny, g.nx)), T0["energy_inertia_coeff"],
                          T0["u_inertia_coeff"], T0["v_inertia_coeff"]], axis=-1)
         if g.bounds.side:

@@ -13,16 +13,30 @@ from granpetsc.errors import InputError
 PHI_CEILING = 0.6399
 
 
-def _solve_monotone(fun, target, lo, hi, iterations=54):
-    """Vectorised bisection for fun(x) = target with fun increasing on [lo, hi]."""
+def _solve_monotone(fun, target, lo, hi, iterations=60):
+    """Vectorised safeguarded Newton for fun(x) = target, fun increasing on [lo, hi].
+
+    Targets outside [fun(lo), fun(hi)] give the nearer end of the interval.
+    """
     lo = np.full_like(target, lo)
     hi = np.full_like(target, hi)
+    f_lo, f_hi = fun(lo), fun(hi)
+    target = np.clip(target, f_lo, f_hi)
+    x = lo + (hi - lo) * (target - f_lo) / np.where(f_hi > f_lo, f_hi - f_lo, 1.0)
     for _ in range(iterations):
-        mid = 0.5 * (lo + hi)
-        above = fun(mid) > target
-        hi = np.where(above, mid, hi)
-        lo = np.where(above, lo, mid)
-    return 0.5 * (lo + hi)
+        f = fun(x) - target
+        lo = np.where(f < 0.0, x, lo)
+        hi = np.where(f < 0.0, hi, x)
+        step = 1e-7 * np.maximum(x, 1e-6)
+        slope = (fun(x + step) - target - f) / step
+        with np.errstate(divide="ignore", invalid="ignore"):
+            newton = x - f / slope
+        inside = np.isfinite(newton) & (newton >= lo) & (newton <= hi)
+        x_new = np.where(inside, newton, 0.5 * (lo + hi))
+        if np.all((np.abs(x_new - x) <= 1e-15 * np.abs(x)) | (f == 0.0)):
+            return x_new
+        x = x_new
+    return x
 
 
 def march(phi_base, theta, dz, nz, pressure, gravity=1.0):
