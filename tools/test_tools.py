@@ -1,0 +1,173 @@
+"""Unit tests of the benchmark tools' pure parts (no simulation is run).
+
+Run with ``.venv/bin/python -m pytest tools/test_tools.py`` (tools/ is not in pytest's testpaths).
+"""
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import _simrun  # noqa: E402
+import memory_check  # noqa: E402
+import stress  # noqa: E402
+import work_precision  # noqa: E402
+
+LOG_VIEW = """\
+Time (sec):           4.000e+00     1.000   4.000e+00
+Event                Count      Time (sec)     Flop                              --- Global ---  --- Stage ----  Total
+                   Max Ratio  Max     Ratio   Max  Ratio  Mess   AvgLen  Reduct  %T %F %M %L %R  %T %F %M %L %R Mflop/s
+------------------------------------------------------------------------------------------------------------------------
+
+--- Event Stage 0: Main Stage
+
+MatSolve              18 1.0 2.5081e-02 1.2 1.10e+07 3.4 2.2e+02 2.2e+02 9.0e+01  1 92 13 21 20   1 92 13 21 21   569
+MatLUFactorNum        18 1.0 4.5989e-02 1.1 1.62e+05 2.8 0.0e+00 0.0e+00 0.0e+00  1  1  0  0  0   1  1  0  0  0     5
+SNESJacobianEval      18 1.0 2.2960e+00 1.0 3.34e+05 1.0 1.3e+03 1.3e+02 1.8e+02 57  4 80 72 39  57  4 80 72 41     0
+TSStep                 3 1.0 2.0000e+00 1.0 1.17e+07 3.1 1.6e+03 1.4e+02 3.7e+02 63 100 99 98 82  63 100 99 98 86     6
+
+--- Event Stage 1: Unknown
+
+TSStep                 1 1.0 1.0000e+00 1.0 1.17e+07 3.1 1.6e+03 1.4e+02 3.7e+02 63 100 99 98 82  63 100 99 98 86     6
+------------------------------------------------------------------------------------------------------------------------
+Object Type          Creations   Destructions. Reports information only for process 0.
+--- Event Stage 0: Main Stage
+TSStep     1              1
+"""
+
+
+def test_parse_grids_forms():
+    assert _simrun.parse_grids(["4x16", "8,32"]) == [(4, 16), (8, 32)]
+    assert _simrun.parse_grids(["[4,16],[8,32]"]) == [(4, 16), (8, 32)]
+    assert _simrun.parse_grid("[16, 64]") == (16, 64)
+    with pytest.raises(ValueError):
+        _simrun.parse_grid("4x16 8x32")
+    assert _simrun.parse_floats(["1e-2,3e-3", "1e-3"]) == [1e-2, 3e-3, 1e-3]
+
+
+def test_parse_log_view_sums_stages_and_stops_at_objects():
+    p = work_precision.parse_log_view(LOG_VIEW)
+    assert p["total_s"] == 4.0
+    assert p["events"]["TSStep"]["count"] == 4
+    assert p["events"]["TSStep"]["time_s"] == pytest.approx(3.0)
+    assert p["events"]["TSStep"]["percent"] == pytest.approx(75.0)
+    assert p["events"]["MatLUFactorNum"]["count"] == 18
+    assert "Object" not in p["events"]
+
+
+def test_profile_error_interpolates_reference():
+    z_ref = [0.0, 1.0, 2.0, 3.0]
+    T_ref = [4.0, 3.0, 2.0, 1.0]
+    assert work_precision.profile_error([0.5, 1.5], [3.5, 2.5], z_ref, T_ref) == pytest.approx(0.0)
+    assert work_precision.profile_error([0.5, 1.5], [3.5, 2.9], z_ref, T_ref) == pytest.approx(0.1)
+    assert math.isnan(work_precision.profile_error([0.5], [None], z_ref, T_ref))
+
+
+def test_choose_best_prefers_fastest_meeting_target():
+    runs = [{"returncode": 0, "error": 0.005, "wall_time_s": 50.0, "name": "a"},
+            {"returncode": 0, "error": 0.008, "wall_time_s": 20.0, "name": "b"},
+            {"returncode": 0, "error": 0.02, "wall_time_s": 5.0, "name": "c"},
+            {"returncode": 3, "error": math.nan, "wall_time_s": 1.0, "name": "d"}]
+    assert work_precision.choose_best(runs, 0.01)["name"] == "b"
+    assert work_precision.choose_best(runs, 0.001)["name"] == "a"
+
+
+def test_load_summary_flags_nan_literals(tmp_path):
+    path = tmp_path / "summary.json"
+    path.write_text('{"a": 1.0, "b": [1.0, NaN], "c": {"d": Infinity}}')
+    summary, bad = _simrun.load_summary(path)
+    assert bad == ["b[1]", "c.d"]
+
+
+def _result(tmp_path, rc, stderr="", summary=None, **kw):
+    res = _simrun.RunResult(cmd=["x"], outdir=str(tmp_path), returncode=rc, stderr=stderr, **kw)
+    res.summary = summary
+    return res
+
+
+GOOD = {"wall_time_s": 1.0, "steps": 3, "grains": {"initial": 1.0, "final": 1.0, "relative_drift": 0.0},
+        "sound_speed_star_mean": 1.0, "base": {"T_star": 1.0, "phi": 0.1, "heat_flux": -1.0},
+        "energy_budget": None, "profiles": {"z_star": [0.5], "T_star": [1.0]}, "cycle_change": None}
+
+
+def test_classify(tmp_path):
+    (tmp_path / "result.h5").write_bytes(b"")  # unreadable h5 -> reported, but only if h5py exists
+    assert stress.classify(_result(tmp_path, 2, "granpetsc: error: cell.height: too many grains."))[0] == "invalid"
+    cls, reason = stress.classify(_result(tmp_path, 3, "granpetsc: error: the solver failed: DIVERGED."))
+    assert cls == "failed" and "DIVERGED" in reason
+    assert stress.classify(_result(tmp_path, 1, "granpetsc: internal error: KeyError"))[0] == "crashed"
+    assert stress.classify(_result(tmp_path, -9))[0] == "crashed"
+    assert stress.classify(_result(tmp_path, 3, "Traceback (most recent call last):\n  x\nValueError: y"))[0] == "crashed"
+    assert stress.classify(_result(tmp_path, None, timed_out=True))[0] == "timeout"
+    assert stress.classify(_result(tmp_path, 0, summary=None))[0] == "crashed"
+    bad = json.loads(json.dumps(GOOD))
+    bad["profiles"]["T_star"] = [None]
+    assert stress.classify(_result(tmp_path, 0, summary=bad))[0] == "crashed"
+    bad = json.loads(json.dumps(GOOD))
+    bad["base"]["T_star"] = None
+    assert stress.classify(_result(tmp_path, 0, summary=bad))[0] == "crashed"
+
+
+def test_classify_finished(tmp_path):
+    h5py = pytest.importorskip("h5py")
+    import numpy as np
+
+    with h5py.File(tmp_path / "result.h5", "w") as f:
+        f["final/T_star"] = np.ones((2, 2))
+    assert stress.classify(_result(tmp_path, 0, summary=GOOD)) == ("finished", "")
+    with h5py.File(tmp_path / "result.h5", "a") as f:
+        f["final/phi"] = np.array([[1.0, np.nan]])
+    cls, reason = stress.classify(_result(tmp_path, 0, summary=GOOD))
+    assert cls == "crashed" and "final/phi" in reason
+
+
+def test_stress_matrix_covers_the_extremes():
+    m = stress.build_matrix()
+    assert len(m) >= 24
+    assert len({v.name for v in m}) == len(m)
+    assert {v.restitution for v in m} >= {0.3, 0.6, 0.9, 1.0}
+    assert min(v.gamma for v in m) == 2 and max(v.gamma for v in m) == 50
+    assert {v.grid for v in m} == {(4, 16), (8, 32)}
+    v = stress._v(0.6, 110, 8.8, (4, 16))
+    a0 = v.amplitude(38.2)
+    assert a0 * (2 * math.pi * 38.2) ** 2 / 9.81 == pytest.approx(8.8)
+    assert len(stress.quick_matrix()) == 4
+
+
+def test_memory_collect_prefers_larger_reading(tmp_path):
+    (tmp_path / "rank0.json").write_text(json.dumps({"rank": 0, "ru_maxrss_kb": 1000, "time_v_maxrss_kb": 1200}))
+    recs = memory_check.collect(tmp_path, 2)
+    assert recs[0]["peak_rss_gb"] == pytest.approx(1200 * 1024 / 1e9)
+    assert math.isnan(recs[1]["peak_rss_gb"])
+
+
+def test_help_of_every_tool(capsys):
+    for mod in (work_precision, memory_check, stress):
+        with pytest.raises(SystemExit) as exc:
+            mod.main(["--help"])
+        assert exc.value.code == 0
+    assert "usage" in capsys.readouterr().out
+
+
+def test_sanity_warnings_flags_wrong_initial_grains(tmp_path):
+    v = stress._v(1.0, 5, 50, (4, 16))
+    summary = json.loads(json.dumps(GOOD))
+    summary["grains"]["initial"] = 134.3
+    stderr = "/x/granpetsc/hydro/discretisation.py:175: RuntimeWarning: invalid value encountered in subtract\n"
+    warns = stress.sanity_warnings(v, _result(tmp_path, 0, stderr=stderr, summary=summary))
+    assert any("grains.count = 5" in w for w in warns)
+    assert any("discretisation.py:175: RuntimeWarning" in w for w in warns)
+    assert stress.sanity_warnings(stress._v(1.0, 1, 50, (4, 16)), _result(tmp_path, 0, summary=GOOD)) == []
+
+
+def test_error_paragraph_drops_petsc_stack():
+    err = ("granpetsc: error: the solver failed: stopped (PETSc error code 76\n"
+           "[0] KSPSolve() at ./src/ksp/ksp/interface/itfunc.c:1071\n"
+           "[0] Error reported by MUMPS) at t = 1 s.\n"
+           "-----\n")
+    assert _simrun.error_paragraph(err) == ("granpetsc: error: the solver failed: stopped (PETSc error code 76 "
+                                            "[0] Error reported by MUMPS) at t = 1 s.")
