@@ -27,6 +27,7 @@ from granpetsc.grid import PHI, THETA, U, V
 
 WALL_NAMES = ("base", "side", "lid")
 PHI_MAX = 0.64  # random close packing: the Torquato branch of g0 diverges here
+PHI_CEILING = PHI_MAX - 1e-6  # closures are evaluated below it so coefficients stay finite
 
 
 class RZDiscretisation:
@@ -57,7 +58,7 @@ class RZDiscretisation:
     def coefficients(self, phi, theta):
         """Closure coefficients in scaled units on floored φ, θ (arrays of any shape)."""
         s = self.scales
-        phic = np.maximum(phi, self.phi_floor)
+        phic = np.clip(phi, self.phi_floor, PHI_CEILING)
         thc = np.maximum(theta, self.theta_floor)
         k = self.closure.coefficients(phic, thc * s.theta)
         out = {
@@ -82,7 +83,7 @@ class RZDiscretisation:
     def wall_heat_flux(self, name, phi_wall, theta_wall, p_wall, t):
         """Scaled energy flux into the gas through wall ``name`` from scaled wall values."""
         s = self.scales
-        phic = np.maximum(phi_wall, self.phi_floor)
+        phic = np.clip(phi_wall, self.phi_floor, PHI_CEILING)
         thc = np.maximum(theta_wall, self.theta_floor)
         pc = np.maximum(p_wall, 0.0) * s.pressure
         flux = self.walls[name].heat_flux(phic, thc * s.theta, pc, t * s.time)
@@ -296,7 +297,7 @@ class RZDiscretisation:
         raw = P[1:-1, 1:-1].copy()
         self.fill_boundaries(P)
         F, _ = self.patch_residual(t, P, Xdot_owned, raw)
-        if np.any(raw[..., PHI] >= PHI_MAX):
+        if np.any(raw[..., PHI] >= PHI_MAX) or not np.all(np.isfinite(F)):
             F[...] = np.nan  # outside the closure's domain: make SNES/TS reject and retry the step
         return F
 

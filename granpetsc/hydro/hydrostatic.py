@@ -78,4 +78,11 @@ def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0, round
         mass_lo, mass_hi = mass[k - 1], mass[k]
     weight = (solid_height - mass_lo) / (mass_hi - mass_lo) if mass_hi > mass_lo else 0.5
     base = np.array([lo + weight * (hi - lo)])
-    return march(base, theta, dz, nz, pressure, gravity)[:, 0]
+    column = march(base, theta, dz, nz, pressure, gravity)[:, 0]
+    held = column.sum() * dz
+    if abs(held - solid_height) > 1e-8 * solid_height:
+        raise InputError(
+            f"no hydrostatic column at T* = {theta:.4g} holds the grains (it holds a solid height "
+            f"of {held:.6g} d instead of {solid_height:.6g} d); set numerics.initial_temperature "
+            f"higher or raise cell.height", key="numerics.initial_temperature")
+    return column

@@ -73,12 +73,16 @@ class KineticRZModel:
         return 1.0 if theta is None else theta / self.scales.theta
 
     def hydrostatic_state(self, theta=None):
-        """Global Vec of the discrete hydrostatic column at uniform θ (at rest, radially uniform)."""
+        """Global Vec of the discrete hydrostatic column at uniform θ (at rest, radially uniform).
+
+        A static frame is balanced exactly (effective gravity 1 + z_b''/g, e.g. 0 in free fall);
+        a vibrating one starts from the column under plain gravity.
+        """
         theta = self.initial_theta() if theta is None else theta
         g = self.grid
+        gravity = 1.0 if self.period else 1.0 + self.frame_acceleration(0.0)
         column = hydrostatic_column(theta, g.dz, g.nz, self.solid_height(),
-                                    self.disc.pressure,
-                                    gravity=1.0 + self.frame_acceleration(0.0))
+                                    self.disc.pressure, gravity=gravity)
         X = g.da.createGlobalVec()
         with X as a:
             x = a.reshape(g.ny, g.nx, 4)
@@ -140,7 +144,9 @@ class KineticRZModel:
         try:
             ts.solve(X)
         except PETSc.Error as exc:
-            raise SolverError(self._failure_message(ts, X, f"PETSc error {exc}")) from exc
+            reason = _reason_name(ts.getConvergedReason())
+            raise SolverError(self._failure_message(
+                ts, X, f"{reason}, PETSc error code {getattr(exc, 'ierr', '?')}")) from exc
         reason = ts.getConvergedReason()
         if reason < 0:
             raise SolverError(self._failure_message(ts, X, _reason_name(reason)))
