@@ -2,7 +2,9 @@
 
 All in scaled units (d, g, ρ_p): energy in ρ_p g d⁴, rates in ρ_p g d⁴ / √(d/g). The total energy
 E = ∫[½φ|u|² + (3/2)φθ + φz] dV changes as dE/dt = P_in + ∮J dA − ∫Γ dV, with P_in = −a(t)∫φv dV
-the work of the shaking-frame force (a = z_b''/g) and J the wall heat fluxes into the gas.
+the work of the shaking-frame force (a = z_b''/g) and J the wall heat fluxes into the gas. Kinetic
+energy and P_in are summed over the velocity faces (face volumes 2πr_face Δr Δz), the discrete
+counterparts of the momentum equation's inertia and body force.
 """
 
 import math
@@ -19,7 +21,8 @@ def local_integrals(disc, t, X):
     T = disc.terms(t, X)
     vol = g.cell_volumes()
     phi, theta = T["phi"], T["theta"]
-    u_c, v_c = T["u_centre"], T["v_centre"]
+    u, v = T["u"], T["v"]
+    east_vol = 2.0 * math.pi * g.r_east[1:-1] * g.dr * g.dz
     z = g.z_centre[1:-1, None]
     a = disc.frame_acceleration(t)
     base_area = 2.0 * math.pi * g.r_centre[1:-1] * g.dr
@@ -38,8 +41,9 @@ def local_integrals(disc, t, X):
         flux_in += float(np.sum(flux["side"]) * side_area)
     return np.array([
         np.sum(phi * vol) / (math.pi / 6.0),
-        np.sum((0.5 * phi * (u_c ** 2 + v_c ** 2) + 1.5 * phi * theta + phi * z) * vol),
-        -a * np.sum(phi * v_c * vol),
+        np.sum(0.5 * T["phi_east"] * u ** 2 * east_vol)
+        + np.sum((0.5 * T["phi_north"] * v ** 2 + 1.5 * phi * theta + phi * z) * vol),
+        -a * np.sum(T["phi_north"] * v * vol),
         -flux_in,
         np.sum(T["dissipation"] * vol),
         base_in, base_phi, base_theta,

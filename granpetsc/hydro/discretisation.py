@@ -201,6 +201,7 @@ class RZDiscretisation:
 
         # ---- radial momentum on east faces
         phi_e = 0.5 * (phi[c] + phi[E])
+        out["phi_east"] = phi_e
         rtrr = rc * trr
         re_c = re[1:-1]
         out["u_inertia_coeff"] = np.maximum(phi_e, self.phi_floor)
@@ -214,6 +215,7 @@ class RZDiscretisation:
 
         # ---- axial momentum on north faces
         phi_n = 0.5 * (phi[c] + phi[N])
+        out["phi_north"] = phi_n
         rtrz = re * trz
         out["v_inertia_coeff"] = np.maximum(phi_n, self.phi_floor)
         ubar_n = 0.25 * (u[c] + u[N] + u[W] + u[NW])
@@ -251,14 +253,20 @@ class RZDiscretisation:
         rq = re[:-1] * qr
         out["heat_conduction"] = ((rq[e_, :, 1:] - rq[e_, :, :-1]) / (rc[1:-1] * dr)
                                   + (qz[e_, 1:, :] - qz[e_, :-1, :]) / dz)
-        out["theta_advection"] = (0.5 * (u[c] * (th[E] - th[c]) + u[W] * (th[c] - th[W])) / dr
-                                  + 0.5 * (v[c] * (th[N] - th[c]) + v[S] * (th[c] - th[S])) / dz)
-        sh2 = shear ** 2
-        corner_sh2 = 0.25 * (sh2[c] + sh2[S] + sh2[W] + sh2[SW])
+        # (3/2)φ u·∇θ in flux form: with the mass fluxes above, Σ (3/2)θ ∂φ/∂t + this term
+        # telescopes, so advection neither creates nor destroys internal energy
+        out["energy_advection"] = 0.75 * (
+            (rflux[e_, 1:-1, 1:] * (th[E] - th[c]) + rflux[e_, 1:-1, :-1] * (th[c] - th[W]))
+            / (rc[1:-1] * dr)
+            + (zflux[e_, 1:, 1:-1] * (th[N] - th[c]) + zflux[e_, :-1, 1:-1] * (th[c] - th[S])) / dz)
+        # corner shear dissipation η_k γ_k² shared by the four cells around a corner with the
+        # corner's annulus weight, so Σ Φ_v dV equals the discrete viscous work exactly
+        sd = eta_k * shear ** 2 * re
+        corner_heating = 0.25 * (sd[c] + sd[S] + sd[W] + sd[SW]) / rc[1:-1]
         dc = div[c]
         out["viscous_heating"] = (2.0 * eta[c] * (dudr[c] ** 2 + uor[c] ** 2 + dvdz[c] ** 2
                                                   - dc ** 2 / 3.0)
-                                  + eta[c] * corner_sh2 + lam[c] * dc ** 2)
+                                  + corner_heating + lam[c] * dc ** 2)
         rate = k["zeta0"][c]
         if self.has_first_order_cooling:
             rate = rate + k["zeta_U"][c] * dc
@@ -280,7 +288,7 @@ class RZDiscretisation:
         F[..., U] = T["u_inertia_coeff"] * (xdot[..., U] + T["u_advection"]) + T["u_momentum"]
         F[..., V] = (T["v_inertia_coeff"] * (xdot[..., V] + T["v_advection"])
                      + T["v_momentum"] + T["body_force"])
-        F[..., THETA] = (T["energy_inertia_coeff"] * (xdot[..., THETA] + T["theta_advection"])
+        F[..., THETA] = (T["energy_inertia_coeff"] * xdot[..., THETA] + T["energy_advection"]
                          + T["heat_conduction"] + T["pressure_work"] - T["viscous_heating"]
                          + T["dissipation"])
         if self.grid.bounds.side:
