@@ -139,11 +139,7 @@ def test_atmosphere_stays_at_rest(name):
 
 @pytest.mark.parametrize("name, force_iteration", [
     ("dense", False),
-    pytest.param("dilute", False, marks=pytest.mark.xfail(strict=True, reason=(
-        "model defaults: with snes_atol = 1e-11 (absolute) SNES converges at iteration 0 in a "
-        "dilute column (the φ-row residual is ~φ/dt·1e-16 ≪ 1e-11), so TSBDF's extrapolated "
-        "predictor is accepted uncorrected: φ and θ drift (grain count 4e-11, φ 8e-10, θ 4e-11 "
-        "relative by t = 5)"))),
+    ("dilute", False),
     ("dilute", True),
 ])
 def test_atmosphere_conserves_grains(name, force_iteration):
@@ -158,10 +154,7 @@ def test_atmosphere_conserves_grains(name, force_iteration):
 
 @pytest.mark.parametrize("name", [
     "dense",
-    pytest.param("dilute", marks=pytest.mark.xfail(strict=True, reason=(
-        "hydrostatic_column fixes the base packing by bracketing it on an absolute grid and "
-        "interpolating the (slightly nonlinear) mass linearly: a dilute column (φ_base ~ 3e-7) "
-        "holds the grain count only to ~5e-9"))),
+    "dilute",
 ])
 def test_hydrostatic_state_holds_the_grain_count(name):
     """hydrostatic_state() holds the scene's N π d³/6 to round-off."""

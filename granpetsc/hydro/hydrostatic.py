@@ -76,9 +76,26 @@ def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0, round
         k = int(np.clip(np.searchsorted(mass, solid_height), 1, len(candidates) - 1))
         lo, hi = candidates[k - 1], candidates[k]
         mass_lo, mass_hi = mass[k - 1], mass[k]
-    weight = (solid_height - mass_lo) / (mass_hi - mass_lo) if mass_hi > mass_lo else 0.5
-    base = np.array([lo + weight * (hi - lo)])
-    column = march(base, theta, dz, nz, pressure, gravity)[:, 0]
+    # Illinois regula falsi on the base value: the mass to ~1e-14 relative even when dilute
+    f_lo, f_hi = mass_lo - solid_height, mass_hi - solid_height
+    side = 0
+    column = None
+    for _ in range(40):
+        base = lo - f_lo * (hi - lo) / (f_hi - f_lo) if f_hi != f_lo else 0.5 * (lo + hi)
+        column = march(np.array([base]), theta, dz, nz, pressure, gravity)[:, 0]
+        f = column.sum() * dz - solid_height
+        if abs(f) <= 1e-14 * solid_height or hi - lo <= 1e-16 * hi:
+            break
+        if (f < 0.0) == (f_lo < 0.0):
+            lo, f_lo = base, f
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, f_hi = base, f
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
     held = column.sum() * dz
     if abs(held - solid_height) > 1e-8 * solid_height:
         raise InputError(

@@ -103,14 +103,14 @@ class KineticRZModel:
             "snes_type": "newtonls", "snes_linesearch_type": "bt",
             "snes_rtol": 1e-10, "snes_atol": 1e-11, "snes_stol": 1e-14, "snes_max_it": 25,
             "snes_lag_jacobian": 2, "snes_lag_jacobian_persists": True,
+            "snes_force_iteration": True,
             "ksp_type": "preonly", "pc_type": "lu",
         }
         if self.comm.getSize() > 1:
             defaults["pc_factor_mat_solver_type"] = "mumps"
         else:
             defaults["pc_factor_mat_ordering_type"] = "nd"
-        for key, value in defaults.items():
-            set_default(key, value)
+        self._own_defaults = [key for key, value in defaults.items() if set_default(key, value)]
         return dt_max
 
     def make_ts(self, t_end, dt0=None, post_step=None):
@@ -130,6 +130,9 @@ class KineticRZModel:
         if post_step is not None:
             ts.setPostStep(post_step)
         ts.setFromOptions()
+        options = PETSc.Options()
+        for key in self._own_defaults:  # read by now: don't leak into the next model in this process
+            options.delValue(key)
         return ts
 
     def integrate(self, X, t_end, dt0=None, tracker=None):
