@@ -333,9 +333,7 @@ def operator_truncation(comm, case):
         X = grid.da.createGlobalVec()
         ex = mms.owned_exact(grid)
         set_owned(grid, X, *(ex[..., c] for c in (PHI, THETA, U, V)))
-        terms = dict(disc.terms(0.0, X))
-        if "energy_advection" not in terms:   # older layout: (3/2)φ × u·∇θ as two factors
-            terms["energy_advection"] = terms["energy_inertia_coeff"] * terms["theta_advection"]
+        terms = disc.terms(0.0, X)
         centre, east, north = owned_locations(grid)
         loc = {"centre": centre, "east": east, "north": north}
         for name, (f, where) in mms.terms.items():

@@ -126,7 +126,7 @@ class CycleTracker:
                 phase = self._next_event % self.phases
                 if phase == 0:
                     self._close_cycle(te, ie)
-                    self._progress(ts, te)
+                self._progress(ts, te, phase)
                 self._phase_states[phase] = xe
                 t0, x0, i0 = te, xe, ie
                 self._next_event += 1
@@ -145,16 +145,18 @@ class CycleTracker:
         for k in INTEGRALS:
             s[k].append(ints[k])
 
-    def _progress(self, ts, t):
+    def _progress(self, ts, t, phase):
+        """Rank-0 progress line: INFO at each cycle end, DEBUG at the other phases."""
         if self.grid.comm.getRank() != 0:
             return
         elapsed = time.perf_counter() - self._clock
         frac = min(t / self.t_end, 1.0) if self.t_end else 1.0
         eta = elapsed * (1.0 - frac) / frac if frac > 0 else float("nan")
         change = "—" if self.cycle_change is None else f"{self.cycle_change:.2e}"
-        log.info("cycle %d  t* = %.4g  dt* = %.3g  steps %d  Newton its %d  change %s  "
-                 "elapsed %.1f s  ETA ≤ %.0f s", self.cycles_run, t, ts.getTimeStep(),
-                 ts.getStepNumber(), ts.getSNESIterations(), change, elapsed, eta)
+        log.log(logging.INFO if phase == 0 else logging.DEBUG,
+                "cycle %d phase %d/%d  t* = %.4g  dt* = %.3g  steps %d  Newton its %d  "
+                "change %s  elapsed %.1f s  ETA ≤ %.0f s", self.cycles_run, phase, self.phases, t,
+                ts.getTimeStep(), ts.getStepNumber(), ts.getSNESIterations(), change, elapsed, eta)
 
     # ---------------------------------------------------------------- results
     def series_arrays(self):

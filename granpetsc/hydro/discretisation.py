@@ -18,6 +18,12 @@ hydrostatic state is an exact steady solution (well balanced). Boundary conditio
 values (no-slip: reflected velocity; axis: even φ, θ, v and u = 0) and as face fluxes given by the
 wall plugins (heat flux from 2nd-order extrapolated wall values). Closures are evaluated on floored
 φ, θ while the unknowns themselves stay unfloored.
+
+The discrete energy budget is consistent by construction where it matters: the MAC gradient is the
+negative adjoint of the divergence (pressure work), the corner shear heating is shared with the
+annulus weights of the momentum stencil (viscous work = viscous heating), and the internal-energy
+advection uses the mass fluxes (advection moves energy, it does not make it). What remains is the
+O(h²) kinetic-energy transport of the advective form of the momentum equation.
 """
 
 import numpy as np
@@ -190,8 +196,7 @@ class RZDiscretisation:
                             + eta[e_, 1:, 1:])
         trz = eta_k * shear
 
-        out = {"phi": phi[c], "theta": th[c], "u": u[c], "v": v[c], "p": p[c], "div": div[c],
-               "u_centre": 0.5 * (u[c] + u[W]), "v_centre": 0.5 * (v[c] + v[S])}
+        out = {"phi": phi[c], "theta": th[c], "u": u[c], "v": v[c], "p": p[c], "div": div[c]}
 
         # ---- mass (conservative, central face values)
         rflux = re[:-1] * 0.5 * (phi[e_, :, :-1] + phi[e_, :, 1:]) * u[e_, :, :-1]
