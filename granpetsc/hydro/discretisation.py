@@ -237,11 +237,13 @@ class RZDiscretisation:
         kap_z = 0.5 * (kap[e_, :-1, 1:-1] + kap[e_, 1:, 1:-1])
         qz = -kap_z * (th[e_, 1:, 1:-1] - th[e_, :-1, 1:-1]) / dz    # (..., ny+1, nx): faces 0..ny
         if self.has_dufour:
-            mu = k["mu_phi"]
-            qr -= (0.5 * (mu[e_, 1:-1, :-1] + mu[e_, 1:-1, 1:])
-                   * (phi[e_, 1:-1, 1:] - phi[e_, 1:-1, :-1]) / dr)
-            qz -= (0.5 * (mu[e_, :-1, 1:-1] + mu[e_, 1:, 1:-1])
-                   * (phi[e_, 1:, 1:-1] - phi[e_, :-1, 1:-1]) / dz)
+            # −μ_φ∇φ written as −(φμ_φ)∇ln φ (closures.md §2): φμ_φ = θκ0μ* stays finite as φ → 0
+            dufour = k["phi"] * k["mu_phi"]
+            log_phi = np.log(k["phi"])
+            qr -= (0.5 * (dufour[e_, 1:-1, :-1] + dufour[e_, 1:-1, 1:])
+                   * (log_phi[e_, 1:-1, 1:] - log_phi[e_, 1:-1, :-1]) / dr)
+            qz -= (0.5 * (dufour[e_, :-1, 1:-1] + dufour[e_, 1:, 1:-1])
+                   * (log_phi[e_, 1:, 1:-1] - log_phi[e_, :-1, 1:-1]) / dz)
         wall_flux = {}
         for name, inner, second, sign in self._wall_rows():
             values = [1.5 * f[inner] - 0.5 * f[second] for f in (phi, th, p)]
