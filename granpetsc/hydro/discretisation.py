@@ -59,6 +59,7 @@ class RZDiscretisation:
                         for name in WALL_NAMES}
         self.source = None
         self.function_evaluations = 0
+        self._last_terms = None
 
     # ------------------------------------------------------------------ closure
     def coefficients(self, phi, theta):
@@ -140,24 +141,32 @@ class RZDiscretisation:
 
     # ---------------------------------------------------------------- terms
     def terms(self, t, X):
-        """Every discrete term on the owned block of global state ``X`` at scaled time ``t``."""
+        """Every discrete term on the owned block of global state ``X`` at scaled time ``t``.
+
+        Served from the last residual evaluation when that was at the same (t, X): the
+        diagnostics after a step then cost no extra residual.
+        """
         P = self.grid.padded_patch(X)
+        cached = self._last_terms
+        if cached is not None and cached[0] == t and np.array_equal(cached[1], P):
+            return cached[2]
         self.fill_boundaries(P)
         return self.patch_terms(t, P)
 
-    def patch_terms(self, t, P):
+    def patch_terms(self, t, P, coefficients=None):
         """Every discrete term from a boundary-filled padded patch ``P`` (..., ny+2, nx+2, 4).
 
         Returns a dict of owned arrays (..., ny, nx) — face quantities sit at the face stored
         with each cell — used by the residual, the Jacobian and the diagnostics. Leading axes
-        of ``P`` are a batch (the Jacobian evaluates all colours at once).
+        of ``P`` are a batch (the Jacobian evaluates all colours at once). ``coefficients`` are
+        the closure coefficients of ``P`` when the caller already has them.
         """
         g = self.grid
         phi, th, u, v = P[..., PHI], P[..., THETA], P[..., U], P[..., V]
         dr, dz = g.dr, g.dz
         rc = g.r_centre
         re = g.r_east
-        k = self.coefficients(phi, th)
+        k = self.coefficients(phi, th) if coefficients is None else coefficients
         p, eta, lam, kap = k["p"], k["eta"], k["lambda_b"], k["kappa"]
         e_ = Ellipsis
         c = (e_, slice(1, -1), slice(1, -1))
@@ -283,13 +292,13 @@ class RZDiscretisation:
         return out
 
     # ------------------------------------------------------------- residual
-    def patch_residual(self, t, P, xdot, raw):
+    def patch_residual(self, t, P, xdot, raw, coefficients=None):
         """Residual (..., ny, nx, 4) and the terms, from a boundary-filled padded patch ``P``.
 
         ``xdot`` are the owned time derivatives and ``raw`` the owned unknowns before the
         boundary fill (the wall-face velocities are algebraic unknowns held at zero).
         """
-        T = self.patch_terms(t, P)
+        T = self.patch_terms(t, P, coefficients)
         F = np.empty(raw.shape)
         F[..., PHI] = xdot[..., PHI] + T["mass"]
         F[..., U] = T["u_inertia_coeff"] * (xdot[..., U] + T["u_advection"]) + T["u_momentum"]
@@ -309,9 +318,11 @@ class RZDiscretisation:
     def residual_arrays(self, t, X, Xdot_owned):
         """Owned residual (ny, nx, 4) of the implicit form F(t, X, Ẋ) = 0."""
         P = self.grid.padded_patch(X)
+        unfilled = P.copy()
         raw = P[1:-1, 1:-1].copy()
         self.fill_boundaries(P)
-        F, _ = self.patch_residual(t, P, Xdot_owned, raw)
+        F, T = self.patch_residual(t, P, Xdot_owned, raw)
+        self._last_terms = (t, unfilled, T)
         if np.any(raw[..., PHI] >= PHI_MAX) or not np.all(np.isfinite(F)):
             F[...] = np.nan  # outside the closure's domain: make SNES/TS reject and retry the step
         return F
@@ -362,28 +373,33 @@ class RZDiscretisation:
 
         Forward differences of the residual for the 36 colours of the 3×3 × dof stencil (the same
         colouring PETSc's -snes_fd_color uses), evaluated as numpy batches; ∂F/∂Ẋ is diagonal
-        and exact.
+        and exact. Velocity perturbations leave the closure unchanged, so their batches reuse
+        the unperturbed coefficients.
         """
         g = self.grid
         L = self._jacobian_layout()
         raw0 = P0[1:-1, 1:-1].copy()
         P = P0.copy()
         self.fill_boundaries(P)
-        F0, T0 = self.patch_residual(t, P, xdot, raw0)
+        k0 = self.coefficients(P[..., PHI], P[..., THETA])
+        F0, T0 = self.patch_residual(t, P, xdot, raw0, k0)
         h = 1.5e-8 * np.maximum(np.abs(P0), 1e-2) * L["unknown"][..., None]
         blocks = np.zeros((g.ny, g.nx, 4, 9, 4))
-        seeds = [(cc, comp) for cc in range(9) for comp in range(4)]
         per_batch = max(1, batch_cells // P0[..., 0].size)
         rj, ri = L["rows_j"], L["rows_i"]
-        for start in range(0, len(seeds), per_batch):
-            chunk = seeds[start:start + per_batch]
+        chunks = []
+        for comps, coefficients in (((PHI, THETA), None), ((U, V), k0)):
+            seeds = [(cc, comp) for cc in range(9) for comp in comps]
+            chunks += [(seeds[i:i + per_batch], coefficients)
+                       for i in range(0, len(seeds), per_batch)]
+        for chunk, coefficients in chunks:
             Pb = np.repeat(P0[None], len(chunk), axis=0)
             for b, (cc, comp) in enumerate(chunk):
                 mask = L["colours"][cc][0]
                 Pb[b, ..., comp] += np.where(mask, h[..., comp], 0.0)
             rawb = Pb[:, 1:-1, 1:-1].copy()
             self.fill_boundaries(Pb)
-            Fb, _ = self.patch_residual(t, Pb, xdot, rawb)
+            Fb, _ = self.patch_residual(t, Pb, xdot, rawb, coefficients)
             Fb -= F0
             for b, (cc, comp) in enumerate(chunk):
                 _, nb, cj, ci = L["colours"][cc]
