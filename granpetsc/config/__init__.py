@@ -5,7 +5,9 @@
 """
 
 from .build import build_closure, build_forcing, build_wall, build_walls
-from .scene import MAX_PACKING, WALL_NAMES, Cell, Grains, Numerics, Output, PluginSpec, Scene
+from .scene import (
+    MAX_PACKING, WALL_NAMES, Cell, Contact, Dem, Grains, Numerics, Output, PluginSpec, Scene,
+)
 from .units import parse_length
 from .validate import apply_overrides, load_scene, scene_from_dict, validate_plugins
 from .yamlio import dump_yaml, load_yaml
@@ -14,6 +16,8 @@ __all__ = [
     "MAX_PACKING",
     "WALL_NAMES",
     "Cell",
+    "Contact",
+    "Dem",
     "Grains",
     "Numerics",
     "Output",

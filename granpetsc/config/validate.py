@@ -16,15 +16,19 @@ from granpetsc import plugins
 from granpetsc.errors import InputError
 
 from . import build
-from .scene import MAX_PACKING, WALL_NAMES, Cell, Grains, Numerics, Output, PluginSpec, Scene
+from .scene import (
+    MAX_PACKING, WALL_NAMES, Cell, Contact, Dem, Grains, Numerics, Output, PluginSpec, Scene,
+)
 from .units import _show, parse_length
 from .yamlio import load_yaml, parse_value
 
-TOP_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output")
+TOP_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output", "dem")
 GRAINS_KEYS = ("count", "diameter", "mass", "density", "restitution")
 CELL_KEYS = ("radius", "height")
 NUMERICS_KEYS = tuple(Numerics().to_dict())
 OUTPUT_KEYS = ("path", "every_phase")
+DEM_KEYS = tuple(Dem().to_dict())
+CONTACT_KEYS = ("k", "gamma")
 
 DEFAULT_MODEL = "kinetic_rz"
 DEFAULT_CLOSURE = {"model": "jenkins_richman"}
@@ -328,6 +332,54 @@ def _output(raw) -> Output:
     )
 
 
+def _dem(raw, grains: Grains):
+    """The optional ``dem`` section (soft-sphere DEM model); None when absent."""
+    if raw is None:
+        return None
+    d = _mapping(raw, "dem", "soft-sphere DEM settings")
+    _check_keys(d, "dem", DEM_KEYS)
+    k = "dem."
+    values = {}
+    for name in Dem.CONTACTS:
+        default = Dem().contact(name).to_dict()
+        c = _mapping(d.get(name, default), k + name, "Eq. 5.1 coefficients k and gamma")
+        _check_keys(c, k + name, CONTACT_KEYS)
+        c = {**default, **c}
+        values[name] = Contact(
+            k=_number(c["k"], f"{k}{name}.k", "stiffness k in N m^-3/2", minimum=0.0),
+            gamma=_number(c["gamma"], f"{k}{name}.gamma", "damping gamma in N s m^-3/2",
+                          minimum=0.0, exclusive=False),
+        )
+    base = Dem().to_dict()
+    base.update({n: v for n, v in d.items() if n not in Dem.CONTACTS})
+    dt = _number(base["dt"], k + "dt", "time step in s", minimum=0.0)
+    sample_interval = _number(base["sample_interval"], k + "sample_interval", "s between samples",
+                              minimum=0.0)
+    if sample_interval < dt:
+        raise InputError(f"must be at least dem.dt = {dt:g} s, got {sample_interval!r}.",
+                         key=k + "sample_interval")
+    skin = base["skin"]
+    skin = 0.2 * grains.diameter if skin is None else _length(skin, k + "skin", "Verlet skin",
+                                                                grains.diameter)
+    restart = base["restart"]
+    if restart is not None:
+        restart = _string(restart, k + "restart", "checkpoint file to continue from")
+    return Dem(
+        **values,
+        tension=_bool(base["tension"], k + "tension", "keep the attractive tail of Eq. 5.1"),
+        dt=dt,
+        lid=_bool(base["lid"], k + "lid", "a lid at cell.height"),
+        warmup=_number(base["warmup"], k + "warmup", "s before sampling", minimum=0.0, exclusive=False),
+        duration=_number(base["duration"], k + "duration", "sampled time in s", minimum=0.0),
+        sample_interval=sample_interval,
+        skin=skin,
+        seed=_integer(base["seed"], k + "seed", "random seed of the initial state", minimum=0),
+        initial_speed=_number(base["initial_speed"], k + "initial_speed",
+                              "initial velocity sigma in m/s", minimum=0.0, exclusive=False),
+        restart=restart,
+    )
+
+
 def _model(raw):
     if raw is None:
         raw = DEFAULT_MODEL
@@ -357,7 +409,7 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
     With ``check_plugins`` (the default) the forcing, walls and closure are built once, exactly as
     the model builds them, so that their parameter errors are reported here.
     """
-    d = _mapping(d, "", "sections (model, grains, cell, walls, forcing, closure, numerics, output)")
+    d = _mapping(d, "", "sections (model, grains, cell, walls, forcing, closure, numerics, output, dem)")
     _check_keys(d, "", TOP_KEYS, required=("grains", "cell", "walls", "forcing"))
     model = _model(d.get("model"))
     grains = _grains(d["grains"])
@@ -376,6 +428,7 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
         closure=closure,
         numerics=_numerics(d.get("numerics")),
         output=_output(d.get("output")),
+        dem=_dem(d.get("dem"), grains),
         source_path=Path(source_path) if source_path is not None else None,
     )
     if check_plugins:

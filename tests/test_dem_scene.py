@@ -1,0 +1,132 @@
+"""DEM scene section, CLI (dem-restitution, run) and output conventions (issue 4)."""
+
+import json
+import math
+import subprocess
+
+import h5py
+import pytest
+from mpi4py import MPI
+
+from granpetsc.config import Dem, scene_from_dict
+from granpetsc.errors import InputError
+
+DEM_SCENE = {
+    "model": "dem",
+    "grains": {"count": 20, "diameter": 2.3e-3, "mass": 6.47e-6, "restitution": 0.66},
+    "cell": {"radius": 7e-3, "height": "20d"},
+    "walls": {"base": {"model": "jenkins_louge", "restitution": 0.70},
+              "side": {"model": "jenkins_louge", "restitution": 0.74}},
+    "forcing": {"model": "sine", "frequency": 11110.0, "velocity": 0.37},
+    "numerics": {"grid": [4, 10], "output_phases": 4},
+    "dem": {"dt": 1e-6, "warmup": 3e-3, "duration": 1e-3, "sample_interval": 1e-5},
+}
+
+
+def dem_scene(**dem):
+    d = json.loads(json.dumps(DEM_SCENE))
+    d["dem"].update(dem)
+    return d
+
+
+def test_dem_section_defaults_and_round_trip():
+    scene = scene_from_dict(dem_scene())
+    assert scene.model == "dem"
+    assert scene.dem.grain_base.k == 1.47e7 and scene.dem.grain_base.gamma == 58.0
+    assert scene.dem.skin == pytest.approx(0.2 * 2.3e-3)
+    assert scene.dem.tension is True
+    d = scene.to_dict()
+    assert scene_from_dict(d).to_dict() == d
+
+
+def test_scene_without_dem_section_has_none(scene_dict):
+    scene = scene_from_dict(scene_dict)
+    assert scene.dem is None
+    assert "dem" not in scene.to_dict()
+
+
+@pytest.mark.parametrize(
+    "dem, key",
+    [
+        ({"grain_base": {"k": -1.0}}, "dem.grain_base.k"),
+        ({"grain_wall": {"k": 1e7, "stiffness": 3}}, "dem.grain_wall.stiffness"),
+        ({"grain_grain": {"gamma": -2}}, "dem.grain_grain.gamma"),
+        ({"sample_interval": 1e-9}, "dem.sample_interval"),
+        ({"tension": "yes"}, "dem.tension"),
+        ({"skin": "-1d"}, "dem.skin"),
+        ({"timestep": 1e-7}, "dem.timestep"),
+    ],
+)
+def test_dem_section_errors_name_the_key(dem, key):
+    with pytest.raises(InputError) as err:
+        scene_from_dict(dem_scene(**dem))
+    assert err.value.key == key
+
+
+def test_skin_accepts_diameters():
+    assert scene_from_dict(dem_scene(skin="0.1d")).dem.skin == pytest.approx(2.3e-4)
+    assert Dem().to_dict()["grain_grain"] == {"k": 5.6e6, "gamma": 25.0}
+
+
+def test_model_run_summary_and_result_conventions(tmp_path_factory):
+    """Summary keys and result.h5 layout as the continuum model's (DESIGN §11), 1 or 2 ranks."""
+    from granpetsc_dem.model import DEMModel
+
+    comm = MPI.COMM_WORLD
+    out = comm.bcast(str(tmp_path_factory.mktemp("demrun")) if comm.rank == 0 else None)
+    summary = DEMModel(scene_from_dict(dem_scene()), comm).run(out)
+    for key in ("status", "grains", "profiles", "base", "cycles_run", "periodic_state",
+                "energy_budget", "kinetic_energy", "sound_speed_star_mean"):
+        assert key in summary
+    assert summary["grains"] == {"initial": 20, "final": 20, "relative_drift": 0.0,
+                                 "ids_conserved": True}
+    prof = summary["profiles"]
+    assert len(prof["z_star"]) == len(prof["T_star"]) == len(prof["phi"]) == 10
+    assert prof["z_star"][0] == pytest.approx(1.0)  # H = 20d in 10 rows
+    assert summary["base"]["heat_flux"] > 0
+    assert summary["kinetic_energy"]["drive"][0]["frequency_hz"] == pytest.approx(11110.0)
+    assert summary["dem"]["restitution_base_at_peak_velocity"] == pytest.approx(0.75, abs=0.05)
+    comm.Barrier()
+    if comm.rank == 0:
+        with h5py.File(f"{out}/result.h5", "r") as f:
+            assert f["cycle_average/phi"].shape == (10, 4)
+            assert {"phase_00", "phase_03", "grid", "timeseries"} <= set(f)
+            assert f["timeseries/kinetic_energy"].shape == (100,)
+            # φ integrates back to the grains in the bins
+            r_e, z_e = f["grid/r_edges"][()], f["grid/z_edges"][()]
+            vol = (z_e[1:] - z_e[:-1])[:, None] * math.pi * (r_e[1:] ** 2 - r_e[:-1] ** 2)[None, :]
+            grains = (f["cycle_average/phi"][()] * vol).sum() / (math.pi * 2.3e-3**3 / 6)
+            assert 0 < grains <= 20 + 1e-9
+
+
+@pytest.mark.serial_only
+def test_cli_dem_restitution(granpetsc_exe, tmp_path):
+    from conftest import write_scene
+
+    path = write_scene(tmp_path, dem_scene())
+    proc = subprocess.run([str(granpetsc_exe), "dem-restitution", str(path), "--contact", "grain-base",
+                           "--speed", "0.74", "--json", "--set", "dem.dt=1e-7"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    got = json.loads(proc.stdout)
+    assert got["e"] == pytest.approx(0.6943, abs=2e-4)
+    assert got["contact_time_s"] == pytest.approx(40.75e-6, rel=1e-3)
+    text = subprocess.run([str(granpetsc_exe), "dem-restitution", str(path), "--contact", "grain-wall",
+                           "--speed", "0.5"], capture_output=True, text=True, timeout=120)
+    assert text.returncode == 0 and "e = 0.7" in text.stdout
+    bad = subprocess.run([str(granpetsc_exe), "dem-restitution", str(path), "--contact", "grain-sky",
+                          "--speed", "0.5"], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2
+
+
+@pytest.mark.serial_only
+def test_cli_run_smoke_scene(granpetsc_exe, tmp_path):
+    proc = subprocess.run([str(granpetsc_exe), "run", "configs/dem_smoke.yaml", "-o", str(tmp_path)],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["model"] == "dem" and summary["status"] == "end_time"
+    assert {"result.h5", "result.xdmf", "checkpoint.h5", "scene.yaml", "summary.json"} <= {
+        p.name for p in tmp_path.iterdir()}
+    check = subprocess.run([str(granpetsc_exe), "check", "configs/dem_highfreq_11khz.yaml"],
+                           capture_output=True, text=True, timeout=120)
+    assert check.returncode == 0, check.stderr
