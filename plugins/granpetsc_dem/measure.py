@@ -1,0 +1,111 @@
+"""Coarse-grained fields, profiles, base heat flux and kinetic-energy spectrum of a DEM run.
+
+Bins are the scene's ``numerics.grid`` (nr, nz) over [0, R] × [0, H] in the frame of the base
+(z measured from z_b(t), velocities relative to the base), as in the continuum model.  Per bin
+and phase: φ = ⟨N⟩ π d³/6 / V_bin, mean velocity (u radial, v vertical, w azimuthal), granular
+temperature θ = (⟨|c|²⟩ − |⟨c⟩|²)/3 and its vertical part θ_z = ⟨c_z²⟩ − ⟨c_z⟩², sample (mass)
+averages; bins no grain visited have φ = 0 and NaN velocities/temperatures.  Radial profiles
+are per row: φ area-weighted (total grains over row volume), θ mass-weighted.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import kernels as K
+
+
+def sample_phases(system, nsamples):
+    """Phase index (−1 without period) of each of the ``nsamples`` kinetic-energy samples."""
+    ks = system.ke_k0 + system.sample_every * np.arange(nsamples)
+    return np.array([K.phase_index(int(k), system.dt, system.period, system.nphase) for k in ks],
+                    dtype=np.int64)
+
+
+def bin_geometry(cell_radius, height, nr, nz):
+    r_edges = np.linspace(0.0, cell_radius, nr + 1)
+    z_edges = np.linspace(0.0, height, nz + 1)
+    area = math.pi * (r_edges[1:] ** 2 - r_edges[:-1] ** 2)
+    volume = np.outer(np.diff(z_edges), area)  # (nz, nr)
+    return r_edges, z_edges, volume
+
+
+def fields(sums, nsamples, volume, grain_volume, diameter, gravity):
+    """Field dict (nz, nr) from bin sums (nz, nr, NSAMP) over ``nsamples`` samples."""
+    n = sums[..., 0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inv = np.where(n > 0, 1.0 / n, np.nan)
+        u = sums[..., 1] * inv
+        w = sums[..., 2] * inv
+        v = sums[..., 3] * inv
+        theta = (sums[..., 4] * inv - u * u - w * w - v * v) / 3.0
+        theta_z = sums[..., 5] * inv - v * v
+    phi = n / max(nsamples, 1) * grain_volume / volume
+    return {"phi": phi, "theta": theta, "T_star": theta / (gravity * diameter), "theta_z": theta_z,
+            "Tz_star": theta_z / (gravity * diameter), "u": u, "v": v, "w": w,
+            "n_samples": n}
+
+
+def row_profiles(sums, nsamples, volume, grain_volume, diameter, gravity):
+    """Radially aggregated profiles per row: φ (area-weighted), θ, θ_z, v (mass-weighted)."""
+    rows = sums.sum(axis=1)  # (nz, NSAMP)
+    f = fields(rows[:, None, :], nsamples, volume.sum(axis=1)[:, None], grain_volume, diameter,
+               gravity)
+    return {k: a[:, 0] for k, a in f.items()}
+
+
+def richman_flux(pressure, theta, mean_square_base_velocity, e_base):
+    """Richman's flat vibrating-base heat flux (thesis Eq. 3.34) [W/m²]."""
+    s = math.sqrt(theta + mean_square_base_velocity)
+    return math.sqrt(2.0 / math.pi) * pressure * (2.0 * mean_square_base_velocity / s
+                                                  - (1.0 - e_base) * s)
+
+
+def spectrum(ke, interval):
+    """Single-sided amplitude spectrum of the kinetic energy (mean removed): (freq, amplitude)."""
+    n = ke.size
+    if n < 4:
+        return np.zeros(0), np.zeros(0)
+    x = ke - ke.mean()
+    amp = 2.0 * np.abs(np.fft.rfft(x)) / n
+    return np.fft.rfftfreq(n, interval), amp
+
+
+def _coefficient(x, t, f):
+    return np.sum((x - x.mean()) * np.exp(-2j * math.pi * f * t)) * 2.0 / x.size
+
+
+def drive_response(ke, t, forcing):
+    """Amplitude and phase lag of the kinetic energy at each drive frequency below Nyquist.
+
+    Lag = arg(reference) − arg(KE) in [0, 2π), the reference being whichever of z_b(t) and
+    v_b(t)² has the larger component at that frequency (z_b for a carrier, v_b² for an amplitude
+    modulation).
+    """
+    out = []
+    if ke.size < 4:
+        return out
+    nyquist = 0.5 / (t[1] - t[0])
+    for period in getattr(forcing, "periods", ()) or ():
+        f = 1.0 / period
+        if f >= nyquist:
+            continue
+        c_ke = _coefficient(ke, t, f)
+        refs = {"base_position": forcing.position(t), "base_velocity_squared": forcing.velocity(t) ** 2}
+        coeffs = {name: _coefficient(np.asarray(x, float), t, f) for name, x in refs.items()}
+        scale = {name: np.std(refs[name]) or 1.0 for name in refs}
+        name = max(coeffs, key=lambda n: abs(coeffs[n]) / scale[n])
+        lag = (np.angle(coeffs[name]) - np.angle(c_ke)) % (2.0 * math.pi)
+        out.append({"frequency_hz": f, "amplitude_J": float(abs(c_ke)), "phase_lag_rad": float(lag),
+                    "lag_time_s": float(lag / (2.0 * math.pi * f)), "reference": name})
+    return out
+
+
+def peaks(freq, amp, count=5):
+    """The ``count`` largest spectral lines above zero frequency."""
+    if freq.size < 2:
+        return []
+    order = np.argsort(amp[1:])[::-1][:count] + 1
+    return [{"frequency_hz": float(freq[i]), "amplitude_J": float(amp[i])} for i in order]
