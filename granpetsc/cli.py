@@ -1,4 +1,4 @@
-"""The ``granpetsc`` command: run | check | plugins | doctor (DESIGN §11).
+"""The ``granpetsc`` command: run | check | plugins | doctor | dem-restitution (DESIGN §11).
 
 Exit codes: 0 success, 1 missing dependency or internal error, 2 invalid input (nothing written),
 3 solver failure, 130 interrupted.  Errors are one paragraph on stderr from rank 0; set
@@ -109,6 +109,19 @@ def build_parser() -> argparse.ArgumentParser:
     _add_set(check)
     check.add_argument("--dump", action="store_true", help="also print the fully resolved scene as YAML")
 
+    rest = sub.add_parser(
+        "dem-restitution",
+        help="restitution and contact time of one DEM collision",
+        description="Simulate one head-on collision with the DEM kernel and the scene's dem settings "
+        "(Eq. 5.1, Table 5-2 defaults); print the coefficient of restitution and the contact duration.",
+    )
+    rest.add_argument("scene", metavar="SCENE.yaml", help="scene file (grains and the dem section)")
+    rest.add_argument("--contact", required=True, choices=("grain-grain", "grain-wall", "grain-base", "grain-lid"))
+    rest.add_argument("--speed", required=True, type=float, metavar="V",
+                      help="normal approach speed in m/s (grain-grain: the pair's relative speed)")
+    rest.add_argument("--json", action="store_true", help="print the result as JSON")
+    _add_set(rest)
+
     sub.add_parser("plugins", help="list installed plugins", description="List every installed plugin.")
     sub.add_parser("doctor", help="check the installation", description="Check that the dependencies import.")
     return parser
@@ -145,6 +158,8 @@ def main(argv=None) -> int:
             return cmd_check(args)
         if args.command == "plugins":
             return cmd_plugins(args)
+        if args.command == "dem-restitution":
+            return cmd_dem_restitution(args)
         if args.command == "doctor":
             import io
 
@@ -251,6 +266,30 @@ def format_summary(scene) -> str:
         f"  output    {scene.output.path}" + (" (every phase)" if scene.output.every_phase else ""),
     ]
     return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- dem-restitution
+
+
+def cmd_dem_restitution(args) -> int:
+    """One collision with the DEM plugin's kernel (a thin dispatch into ``granpetsc_dem``)."""
+    import json
+
+    from granpetsc import plugins
+    from granpetsc.config import load_scene
+
+    scene = load_scene(args.scene, args.set)
+    if not args.speed > 0:
+        raise InputError(f"--speed must be a positive speed in m/s, got {args.speed!r}.")
+    model_cls = plugins.load("granpetsc.models", "dem")
+    result = model_cls.restitution(scene, args.contact, args.speed)
+    if args.json:
+        _print(json.dumps(result, indent=2))
+    else:
+        _print(f"{result['contact']} at {result['speed_m_s']:g} m/s: e = {result['e']:.6f}, contact time "
+               f"{result['contact_time_s'] * 1e6:.4f} us ({result['steps']} steps of {result['dt_s']:g} s, "
+               f"max overlap {result['max_overlap_m'] * 1e6:.3f} um)")
+    return 0
 
 
 # ----------------------------------------------------------------------------- plugins
