@@ -342,6 +342,14 @@ class _MissingDependencies(GranpetscError):
         super().__init__(_dependency_advice(names))
 
 
+#: ``extra=`` of log records meant for run.log only (the CLI reports the error on the console itself).
+_FILE_ONLY = {"file_only": True}
+
+
+def _not_file_only(record) -> bool:
+    return not getattr(record, "file_only", False)
+
+
 def _setup_logging(outdir: Path, rank: int) -> list[logging.Handler]:
     """granpetsc logger: rank-0 console (INFO) and OUTDIR/run.log; other ranks warnings to stderr."""
     handlers: list[logging.Handler] = []
@@ -349,6 +357,7 @@ def _setup_logging(outdir: Path, rank: int) -> list[logging.Handler]:
         console = logging.StreamHandler(sys.stdout)
         console.setLevel(logging.INFO)
         console.setFormatter(_ConsoleFormatter())
+        console.addFilter(_not_file_only)
         handlers.append(console)
         logfile = logging.FileHandler(outdir / "run.log", mode="w", encoding="utf-8")
         logfile.setLevel(logging.DEBUG)
@@ -358,6 +367,7 @@ def _setup_logging(outdir: Path, rank: int) -> list[logging.Handler]:
         err = logging.StreamHandler(sys.stderr)
         err.setLevel(logging.WARNING)
         err.setFormatter(logging.Formatter(f"[rank {rank}] %(levelname)s %(name)s: %(message)s"))
+        err.addFilter(_not_file_only)
         handlers.append(err)
     for h in handlers:
         log.addHandler(h)
@@ -439,10 +449,11 @@ def cmd_run(args, petsc_args) -> int:
             model = model_cls(scene, comm=comm)
             summary = model.run(outdir)
         except SolverError as exc:
-            log.error("solver failed after %.1f s: %s", time.perf_counter() - start, exc)
+            log.error("solver failed after %.1f s: %s", time.perf_counter() - start, exc,
+                      extra=_FILE_ONLY)
             raise
         except InputError as exc:
-            log.error("invalid input: %s", exc)
+            log.error("invalid input: %s", exc, extra=_FILE_ONLY)
             raise
         wall = time.perf_counter() - start
         summary = dict(summary or {})

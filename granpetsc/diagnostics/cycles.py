@@ -19,6 +19,9 @@ from granpetsc.grid import PHI, THETA
 
 log = logging.getLogger("granpetsc.progress")
 
+DT_COLLAPSE = 1e-9    # time steps below this fraction of the period (or of √(d/g)) ...
+COLLAPSE_STEPS = 50   # ... this many times in a row end the run as diverged
+
 RATES = ("input_rate", "wall_loss_rate", "dissipation_rate", "base_flux_in", "base_phi",
          "base_theta")
 
@@ -48,6 +51,8 @@ class CycleTracker:
         self._work = self.grid.da.createGlobalVec()
         self._clock = time.perf_counter()
         self._next_event = 0
+        self._tiny_steps = 0
+        self.collapsed = False
 
     # ----------------------------------------------------------------- events
     def _event_time(self, k):
@@ -113,8 +118,19 @@ class CycleTracker:
             self._next_event = 1
 
     def post_step(self, ts):
-        """TS post-step callback: bookkeeping after every accepted step; stops a periodic run."""
+        """TS post-step callback: bookkeeping after every accepted step; stops a periodic run.
+
+        A run whose accepted steps stay below :data:`DT_COLLAPSE` × dt_ref for
+        :data:`COLLAPSE_STEPS` steps in a row is stopped as diverged (``TS_DIVERGED_STEP_REJECTED``):
+        the state is then singular (typically approaching close packing) and would never finish.
+        """
         t, X = ts.getTime(), ts.getSolution()
+        dt_ref = self.period if self.period else 1.0
+        self._tiny_steps = self._tiny_steps + 1 if ts.getTimeStep() < DT_COLLAPSE * dt_ref else 0
+        if self._tiny_steps >= COLLAPSE_STEPS:
+            self.collapsed = True
+            ts.setConvergedReason(PETSc.TS.ConvergedReason.DIVERGED_STEP_REJECTED)
+            return
         x1, i1 = self.grid.owned(X).copy(), integrals(self.disc, t, X)
         self._record(ts, t, i1)
         t0, x0, i0 = self._prev

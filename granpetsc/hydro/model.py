@@ -18,7 +18,7 @@ from granpetsc.config.build import build_closure, build_forcing, build_walls
 from granpetsc.diagnostics.cycles import CycleTracker
 from granpetsc.errors import SolverError
 from granpetsc.grid import PHI, THETA, U, V, Grid
-from granpetsc.hydro.discretisation import RZDiscretisation
+from granpetsc.hydro.discretisation import PHI_MAX, RZDiscretisation
 from granpetsc.hydro.hydrostatic import hydrostatic_column
 from granpetsc.hydro.output import build_summary, write_outputs
 from granpetsc.hydro.scales import GRAVITY, Scales
@@ -152,7 +152,10 @@ class KineticRZModel:
                 ts, X, f"{reason}, PETSc error code {getattr(exc, 'ierr', '?')}")) from exc
         reason = ts.getConvergedReason()
         if reason < 0:
-            raise SolverError(self._failure_message(ts, X, _reason_name(reason)))
+            what = _reason_name(reason)
+            if tracker is not None and tracker.collapsed:
+                what = f"the time step collapsed below {ts.getTimeStep() * self.scales.time:.2g} s"
+            raise SolverError(self._failure_message(ts, X, what))
         return ts
 
     def _failure_message(self, ts, X, what):
@@ -167,6 +170,9 @@ class KineticRZModel:
             where = (f" Last accepted state: max φ = {phi[jmax, imax]:.4g} at r* = {r[imax]:.3g}, "
                      f"z* = {z[jmax]:.3g}; min T* = {theta[jmin, imin]:.4g} at r* = {r[imin]:.3g}, "
                      f"z* = {z[jmin]:.3g}.")
+            if phi[jmax, imax] > PHI_MAX - 0.01:
+                where += (" The bed reaches random close packing (φ = 0.64), where the closure "
+                          "diverges: use fewer grains (grains.count) or a taller cell (cell.height).")
         where = self.comm.tompi4py().bcast(where, root=0)
         t = ts.getTime()
         return (f"the time integration stopped ({what}) at t = {t * s.time:.6g} s "
