@@ -232,3 +232,21 @@ def test_entry_point_and_repr():
     c = cls(restitution=0.7, diameter=D, particle_density=RHO_P, g0="carnahan_starling_torquato")
     assert c.mass == pytest.approx(RHO_P * math.pi * D**3 / 6)
     assert "GarzoDufty" in repr(c) and c.name == "garzo_dufty"
+
+
+def test_atd_garzo_scene_matches_jenkins_scene():
+    """configs/nmr_38hz_garzo.yaml is configs/nmr_38hz.yaml with only the closure changed."""
+    from pathlib import Path
+
+    import yaml
+
+    from granpetsc.config import load_scene
+
+    configs = Path(__file__).resolve().parents[1] / "configs"
+    jr = yaml.safe_load((configs / "nmr_38hz.yaml").read_text(encoding="utf-8"))
+    gd = yaml.safe_load((configs / "nmr_38hz_garzo.yaml").read_text(encoding="utf-8"))
+    assert gd.pop("closure") == {"model": "garzo_dufty", "g0": "carnahan_starling_torquato"}
+    jr.pop("closure")
+    assert gd == jr, "keep nmr_38hz_garzo.yaml in step with nmr_38hz.yaml (only the closure differs)"
+    scene = load_scene(configs / "nmr_38hz_garzo.yaml")
+    assert scene.closure.model == "garzo_dufty"
