@@ -29,7 +29,7 @@ def make_system(comm, nphase=4):
     P = make_params(diameter=D, mass=M, contacts=TABLE_5_2, cell_radius=R, lid_height=H,
                     skin=0.1 * D)
     return DEMSystem(P, SineForcing(frequency=11110.0, velocity=0.37), comm, bins=(10, 4),
-                     nphase=nphase)
+                     nphase=nphase, decompose=True)
 
 
 def start_state():
@@ -89,6 +89,15 @@ def test_restart_bit_for_bit(serial):
     straight.advance(NSTEPS)
     for a, b in zip(straight.gather(), again.gather()):
         np.testing.assert_array_equal(a, b)
+
+
+def test_small_systems_run_replicated():
+    P = make_params(diameter=D, mass=M, contacts=TABLE_5_2, cell_radius=R, lid_height=H)
+    forcing = SineForcing(frequency=11110.0, velocity=0.37)
+    small = DEMSystem(P, forcing, MPI.COMM_WORLD, ngrains=NGRAINS)
+    assert not small.decomposed and small.comm.size == 1
+    big = DEMSystem(P, forcing, MPI.COMM_WORLD, ngrains=10**6)
+    assert big.decomposed == (MPI.COMM_WORLD.size > 1)
 
 
 def test_model_checkpoint_restart(tmp_path_factory, scene_dict):

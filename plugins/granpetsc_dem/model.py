@@ -74,7 +74,7 @@ class DEMModel:
         nr, nz = n.grid
         try:
             self.system = DEMSystem(self.P, self.forcing, comm, bins=(nz, nr),
-                                    nphase=n.output_phases)
+                                    nphase=n.output_phases, ngrains=g.count)
         except ValueError as exc:
             raise InputError(str(exc), key="cell.radius") from exc
         self.steps = {"warmup": round(self.dem.warmup / self.dem.dt),
@@ -130,7 +130,7 @@ class DEMModel:
                              key="dem.restart")
         s = self.system
         s.set_state(data["gid"], data["pos"], data["vel"], acc=data["acc"], k=int(attrs["step"]))
-        if self.comm.rank == 0:
+        if s.comm.rank == 0:  # replicated runs: every rank restores its copy
             s.bins[...] = data["bins"]
             s.work[...] = data["work"]
         self._restored_ke = (int(attrs["ke_k0"]), int(attrs["sample_every"]), data["ke"])
@@ -167,7 +167,7 @@ class DEMModel:
             k0, se, ke_old = self._restored_ke
             s.sample_every, s.ke_k0 = se, k0
             s.ke = np.zeros(max(0, (warm + nsamp - k0) // se + 1))
-            if self.comm.rank == 0:
+            if s.comm.rank == 0:
                 m = min(ke_old.size, s.ke.size)
                 s.ke[:m] = ke_old[:m]
         else:
@@ -181,7 +181,7 @@ class DEMModel:
         return summary
 
     def _count(self):
-        return int(self.comm.allreduce(self.system.nown))
+        return int(self.system.comm.allreduce(self.system.nown))
 
     # ------------------------------------------------------------------ outputs
 
@@ -263,7 +263,7 @@ class DEMModel:
                                "peaks": measure.peaks(freq, amp),
                                "drive": measure.drive_response(ke, t, self.forcing)},
             "dem": {**dem.to_dict(), "restitution_base_at_peak_velocity": e_law,
-                    "rebuilds": int(self.comm.allreduce(s.rebuilds) // max(self.comm.size, 1)),
+                    "rebuilds": int(s.rebuilds), "decomposed": s.decomposed,
                     "particle_steps_per_s": n0 * steps_run / wall if wall > 0 else None,
                     "wall_time_s": wall},
         }

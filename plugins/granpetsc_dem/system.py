@@ -72,15 +72,24 @@ class DEMSystem:
     ``nphase`` output phases per period of ``forcing.period``.
     """
 
-    def __init__(self, P, forcing, comm=None, bins=(1, 1), nphase=0):
+    #: With ``decompose="auto"``, decompose only when every rank gets at least this many grains;
+    #: smaller systems run replicated (every rank runs the whole serial kernel: the per-step ghost
+    #: exchange would cost more than it saves).
+    MIN_GRAINS_PER_RANK = 2500
+
+    def __init__(self, P, forcing, comm=None, bins=(1, 1), nphase=0, decompose="auto", ngrains=None):
         self.P = np.asarray(P, dtype=float)
         self.forcing = forcing
-        if comm is None:
-            from mpi4py import MPI
+        from mpi4py import MPI
 
+        if comm is None:
             comm = MPI.COMM_SELF
-        self.comm = comm
-        self.rank, self.size = comm.rank, comm.size
+        if decompose == "auto":
+            decompose = ngrains is None or ngrains >= self.MIN_GRAINS_PER_RANK * comm.size
+        #: Replicated runs keep ``comm`` = COMM_SELF: every rank holds every grain.
+        self.decomposed = bool(decompose) and comm.size > 1
+        self.comm = comm if self.decomposed else MPI.COMM_SELF
+        self.rank, self.size = self.comm.rank, self.comm.size
         self.dt = float(self.P[K.IDX["dt"]])
         self.cutoff = float(self.P[K.IDX["diameter"]] + self.P[K.IDX["skin"]])
         self.period = float(forcing.period) if getattr(forcing, "period", None) else 0.0
