@@ -1,0 +1,110 @@
+#!/usr/bin/env python3
+"""Base heat flux vs drive frequency at fixed base velocity with the DEM (thesis Fig. 5.16).
+
+Runs the ``dem`` model on a scene (default ``configs/dem_highfreq_11khz.yaml``: 40 grains, R = 7 mm,
+0.74 m/s peak-to-peak) for each frequency, keeping the peak base velocity of the scene, and
+tabulates the cycle-averaged power the base delivers per unit area, Q_b, against Richman's
+flat-base value (thesis Eq. 3.34) evaluated with the DEM's own base temperature and
+P = N m g / (π R²).  The thesis finds Q_b close to Richman up to ~5 kHz, collapsing towards
+~20 kHz (grain–base contact ~40 µs becomes comparable to the period).  Writes ``sweep.md``,
+``sweep.json`` and ``sweep.png`` under ``--out``.
+
+  tools/dem_frequency_sweep.py --out out/dem_sweep
+  tools/dem_frequency_sweep.py --out /tmp/sw --freqs 2 20 --warmup 0.01 --duration 0.01   # quick
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+DEFAULT_FREQS_KHZ = (1.0, 2.0, 3.0, 5.0, 8.0, 11.11, 15.0, 20.0, 25.0, 30.0)
+
+
+def run_one(scene_path, freq_hz, warmup, duration, grains=None, seed=None):
+    from mpi4py import MPI
+
+    from granpetsc.config import load_scene
+    from granpetsc_dem.model import DEMModel
+
+    sets = [f"forcing.frequency={freq_hz!r}", f"dem.warmup={warmup!r}", f"dem.duration={duration!r}"]
+    if grains:
+        sets.append(f"grains.count={grains}")
+    if seed is not None:
+        sets.append(f"dem.seed={seed}")
+    scene = load_scene(scene_path, sets)
+    with tempfile.TemporaryDirectory(prefix="dem_sweep_") as out:
+        start = time.perf_counter()
+        summary = DEMModel(scene, MPI.COMM_SELF).run(out)
+        wall = time.perf_counter() - start
+    base = summary["base"]
+    return {"frequency_hz": freq_hz, "heat_flux_W_m2": base["heat_flux"],
+            "richman_W_m2": base["heat_flux_richman"], "ratio": base["heat_flux_over_richman"],
+            "base_T_star": base["T_star"], "peak_velocity_m_s": summary["drive"]["peak_velocity_m_s"],
+            "grains": scene.grains.count, "wall_s": wall}
+
+
+def table(rows):
+    lines = ["| f (kHz) | Q_b DEM (W/m²) | Q_b Richman (W/m²) | DEM / Richman | base T* |",
+             "|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        t = r["base_T_star"]
+        lines.append(f"| {r['frequency_hz'] / 1e3:.2f} | {r['heat_flux_W_m2']:.4g} | "
+                     f"{r['richman_W_m2']:.4g} | {r['ratio']:.3f} | {t if t is None else round(t, 3)} |")
+    return "\n".join(lines)
+
+
+def plot(rows, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    f = [r["frequency_hz"] / 1e3 for r in rows]
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot(f, [r["heat_flux_W_m2"] for r in rows], "o-", label="soft-sphere DEM")
+    ax.plot(f, [r["richman_W_m2"] for r in rows], "s--", label="Richman (Eq. 3.34, DEM base T)")
+    ax.set_xlabel("base frequency (kHz)")
+    ax.set_ylabel("base heat flux Q_b (W/m²)")
+    ax.set_title(f"{rows[0]['grains']} grains, peak base velocity {rows[0]['peak_velocity_m_s']:.2f} m/s")
+    ax.axhline(0.0, color="0.7", lw=0.8)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--scene", default=str(HERE.parent / "configs" / "dem_highfreq_11khz.yaml"))
+    ap.add_argument("--freqs", nargs="+", type=float, default=list(DEFAULT_FREQS_KHZ), help="kHz")
+    ap.add_argument("--warmup", type=float, default=0.1, help="s before sampling (default 0.1)")
+    ap.add_argument("--duration", type=float, default=0.2, help="s sampled (default 0.2)")
+    ap.add_argument("--grains", type=int, help="override grains.count")
+    ap.add_argument("--seed", type=int)
+    ap.add_argument("--out", required=True)
+    args = ap.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for f in args.freqs:
+        row = run_one(args.scene, f * 1e3, args.warmup, args.duration, args.grains, args.seed)
+        rows.append(row)
+        print(f"{f:6.2f} kHz: Q_b = {row['heat_flux_W_m2']:.4g} W/m^2, Richman {row['richman_W_m2']:.4g}, "
+              f"ratio {row['ratio']:.3f} ({row['wall_s']:.1f} s)", flush=True)
+    text = table(rows)
+    print(text)
+    (out / "sweep.md").write_text(text + "\n")
+    (out / "sweep.json").write_text(json.dumps(rows, indent=2))
+    plot(rows, out / "sweep.png")
+    print(f"wrote {out / 'sweep.md'}, sweep.json, sweep.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
