@@ -60,20 +60,30 @@ def test_free_fall_forcing_contract():
     assert f.period is None and f.periods == () and f.rms_velocity == 0.0
 
 
-def test_haff_law():
+def haff_cooling_factor(closure, e):
+    """ζ0/ζ0_JR: 1 for Jenkins–Richman, 1 + 3c*/32 for Garzó–Dufty (closures.md §5.1, §5.3)."""
+    if closure == "jenkins_richman":
+        return 1.0
+    c_star = 32 * (1 - e) * (1 - 2 * e ** 2) / (81 - 17 * e + 30 * e ** 2 * (1 - e))
+    return 1.0 + 3.0 * c_star / 32.0
+
+
+@pytest.mark.parametrize("closure, e", [("jenkins_richman", 0.7), ("garzo_dufty", 0.5)])
+def test_haff_law(closure, e):
     scene = still_cell_scene(count=COUNT, radius_d=RADIUS_D, height_d=HEIGHT_D, theta_star=THETA0,
-                             grid=(4, 8), restitution=0.7, forcing=FreeFallForcing,
-                             g0="carnahan_starling")
+                             grid=(4, 8), restitution=e, forcing=FreeFallForcing,
+                             g0="carnahan_starling", closure=closure)
     model = build_model(scene)
     grid = model.grid
     assert model.frame_acceleration(3.7) == -1.0          # the body force cancels exactly
     phi0 = COUNT / (6.0 * RADIUS_D ** 2 * HEIGHT_D)
     assert phi0 == pytest.approx(0.1, rel=1e-14)
     zeta0 = float(model.disc.coefficients(np.array(phi0), np.array(THETA0))["zeta0"])
-    # closure.md §4: ζ0 = Γ/((3/2)ρθ) = 8(1 − e²)φχ√θ/(d√π), scaled by √(d/g)
+    # closure.md §4: ζ0 = Γ/((3/2)ρθ) = 8(1 − e²)φχ√θ/(d√π), scaled by √(d/g); GD × (1 + 3c*/32)
     chi = (2 - phi0) / (2 * (1 - phi0) ** 3)
-    assert zeta0 == pytest.approx(8 * (1 - 0.7 ** 2) * phi0 * chi * math.sqrt(THETA0) / math.sqrt(math.pi),
-                                  rel=1e-12)
+    expected = (8 * (1 - e ** 2) * phi0 * chi * math.sqrt(THETA0) / math.sqrt(math.pi)
+                * haff_cooling_factor(closure, e))
+    assert zeta0 == pytest.approx(expected, rel=1e-12)
 
     X = grid.da.createGlobalVec()
     set_owned(grid, X, phi0, THETA0, 0.0, 0.0)

@@ -161,8 +161,9 @@ G_SI = 9.81
 
 
 def still_cell_scene(*, count, radius_d, height_d, theta_star, grid, restitution=1.0,
-                     forcing="none", g0="carnahan_starling", phi_floor=1e-8):
-    """Scene dict of a closed cell with adiabatic no-slip walls and the Jenkins–Richman closure.
+                     forcing="none", g0="carnahan_starling", phi_floor=1e-8,
+                     closure="jenkins_richman"):
+    """Scene dict of a closed cell with adiabatic no-slip walls (Jenkins–Richman by default).
 
     Lengths in grain diameters, ``theta_star`` = θ/(g d) the initial (uniform) temperature.
     ``forcing`` is a registry name or a forcing class.
@@ -174,7 +175,7 @@ def still_cell_scene(*, count, radius_d, height_d, theta_star, grid, restitution
         "cell": {"radius": f"{radius_d}d", "height": f"{height_d}d"},
         "walls": {name: {"model": "adiabatic"} for name in ("base", "side", "lid")},
         "forcing": {"model": forcing},
-        "closure": {"model": "jenkins_richman", "g0": g0},
+        "closure": {"model": closure, "g0": g0},
         "numerics": {"grid": list(grid), "initial_temperature": theta_star * G_SI * D_GRAIN,
                      "phi_floor": phi_floor},
     }
