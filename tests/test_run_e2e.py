@@ -1,0 +1,113 @@
+"""End to end through the real CLI: outputs, rank-count independence, grain count, energy budget.
+
+These tests spawn ``granpetsc run`` (serially and under ``mpiexec -n 2``), so they are serial_only.
+"""
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.serial_only
+
+SUMMARY_KEYS = {"status", "model", "closure", "ranks", "wall_time_s", "steps", "grains",
+                "cycles_run", "periodic_state", "cycle_change", "profiles", "base",
+                "sound_speed_star_mean", "energy_budget"}
+
+
+def mpi_env():
+    env = dict(os.environ)
+    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1")
+    return env
+
+
+def granpetsc_run(scene, outdir, ranks=1, extra=()):
+    exe = str(Path(sys.executable).with_name("granpetsc"))
+    cmd = [exe, "run", str(scene), "-o", str(outdir), *extra]
+    if ranks > 1:
+        cmd = [shutil.which("mpiexec") or "mpiexec", "-n", str(ranks), *cmd]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=mpi_env(), timeout=1500,
+                          cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads((Path(outdir) / "summary.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def smoke_runs(tmp_path_factory):
+    base = tmp_path_factory.mktemp("smoke")
+    scene = ROOT / "configs" / "smoke.yaml"
+    one = granpetsc_run(scene, base / "n1", ranks=1)
+    two = granpetsc_run(scene, base / "n2", ranks=2)
+    return base, one, two
+
+
+def test_outputs_written(smoke_runs):
+    base, one, two = smoke_runs
+    for run, ranks in (("n1", 1), ("n2", 2)):
+        out = base / run
+        for name in ("result.h5", "result.xdmf", "summary.json", "scene.yaml", "run.log"):
+            assert (out / name).is_file(), name
+        summary = json.loads((out / "summary.json").read_text())
+        assert SUMMARY_KEYS <= summary.keys()
+        assert summary["ranks"] == ranks
+        assert set(summary["profiles"]) >= {"z_star", "T_star", "phi"}
+        assert set(summary["base"]) == {"T_star", "phi", "heat_flux"}
+        assert not list(out.glob(".*tmp*")), "temporary files left behind"
+        tree = ET.parse(out / "result.xdmf")
+        with h5py.File(out / "result.h5", "r") as h5:
+            for item in tree.iter("DataItem"):
+                fname, _, dataset = item.text.strip().partition(":")
+                assert fname == "result.h5"
+                assert dataset in h5, dataset
+
+
+def test_grain_count_conserved(smoke_runs):
+    _, one, two = smoke_runs
+    for summary in (one, two):
+        assert summary["grains"]["relative_drift"] < 1e-10
+        assert abs(summary["grains"]["initial"] - 110.0) < 1e-6
+
+
+def test_same_result_on_one_and_two_ranks(smoke_runs):
+    base, one, two = smoke_runs
+    with h5py.File(base / "n1" / "result.h5", "r") as a, h5py.File(base / "n2" / "result.h5", "r") as b:
+        groups = [g for g in a if g not in ("grid", "timeseries")]
+        assert set(groups) == {g for g in b if g not in ("grid", "timeseries")}
+        assert "cycle_average" in groups and "phase_00" in groups
+        for group in groups:
+            for name in ("phi", "theta", "u", "v", "p"):
+                x, y = a[group][name][...], b[group][name][...]
+                assert x.shape == y.shape
+                assert np.max(np.abs(x - y)) <= 1e-8 * np.max(np.abs(x)), (group, name)
+        np.testing.assert_allclose(a["timeseries/energy"][...], b["timeseries/energy"][...],
+                                   rtol=1e-8)
+    for key in ("T_star", "phi"):
+        np.testing.assert_allclose(one["profiles"][key], two["profiles"][key], rtol=1e-8)
+    for key in ("T_star", "phi", "heat_flux"):
+        assert one["base"][key] == pytest.approx(two["base"][key], rel=1e-8)
+    assert one["sound_speed_star_mean"] == pytest.approx(two["sound_speed_star_mean"], rel=1e-8)
+    assert one["steps"] == two["steps"]
+
+
+@pytest.mark.slow
+def test_main_scene_reaches_periodic_state_with_closed_energy_budget(tmp_path):
+    """The README's main job: mpiexec -n 2 granpetsc run configs/nmr_38hz.yaml."""
+    summary = granpetsc_run(ROOT / "configs" / "nmr_38hz.yaml", tmp_path / "nmr", ranks=2)
+    assert summary["status"] == "periodic" and summary["periodic_state"]
+    assert summary["grains"]["relative_drift"] < 1e-10
+    budget = summary["energy_budget"]
+    assert budget["base_input"] > 0
+    assert budget["imbalance_rel"] < 0.01
+    assert (tmp_path / "nmr" / "result.h5").is_file()
+    with h5py.File(tmp_path / "nmr" / "result.h5", "r") as h5:
+        phases = sorted(g for g in h5 if g.startswith("phase_"))
+        assert len(phases) == 12
