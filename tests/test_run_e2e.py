@@ -41,12 +41,15 @@ def granpetsc_run(scene, outdir, ranks=1, extra=()):
     return json.loads((Path(outdir) / "summary.json").read_text())
 
 
-@pytest.fixture(scope="module")
-def smoke_runs(tmp_path_factory):
-    base = tmp_path_factory.mktemp("smoke")
+@pytest.fixture(scope="module", params=["jenkins_richman", "garzo_dufty"])
+def smoke_runs(request, tmp_path_factory):
+    """The smoke scene with each built-in closure, on 1 and on 2 ranks."""
+    base = tmp_path_factory.mktemp(f"smoke_{request.param}")
     scene = ROOT / "configs" / "smoke.yaml"
-    one = granpetsc_run(scene, base / "n1", ranks=1)
-    two = granpetsc_run(scene, base / "n2", ranks=2)
+    extra = ("--set", f"closure.model={request.param}")
+    one = granpetsc_run(scene, base / "n1", ranks=1, extra=extra)
+    two = granpetsc_run(scene, base / "n2", ranks=2, extra=extra)
+    assert one["closure"] == two["closure"] == request.param
     return base, one, two
 
 
@@ -99,9 +102,10 @@ def test_same_result_on_one_and_two_ranks(smoke_runs):
 
 
 @pytest.mark.slow
-def test_main_scene_reaches_periodic_state_with_closed_energy_budget(tmp_path):
-    """The README's main job: mpiexec -n 2 granpetsc run configs/nmr_38hz.yaml."""
-    summary = granpetsc_run(ROOT / "configs" / "nmr_38hz.yaml", tmp_path / "nmr", ranks=2)
+@pytest.mark.parametrize("scene", ["nmr_38hz.yaml", "nmr_38hz_garzo.yaml"])
+def test_main_scene_reaches_periodic_state_with_closed_energy_budget(tmp_path, scene):
+    """The README's main job (mpiexec -n 2 granpetsc run configs/nmr_38hz.yaml) and ATD-Garzo."""
+    summary = granpetsc_run(ROOT / "configs" / scene, tmp_path / "nmr", ranks=2)
     assert summary["status"] == "periodic" and summary["periodic_state"]
     assert summary["grains"]["relative_drift"] < 1e-10
     budget = summary["energy_budget"]
