@@ -102,7 +102,7 @@ class KineticRZModel:
             "ts_max_snes_failures": -1, "ts_max_reject": 100,
             "snes_type": "newtonls", "snes_linesearch_type": "bt",
             "snes_rtol": 1e-10, "snes_atol": 1e-11, "snes_stol": 1e-14, "snes_max_it": 25,
-            "snes_lag_jacobian": 2, "snes_lag_jacobian_persists": True,
+            "snes_lag_jacobian": 4, "snes_lag_jacobian_persists": True,
             "snes_force_iteration": True,
             "ksp_type": "preonly", "pc_type": "lu",
         }
