@@ -31,14 +31,10 @@ for p, η, λ_b and κ, and μ* = ζ0* = ζ_U = 0.
 """
 
 import math
-import numbers
 
 import numpy as np
 
-from granpetsc.errors import ParameterError
-
-from .jenkins_richman import _positive_finite
-from .radial_distribution import RADIAL_DISTRIBUTIONS
+from .base import KineticClosure
 
 _SQRT_PI = math.sqrt(math.pi)
 #: η0 = (5√π/96) ρ_p d √θ (closures.md §1)
@@ -53,7 +49,7 @@ def c_star(e):
     return 32.0 * (1.0 - e) * (1.0 - 2.0 * e * e) / (81.0 - 17.0 * e + 30.0 * e * e * (1.0 - e))
 
 
-class GarzoDufty:
+class GarzoDufty(KineticClosure):
     """Garzó–Dufty closure (closures.md §5, thesis Eq. 3.10–3.30).
 
     Parameters (SI): ``restitution`` e, 0 < e ≤ 1; ``diameter`` d [m] > 0; ``particle_density``
@@ -79,45 +75,14 @@ class GarzoDufty:
     zero_terms = frozenset()
 
     def __init__(self, restitution, diameter, particle_density, g0="carnahan_starling_torquato"):
-        if isinstance(restitution, bool) or not isinstance(restitution, numbers.Real):
-            raise ParameterError("restitution", f"restitution must be a number, got {restitution!r}")
-        e = float(restitution)
-        if not (0.0 < e <= 1.0):
-            raise ParameterError(
-                "restitution", f"restitution must satisfy 0 < e <= 1, got {restitution!r}"
-            )
-        self.restitution = e
-        self.diameter = _positive_finite("diameter", diameter, "particle diameter in m")
-        self.particle_density = _positive_finite(
-            "particle_density", particle_density, "solid density in kg/m^3"
-        )
-        if callable(g0):
-            self.g0_name = getattr(g0, "__name__", repr(g0))
-            self._g0 = g0
-        elif isinstance(g0, str) and g0 in RADIAL_DISTRIBUTIONS:
-            self.g0_name = g0
-            self._g0 = RADIAL_DISTRIBUTIONS[g0]
-        else:
-            known = ", ".join(sorted(RADIAL_DISTRIBUTIONS))
-            raise ParameterError("g0", f"unknown radial distribution function {g0!r}; known: {known}")
-        #: Particle mass m = ρ_p π d³/6 [kg].
-        self.mass = self.particle_density * math.pi * self.diameter**3 / 6.0
+        super().__init__(restitution, diameter, particle_density, g0)
+        e = self.restitution
         #: Elastic grains: μ* = ζ0* = ζ_U = 0 exactly (closures.md §5, last line).
         self.elastic = e == 1.0
         if self.elastic:
             self.zero_terms = frozenset({"mu_phi", "zeta_U"})
         #: c* of closures.md §5.1 (a function of e only).
         self.c_star = 0.0 if self.elastic else c_star(e)
-
-    def __repr__(self):
-        return (
-            f"GarzoDufty(restitution={self.restitution!r}, diameter={self.diameter!r}, "
-            f"particle_density={self.particle_density!r}, g0={self.g0_name!r})"
-        )
-
-    def chi(self, phi):
-        """Radial distribution at contact and its derivative, ``(chi, dchi_dphi)`` (thesis Eq. 3.5)."""
-        return self._g0(np.asarray(phi, dtype=float))
 
     # ------------------------------------------------------------------ reduced (§5.1–5.11)
     def reduced(self, phi):

@@ -6,73 +6,24 @@ No Dufour-like term (μ_φ = 0) and no first-order cooling (ζ_U = 0).
 """
 
 import math
-import numbers
 
 import numpy as np
 
-from granpetsc.errors import ParameterError
-
-from .radial_distribution import RADIAL_DISTRIBUTIONS
+from .base import KineticClosure
 
 _SQRT_PI = math.sqrt(math.pi)
 
 
-def _positive_finite(name, value, what):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(name, f"{name} must be a number ({what}), got {value!r}")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ParameterError(name, f"{name} must be a finite number > 0 ({what}), got {value!r}")
-    return value
-
-
-class JenkinsRichman:
+class JenkinsRichman(KineticClosure):
     """Jenkins–Richman closure (thesis Eq. 3.4–3.9, closures.md §4).
 
-    Parameters (SI): ``restitution`` e, 0 < e ≤ 1; ``diameter`` d [m] > 0; ``particle_density``
-    ρ_p [kg/m³] > 0; ``g0`` name of the radial distribution function (``"carnahan_starling"`` or
-    ``"carnahan_starling_torquato"``, thesis Eq. 3.5, the default), or a callable
-    ``phi -> (chi, dchi_dphi)``.
+    Parameters as :class:`KineticClosure`: ``restitution``, ``diameter`` [m],
+    ``particle_density`` [kg/m³] and ``g0``.
     """
 
     name = "jenkins_richman"
     #: Terms that are identically zero for this closure; the core may skip them.
     zero_terms = frozenset({"mu_phi", "zeta_U"})
-
-    def __init__(self, restitution, diameter, particle_density, g0="carnahan_starling_torquato"):
-        if isinstance(restitution, bool) or not isinstance(restitution, numbers.Real):
-            raise ParameterError("restitution", f"restitution must be a number, got {restitution!r}")
-        e = float(restitution)
-        if not (0.0 < e <= 1.0):
-            raise ParameterError(
-                "restitution", f"restitution must satisfy 0 < e <= 1, got {restitution!r}"
-            )
-        self.restitution = e
-        self.diameter = _positive_finite("diameter", diameter, "particle diameter in m")
-        self.particle_density = _positive_finite(
-            "particle_density", particle_density, "solid density in kg/m^3"
-        )
-        if callable(g0):
-            self.g0_name = getattr(g0, "__name__", repr(g0))
-            self._g0 = g0
-        elif isinstance(g0, str) and g0 in RADIAL_DISTRIBUTIONS:
-            self.g0_name = g0
-            self._g0 = RADIAL_DISTRIBUTIONS[g0]
-        else:
-            known = ", ".join(sorted(RADIAL_DISTRIBUTIONS))
-            raise ParameterError("g0", f"unknown radial distribution function {g0!r}; known: {known}")
-        #: Particle mass m = ρ_p π d³/6 [kg].
-        self.mass = self.particle_density * math.pi * self.diameter**3 / 6.0
-
-    def __repr__(self):
-        return (
-            f"JenkinsRichman(restitution={self.restitution!r}, diameter={self.diameter!r}, "
-            f"particle_density={self.particle_density!r}, g0={self.g0_name!r})"
-        )
-
-    def chi(self, phi):
-        """Radial distribution at contact and its derivative, ``(chi, dchi_dphi)`` (thesis Eq. 3.5)."""
-        return self._g0(np.asarray(phi, dtype=float))
 
     def coefficients(self, phi, theta):
         """Transport coefficients at packing fraction φ and temperature θ [m²/s²].

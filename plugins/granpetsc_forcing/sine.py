@@ -7,23 +7,14 @@ in the lab frame [m, m/s, m/s²], vectorised over numpy ``t`` [s]; attributes ``
 """
 
 import math
-import numbers
 
 import numpy as np
 
 from granpetsc.errors import ParameterError
+from granpetsc.parameters import positive_finite
 
 #: Standard gravity used to convert a dimensionless acceleration Γ to m/s².
 G_STANDARD = 9.81
-
-
-def _positive(name, value, what):
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(name, f"{name} must be a number ({what}), got {value!r}")
-    value = float(value)
-    if not math.isfinite(value) or value <= 0.0:
-        raise ParameterError(name, f"{name} must be a finite number > 0 ({what}), got {value!r}")
-    return value
 
 
 class SineForcing:
@@ -36,7 +27,7 @@ class SineForcing:
     name = "sine"
 
     def __init__(self, frequency, amplitude=None, acceleration=None, velocity=None):
-        self.frequency = _positive("frequency", frequency, "Hz")
+        self.frequency = positive_finite("frequency", frequency, "Hz")
         self.omega = 2.0 * math.pi * self.frequency
         given = {
             k: v
@@ -52,7 +43,7 @@ class SineForcing:
             )
         (key, value), = given.items()
         units = {"amplitude": "m", "acceleration": "units of g", "velocity": "m/s, peak a0*omega"}
-        value = _positive(key, value, units[key])
+        value = positive_finite(key, value, units[key])
         if key == "amplitude":
             a0 = value
         elif key == "acceleration":

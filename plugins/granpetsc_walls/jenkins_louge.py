@@ -1,11 +1,10 @@
 """Static dissipative wall of Jenkins & Louge (1997), thesis Eq. 4.1 (base) and 4.2 (side wall)."""
 
 import math
-import numbers
 
 import numpy as np
 
-from granpetsc.errors import ParameterError
+from granpetsc.parameters import restitution as restitution_value
 
 # (π/6)^{1/2} (2/π): constant factor of Eq. 4.1/4.2.
 _JL_FACTOR = math.sqrt(math.pi / 6.0) * (2.0 / math.pi)
@@ -23,13 +22,7 @@ class JenkinsLougeWall:
     velocity_condition = "no_slip"
 
     def __init__(self, grains, forcing=None, *, restitution):
-        if isinstance(restitution, bool) or not isinstance(restitution, numbers.Real):
-            raise ParameterError("restitution", f"restitution must be a number, got {restitution!r}")
-        e = float(restitution)
-        if not (0.0 < e <= 1.0):
-            raise ParameterError(
-                "restitution", f"wall restitution must satisfy 0 < e_w <= 1, got {restitution!r}"
-            )
+        e = restitution_value(restitution, symbol="e_w")
         self.grains = grains
         self.forcing = forcing
         self.restitution = e

@@ -1,0 +1,29 @@
+"""Validation of plugin parameters: raise :class:`granpetsc.errors.ParameterError` naming the key.
+
+Plugins call these in their constructors; the config layer adds the scene path to the message.
+"""
+
+import math
+import numbers
+
+from granpetsc.errors import ParameterError
+
+
+def positive_finite(name, value, what):
+    """``value`` as a float > 0 and finite; ``what`` says what it is (units) for the message."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(name, f"{name} must be a number ({what}), got {value!r}")
+    value = float(value)
+    if not math.isfinite(value) or value <= 0.0:
+        raise ParameterError(name, f"{name} must be a finite number > 0 ({what}), got {value!r}")
+    return value
+
+
+def restitution(value, name="restitution", symbol="e"):
+    """A coefficient of restitution as a float in (0, 1]."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(name, f"{name} must be a number, got {value!r}")
+    e = float(value)
+    if not (0.0 < e <= 1.0):
+        raise ParameterError(name, f"{name} must satisfy 0 < {symbol} <= 1, got {value!r}")
+    return e
