@@ -7,6 +7,7 @@ import pytest
 
 from granpetsc import plugins
 from granpetsc.errors import ParameterError
+from granpetsc.testing import reduced_coefficients
 from granpetsc_closures.garzo_dufty import GarzoDufty, c_star
 from granpetsc_closures.jenkins_richman import JenkinsRichman
 from granpetsc_closures.radial_distribution import RADIAL_DISTRIBUTIONS
@@ -14,25 +15,6 @@ from granpetsc_closures.radial_distribution import RADIAL_DISTRIBUTIONS
 D = 5e-3  # m
 RHO_P = 2500.0  # kg/m^3
 G0S = sorted(RADIAL_DISTRIBUTIONS)
-
-
-def reduced_from_public(closure, phi, theta):
-    """closures.md §1 / §5.12: convert the dimensional coefficients() to reduced form."""
-    k = closure.coefficients(phi, theta)
-    rho = RHO_P * phi
-    eta0 = (5.0 * math.sqrt(math.pi) / 96.0) * RHO_P * D * np.sqrt(theta)
-    kappa0 = 15.0 / 4.0 * eta0
-    nu0 = (96.0 / 5.0) * (phi / D) * np.sqrt(theta / math.pi)
-    return {
-        "p": k["p"] / (rho * theta),
-        "eta": k["eta"] / eta0,
-        "lambda": k["lambda_b"] / eta0,
-        "kappa": k["kappa"] / kappa0,
-        "mu": phi * k["mu_phi"] / (theta * kappa0),
-        "zeta0": k["zeta0"] / nu0,
-        "zeta_U": k["zeta_U"],
-        "chi": k["chi"],
-    }
 
 
 # closures.md §6, dilute limit: e -> (c*, η*, κ*, μ*, ζ0*), printed to 5 decimals
@@ -71,7 +53,7 @@ def bdks98_dilute(e):
 @pytest.mark.parametrize("theta", [1e-3, 0.7])
 def test_dilute_limit_rows(e, g0, theta):
     c = GarzoDufty(restitution=e, diameter=D, particle_density=RHO_P, g0=g0)
-    red = reduced_from_public(c, 1e-9, theta)
+    red = reduced_coefficients(c, 1e-9, theta)
     got = (c.c_star, red["eta"], red["kappa"], red["mu"], red["zeta0"])
     exact = bdks98_dilute(e)
     names = ("c*", "eta*", "kappa*", "mu*", "zeta0*")
@@ -90,7 +72,7 @@ def test_dilute_limit_rows(e, g0, theta):
 def test_table_row_phi03_e07(theta, g0):
     # both g0 options are Carnahan–Starling below φ = 0.49
     c = GarzoDufty(restitution=0.7, diameter=D, particle_density=RHO_P, g0=g0)
-    red = reduced_from_public(c, 0.3, theta)
+    red = reduced_coefficients(c, 0.3, theta)
     for key, ref in TABLE_GD.items():
         assert float(red[key]) == pytest.approx(ref, rel=1e-6), key
 
@@ -115,7 +97,7 @@ def test_mu_star_returned_and_consistent():
 def test_reduced_matches_public_call():
     c = GarzoDufty(0.85, D, RHO_P)
     phi = np.concatenate([np.linspace(0.01, 0.48, 20), np.linspace(0.5, 0.62, 7)])
-    a = reduced_from_public(c, phi, 0.2)
+    a = reduced_coefficients(c, phi, 0.2)
     b = c.reduced(phi)
     names = {"p": "p_star", "eta": "eta_star", "lambda": "lambda_star", "kappa": "kappa_star",
              "mu": "mu_star", "zeta0": "zeta0_star", "zeta_U": "zeta_U", "chi": "chi"}

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from granpetsc.errors import ParameterError
+from granpetsc.testing import reduced_coefficients
 from granpetsc_closures.jenkins_richman import JenkinsRichman
 from granpetsc_closures.radial_distribution import (
     CHI_FREEZE,
@@ -18,32 +19,13 @@ D = 5e-3  # m
 RHO_P = 2500.0  # kg/m^3
 
 
-def reduced_from_public(closure, phi, theta):
-    """closures.md §1 / §5.12: convert dimensional coefficients() to reduced form."""
-    k = closure.coefficients(phi, theta)
-    rho = RHO_P * phi
-    eta0 = (5.0 * math.sqrt(math.pi) / 96.0) * RHO_P * D * np.sqrt(theta)
-    kappa0 = 15.0 / 4.0 * eta0
-    nu0 = (96.0 / 5.0) * (phi / D) * np.sqrt(theta / math.pi)
-    return {
-        "p": k["p"] / (rho * theta),
-        "eta": k["eta"] / eta0,
-        "lambda": k["lambda_b"] / eta0,
-        "kappa": k["kappa"] / kappa0,
-        "mu": phi * k["mu_phi"] / (theta * kappa0),
-        "zeta0": k["zeta0"] / nu0,
-        "zeta_U": k["zeta_U"],
-        "chi": k["chi"],
-    }
-
-
 TABLE_JR = {"p": 3.527697, "eta": 4.115406, "lambda": 3.634858, "kappa": 4.582137, "zeta0": 0.526603}
 
 
 @pytest.mark.parametrize("theta", [1e-4, 0.3, 7.0])
 def test_table_row_phi03_e07(theta):
     c = JenkinsRichman(restitution=0.7, diameter=D, particle_density=RHO_P, g0="carnahan_starling")
-    red = reduced_from_public(c, 0.3, theta)
+    red = reduced_coefficients(c, 0.3, theta)
     assert red["chi"] == pytest.approx(2.478134, rel=1e-6)
     for key, ref in TABLE_JR.items():
         assert red[key] == pytest.approx(ref, rel=1e-6), key
@@ -60,7 +42,7 @@ def test_reduced_method_matches_table_and_public_call():
     assert r["mu_star"] == 0.0 and r["zeta_U"] == 0.0
     phi = np.linspace(0.01, 0.6, 37)
     c2 = JenkinsRichman(0.85, D, RHO_P)
-    a = reduced_from_public(c2, phi, 0.2)
+    a = reduced_coefficients(c2, phi, 0.2)
     b = c2.reduced(phi)
     for key, name in names.items():
         np.testing.assert_allclose(a[key], b[name], rtol=1e-12)
@@ -82,7 +64,7 @@ def test_dilute_limit(e):
         assert k["eta"] == pytest.approx(eta0, rel=1e-6)
         assert k["kappa"] == pytest.approx(15.0 / 4.0 * eta0, rel=1e-6)
         assert np.all(np.isfinite([k[n] for n in ("p", "eta", "lambda_b", "kappa", "zeta0")]))
-    red = reduced_from_public(c, 1e-9, 0.4)
+    red = reduced_coefficients(c, 1e-9, 0.4)
     assert red["eta"] == pytest.approx(1.0, rel=1e-6)
     assert red["kappa"] == pytest.approx(1.0, rel=1e-6)
     assert red["zeta0"] == pytest.approx(5.0 / 12.0 * (1 - e * e), abs=1e-8)
