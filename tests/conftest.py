@@ -84,3 +84,28 @@ def granpetsc_exe():
     if not exe.exists():
         pytest.skip(f"console script {exe} not installed (pip install -e .)")
     return exe
+
+
+def _parent(d, path):
+    *parents, last = path.split(".")
+    for key in parents:
+        d = d[key]
+    return d, last
+
+
+def set_key(path, value):
+    """A scene-dict mutation setting the dotted ``path`` to ``value`` (for malformed-scene tables)."""
+    def mutate(d):
+        node, last = _parent(d, path)
+        node[last] = value
+
+    return mutate
+
+
+def delete_key(path):
+    """A scene-dict mutation deleting the dotted ``path``."""
+    def mutate(d):
+        node, last = _parent(d, path)
+        del node[last]
+
+    return mutate

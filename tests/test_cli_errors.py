@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import write_scene
+from conftest import delete_key as _delete, set_key as _set, write_scene
 
 from granpetsc.errors import SolverError
 
@@ -75,26 +75,6 @@ def granpetsc(exe, *args, cwd=None, env=None):
     )
 
 
-def _set(path, value):
-    def mutate(d):
-        *parents, last = path.split(".")
-        node = d
-        for p in parents:
-            node = node[p]
-        node[last] = value
-
-    return mutate
-
-
-def _delete(path):
-    def mutate(d):
-        *parents, last = path.split(".")
-        node = d
-        for p in parents:
-            node = node[p]
-        del node[last]
-
-    return mutate
 
 
 MALFORMED = [

@@ -4,7 +4,7 @@ import math
 
 import pytest
 import yaml
-from conftest import write_scene
+from conftest import delete_key as _delete, set_key as _set, write_scene
 
 from granpetsc.config import (
     Scene,
@@ -235,26 +235,6 @@ def test_plugin_classes_passed_directly(tmp_path, scene_dict):
 # ----------------------------------------------------------------------------- malformed scenes
 
 
-def _set(path, value):
-    def mutate(d):
-        *parents, last = path.split(".")
-        node = d
-        for p in parents:
-            node = node[p]
-        node[last] = value
-
-    return mutate
-
-
-def _delete(path):
-    def mutate(d):
-        *parents, last = path.split(".")
-        node = d
-        for p in parents:
-            node = node[p]
-        del node[last]
-
-    return mutate
 
 
 def _both(*mutations):
