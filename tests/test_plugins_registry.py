@@ -71,17 +71,22 @@ def test_unknown_name_lists_installed():
     assert "Did you mean 'jenkins_louge'" in msg
 
 
-def test_broken_plugin_names_entry_point(monkeypatch):
-    broken = metadata.EntryPoint(name="broken", value="granpetsc_no_such_module:Thing", group="granpetsc.walls")
+def add_entry_point(monkeypatch, group, name, value):
+    """Make importlib.metadata report one more entry point ``name = value`` in ``group``."""
+    extra = metadata.EntryPoint(name=name, value=value, group=group)
     real = metadata.entry_points
 
     def fake(**kw):
         eps = list(real(**kw))
-        if kw.get("group") == "granpetsc.walls":
-            eps.append(broken)
+        if kw.get("group") == group:
+            eps.append(extra)
         return eps
 
     monkeypatch.setattr(plugins.metadata, "entry_points", fake)
+
+
+def test_broken_plugin_names_entry_point(monkeypatch):
+    add_entry_point(monkeypatch, "granpetsc.walls", "broken", "granpetsc_no_such_module:Thing")
     assert "broken" in plugins.available("granpetsc.walls")
     with pytest.raises(InputError) as info:
         plugins.load("granpetsc.walls", "broken")
@@ -95,16 +100,7 @@ def test_missing_object_in_module():
 
 
 def test_duplicate_names_warn(monkeypatch):
-    dup = metadata.EntryPoint(name="sine", value="elsewhere.forcing:Sine", group="granpetsc.forcing")
-    real = metadata.entry_points
-
-    def fake(**kw):
-        eps = list(real(**kw))
-        if kw.get("group") == "granpetsc.forcing":
-            eps.append(dup)
-        return eps
-
-    monkeypatch.setattr(plugins.metadata, "entry_points", fake)
+    add_entry_point(monkeypatch, "granpetsc.forcing", "sine", "elsewhere.forcing:Sine")
     monkeypatch.setattr(plugins, "_warned", set())
     with pytest.warns(plugins.PluginDuplicateWarning, match="sine"):
         eps = plugins.available("granpetsc.forcing")
