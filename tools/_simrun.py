@@ -384,3 +384,12 @@ def write_json(path, obj) -> None:
         return o
 
     Path(path).write_text(json.dumps(clean(obj), indent=2) + "\n")
+
+
+def run_main(main) -> None:
+    """Exit with ``main()``'s code; Ctrl-C ends the runs started (their process groups) with 130."""
+    try:
+        sys.exit(main())
+    except KeyboardInterrupt:
+        print("interrupted; the runs started were ended", file=sys.stderr)
+        sys.exit(130)

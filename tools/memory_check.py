@@ -30,11 +30,11 @@ import sys
 from pathlib import Path
 
 try:  # run as a script (tools/ on sys.path) or imported as tools.memory_check
-    from _simrun import (add_common_arguments, error_paragraph, fmt, grid_set, grid_tag,
+    from _simrun import (add_common_arguments, run_main, error_paragraph, fmt, grid_set, grid_tag,
                          markdown_table, parse_grid, run_command, run_simulation, split_petsc,
                          terminate_on_sigterm, write_json)
 except ImportError:  # pragma: no cover
-    from tools._simrun import (add_common_arguments, error_paragraph, fmt, grid_set, grid_tag,
+    from tools._simrun import (add_common_arguments, run_main, error_paragraph, fmt, grid_set, grid_tag,
                                markdown_table, parse_grid, run_command, run_simulation, split_petsc,
                                terminate_on_sigterm, write_json)
 
@@ -195,8 +195,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("interrupted; the runs started were ended", file=sys.stderr)
-        sys.exit(130)
+    run_main(main)

@@ -46,12 +46,12 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 try:  # run as a script (tools/ on sys.path) or imported as tools.stress
-    from _simrun import (add_common_arguments, error_paragraph, fmt, grid_set, grid_tag,
+    from _simrun import (add_common_arguments, run_main, error_paragraph, fmt, grid_set, grid_tag,
                          kill_active, markdown_table, null_in_numeric_lists, resolve_scene,
                          run_command, run_simulation, runtime_warnings, split_petsc,
                          terminate_on_sigterm, traceback_text, write_json)
 except ImportError:  # pragma: no cover
-    from tools._simrun import (add_common_arguments, error_paragraph, fmt, grid_set, grid_tag,
+    from tools._simrun import (add_common_arguments, run_main, error_paragraph, fmt, grid_set, grid_tag,
                                kill_active, markdown_table, null_in_numeric_lists, resolve_scene,
                                run_command, run_simulation, runtime_warnings, split_petsc,
                                terminate_on_sigterm, traceback_text, write_json)
@@ -356,8 +356,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("interrupted; the runs started were ended", file=sys.stderr)
-        sys.exit(130)
+    run_main(main)

@@ -32,12 +32,12 @@ import sys
 from pathlib import Path
 
 try:  # run as a script (tools/ on sys.path) or imported as tools.work_precision
-    from _simrun import (add_common_arguments, error_paragraph, fmt, grid_set, grid_tag,
+    from _simrun import (add_common_arguments, run_main, error_paragraph, fmt, grid_set, grid_tag,
                          load_summary, markdown_table, parse_floats, parse_grid, parse_grids,
                          resolve_scene, run_command, run_simulation, split_petsc,
                          terminate_on_sigterm, write_json)
 except ImportError:  # pragma: no cover
-    from tools._simrun import (add_common_arguments, error_paragraph, fmt, grid_set, grid_tag,
+    from tools._simrun import (add_common_arguments, run_main, error_paragraph, fmt, grid_set, grid_tag,
                                load_summary, markdown_table, parse_floats, parse_grid, parse_grids,
                                resolve_scene, run_command, run_simulation, split_petsc,
                                terminate_on_sigterm, write_json)
@@ -383,8 +383,4 @@ def main(argv=None) -> int:
 
 
 if __name__ == "__main__":
-    try:
-        sys.exit(main())
-    except KeyboardInterrupt:
-        print("interrupted; the runs started were ended", file=sys.stderr)
-        sys.exit(130)
+    run_main(main)
