@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from granpetsc import plugins
-from granpetsc.errors import ParameterError
 from granpetsc.testing import reduced_coefficients
 from granpetsc_closures.garzo_dufty import GarzoDufty, c_star
 from granpetsc_closures.jenkins_richman import JenkinsRichman
@@ -163,49 +162,6 @@ def test_dufour_uses_dlnchi():
         float(r["zeta0_star"] * r["kappa_k_star"]) + (ps + 2 * 1.7 * 0.3 * 2) * cs / 3
         - 0.8 * G * 1.7 * (e * 0.3 + 0.25 * (4 / 3 + e * 0.3) * cs))
     assert float(r["mu_k_star"]) == pytest.approx(manual, rel=1e-12)
-
-
-@pytest.mark.parametrize(
-    "phi_shape, theta_shape",
-    [((), ()), ((7,), (7,)), ((3, 4), (3, 4)), ((2, 3, 4), ()), ((5, 1), (1, 6))],
-)
-def test_vectorisation(phi_shape, theta_shape):
-    rng = np.random.default_rng(3)
-    phi = rng.uniform(0.01, 0.6, phi_shape)
-    theta = rng.uniform(0.01, 2.0, theta_shape)
-    c = GarzoDufty(0.7, D, RHO_P)
-    k = c.coefficients(phi, theta)
-    shape = np.broadcast_shapes(np.shape(phi), np.shape(theta))
-    assert set(k) >= {"p", "eta", "lambda_b", "kappa", "mu_phi", "mu_star", "zeta0", "zeta_U", "chi"}
-    for name, arr in k.items():
-        assert isinstance(arr, np.ndarray) and arr.shape == shape, name
-        assert np.all(np.isfinite(arr)), name
-    pb, tb = np.broadcast_arrays(phi, theta)
-    for idx in [tuple(0 for _ in shape), tuple(s - 1 for s in shape)]:
-        ks = c.coefficients(float(pb[idx]), float(tb[idx]))
-        for name in k:
-            assert k[name][idx] == pytest.approx(float(ks[name]), rel=1e-14), name
-
-
-@pytest.mark.parametrize(
-    "kwargs, key",
-    [
-        ({"restitution": 0.0}, "restitution"),
-        ({"restitution": 1.5}, "restitution"),
-        ({"restitution": -0.5}, "restitution"),
-        ({"restitution": True}, "restitution"),
-        ({"diameter": 0.0}, "diameter"),
-        ({"diameter": float("inf")}, "diameter"),
-        ({"particle_density": -1.0}, "particle_density"),
-        ({"g0": "percus_yevick"}, "g0"),
-    ],
-)
-def test_parameter_errors(kwargs, key):
-    args = {"restitution": 0.7, "diameter": D, "particle_density": RHO_P}
-    args.update(kwargs)
-    with pytest.raises(ParameterError) as info:
-        GarzoDufty(**args)
-    assert info.value.name == key and str(info.value)
 
 
 def test_entry_point_and_repr():

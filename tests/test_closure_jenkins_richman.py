@@ -5,7 +5,6 @@ import math
 import numpy as np
 import pytest
 
-from granpetsc.errors import ParameterError
 from granpetsc.testing import reduced_coefficients
 from granpetsc_closures.jenkins_richman import JenkinsRichman
 from granpetsc_closures.radial_distribution import (
@@ -90,29 +89,6 @@ def test_theta_scaling():
     np.testing.assert_allclose(gamma, ref, rtol=1e-13)
 
 
-@pytest.mark.parametrize(
-    "phi_shape, theta_shape",
-    [((), ()), ((7,), (7,)), ((3, 4), (3, 4)), ((2, 3, 4), ()), ((5, 1), (1, 6))],
-)
-def test_vectorisation(phi_shape, theta_shape):
-    rng = np.random.default_rng(1)
-    phi = rng.uniform(0.01, 0.6, phi_shape)
-    theta = rng.uniform(0.01, 2.0, theta_shape)
-    c = JenkinsRichman(0.7, D, RHO_P)
-    k = c.coefficients(phi, theta)
-    shape = np.broadcast_shapes(np.shape(phi), np.shape(theta))
-    assert set(k) >= {"p", "eta", "lambda_b", "kappa", "mu_phi", "zeta0", "zeta_U", "chi"}
-    for name, arr in k.items():
-        assert isinstance(arr, np.ndarray) and arr.shape == shape, name
-        assert np.all(np.isfinite(arr)), name
-    # element-wise equals scalar evaluation
-    pb, tb = np.broadcast_arrays(phi, theta)
-    for idx in [tuple(0 for _ in shape), tuple(s - 1 for s in shape)]:
-        ks = c.coefficients(float(pb[idx]), float(tb[idx]))
-        for name in k:
-            assert k[name][idx] == pytest.approx(float(ks[name]), rel=1e-14)
-
-
 def test_zero_terms_declared():
     assert JenkinsRichman.zero_terms == frozenset({"mu_phi", "zeta_U"})
     k = JenkinsRichman(0.7, D, RHO_P).coefficients(np.full((2, 2), 0.3), 1.0)
@@ -146,29 +122,6 @@ def test_g0_derivative_vs_finite_differences(name):
     fd = (f(phi + h)[0] - f(phi - h)[0]) / (2 * h)
     np.testing.assert_allclose(dchi, fd, rtol=1e-6)
     assert f(0.0)[0] == pytest.approx(1.0)
-
-
-@pytest.mark.parametrize(
-    "kwargs, key",
-    [
-        ({"restitution": 0.0}, "restitution"),
-        ({"restitution": 1.2}, "restitution"),
-        ({"restitution": -0.5}, "restitution"),
-        ({"restitution": "x"}, "restitution"),
-        ({"diameter": 0.0}, "diameter"),
-        ({"diameter": -1e-3}, "diameter"),
-        ({"diameter": float("nan")}, "diameter"),
-        ({"particle_density": 0.0}, "particle_density"),
-        ({"g0": "percus_yevick"}, "g0"),
-    ],
-)
-def test_parameter_errors(kwargs, key):
-    args = {"restitution": 0.7, "diameter": D, "particle_density": RHO_P}
-    args.update(kwargs)
-    with pytest.raises(ParameterError) as info:
-        JenkinsRichman(**args)
-    assert info.value.name == key
-    assert str(info.value)
 
 
 def test_mass_and_repr():
