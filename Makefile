@@ -41,10 +41,10 @@ smoke: install
 test: test-serial test-mpi
 
 test-serial: install
-	$(PY) -m pytest -q tests
+	$(PY) -m pytest -q --color=no
 
 test-mpi: install
-	$(MPIEXEC) -n 2 $(PY) -m pytest -q -p no:cacheprovider -m "not serial_only" tests
+	$(MPIEXEC) -n 2 $(PY) -m pytest -q --color=no -p no:cacheprovider -m "not serial_only"
 
 clean:
 	rm -rf $(VENV) .deps.stamp out build *.egg-info
