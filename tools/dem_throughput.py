@@ -73,7 +73,7 @@ def worker(args):
     def system(dt):
         P = make_params(diameter=2.3e-3, mass=6.47e-6, contacts=contacts, dt=dt,
                         cell_radius=args.radius, lid_height=1.0, lid=False)
-        return DEMSystem(P, forcing, comm)
+        return DEMSystem(P, forcing, comm, ngrains=len(gid))  # decomposed as a user's run would be
 
     warm = system(1e-6)
     warm.set_state(gid, pos, vel)
@@ -87,7 +87,7 @@ def worker(args):
     timed.advance(args.steps)
     comm.Barrier()
     wall = time.perf_counter() - t0
-    n = comm.allreduce(timed.nown)
+    n = comm.allreduce(timed.nown) if timed.decomposed else timed.nown  # replicated: count once
     if comm.rank == 0:
         print(json.dumps({"n": n, "steps": args.steps, "wall_s": wall,
                           "particle_steps_per_s": n * args.steps / wall, "rebuilds": timed.rebuilds,
