@@ -34,7 +34,8 @@ def initial_state(n, diameter, cell_radius, lid_height, seed, sigma):
     rng = np.random.default_rng(seed)
     sp = 1.25 * diameter
     g = np.arange(-cell_radius, cell_radius + 1e-12, sp)
-    xy = np.array([(x, y) for x in g for y in g if math.hypot(x, y) < cell_radius - 0.65 * diameter])
+    gx, gy = (a.ravel() for a in np.meshgrid(g, g, indexing="ij"))
+    xy = np.column_stack([gx, gy])[np.hypot(gx, gy) < cell_radius - 0.65 * diameter]
     if xy.size == 0:
         raise InputError("the cell is too narrow for one grain per layer", key="cell.radius")
     layers = -(-n // len(xy))
@@ -44,10 +45,9 @@ def initial_state(n, diameter, cell_radius, lid_height, seed, sigma):
             f"the initial lattice of {n} grains ({layers} layers) reaches z = {top:.4g} m, above the "
             f"lid at {lid_height:.4g} m: raise cell.height or reduce grains.count", key="cell.height")
     pos = np.zeros((n, 3))
-    for i in range(n):
-        layer, q = divmod(i, len(xy))
-        pos[i, :2] = xy[q]
-        pos[i, 2] = diameter + layer * sp
+    layer, q = np.divmod(np.arange(n), len(xy))
+    pos[:, :2] = xy[q]
+    pos[:, 2] = diameter + layer * sp
     pos[:, :2] += rng.uniform(-0.05, 0.05, size=(n, 2)) * diameter
     vel = rng.normal(0.0, sigma, size=(n, 3))
     return np.arange(n, dtype=np.int64), pos, vel
