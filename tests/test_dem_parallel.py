@@ -168,3 +168,48 @@ def test_four_ranks_identical_to_serial(serial, tmp_path):
     got = np.load(out)
     for name, ref in zip(("gid", "pos", "vel", "acc"), serial.gather()):
         np.testing.assert_array_equal(got[name], ref)
+
+
+def test_resume_from_a_checkpoint_written_mid_run(tmp_path_factory, scene_dict, monkeypatch):
+    """The checkpoint rewritten during sampling resumes a killed run to the same final state."""
+    import shutil
+
+    import h5py
+
+    from granpetsc.config import scene_from_dict
+    from granpetsc_dem.model import DEMModel
+
+    comm = MPI.COMM_WORLD
+    root = Path(comm.bcast(str(tmp_path_factory.mktemp("demresume")) if comm.rank == 0 else None))
+    d = dict(scene_dict)
+    d.update(model="dem", grains={"count": 20, "diameter": D, "mass": M, "restitution": 0.66},
+             cell={"radius": R, "height": "20d"},
+             forcing={"model": "sine", "frequency": 11110.0, "velocity": 0.37},
+             numerics={"grid": [4, 10], "output_phases": 4})
+    dem = {"dt": 1e-6, "sample_interval": 1e-5, "warmup": 2e-4, "duration": 2e-3}
+    original = DEMModel.write_checkpoint
+    calls = []
+
+    def keep_the_15th(self, path):  # 10 warm-up tenths, then the 5th sampling tenth
+        original(self, path)
+        calls.append(path)
+        if len(calls) == 15 and comm.rank == 0:
+            shutil.copy(path, root / "mid.h5")
+
+    monkeypatch.setattr(DEMModel, "write_checkpoint", keep_the_15th)
+    for name in ("full", "resumed"):
+        if comm.rank == 0:
+            (root / name).mkdir()
+        comm.Barrier()
+        extra = {"restart": str(root / "mid.h5")} if name == "resumed" else {}
+        d["dem"] = {**dem, **extra}
+        DEMModel(scene_from_dict(d), comm).run(str(root / name))
+        comm.Barrier()
+    with h5py.File(root / "mid.h5", "r") as mid:
+        assert 200 < mid.attrs["step"] < 2200
+    with h5py.File(root / "full" / "checkpoint.h5", "r") as a, \
+            h5py.File(root / "resumed" / "checkpoint.h5", "r") as b:
+        for key in ("gid", "pos", "vel", "acc"):
+            np.testing.assert_array_equal(a[key][()], b[key][()])
+        np.testing.assert_allclose(b["ke"][()], a["ke"][()], rtol=1e-12)
+        assert a.attrs["step"] == b.attrs["step"] == 2200

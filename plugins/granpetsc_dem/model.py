@@ -137,7 +137,9 @@ class DEMModel:
 
     # ------------------------------------------------------------------ run
 
-    def _advance(self, nsteps, sampling, label):
+    def _advance(self, nsteps, sampling, label, checkpoint):
+        """Advance in tenths, logging progress and rewriting ``checkpoint`` after each one, so a
+        run that dies can be resumed (``dem.restart``) from at most a tenth of a phase back."""
         s = self.system
         chunk = max(1, nsteps // 10)
         done = 0
@@ -145,6 +147,7 @@ class DEMModel:
             m = min(chunk, nsteps - done)
             s.advance(m, sampling=sampling)
             done += m
+            self.write_checkpoint(checkpoint)
             log.info("%s: t = %.4g s (%d%%)", label, s.k * s.dt, round(100 * done / nsteps))
 
     def run(self, outdir):
@@ -161,8 +164,9 @@ class DEMModel:
         n0 = self._count()
         warm, nsamp, every = self.steps["warmup"], self.steps["sample"], self.steps["every"]
         k_start = s.k
+        checkpoint = os.path.join(outdir, CHECKPOINT)
         if s.k < warm:
-            self._advance(warm - s.k, False, "warm-up")
+            self._advance(warm - s.k, False, "warm-up", checkpoint)
         if self._restored_ke is not None and s.k > warm:  # restarted while sampling
             k0, se, ke_old = self._restored_ke
             s.sample_every, s.ke_k0 = se, k0
@@ -174,9 +178,9 @@ class DEMModel:
             s.start_sampling(nsamp, every)
         remaining = warm + nsamp - s.k
         if remaining > 0:
-            self._advance(remaining, True, "sampling")
+            self._advance(remaining, True, "sampling", checkpoint)
         wall = time.perf_counter() - start
-        self.write_checkpoint(os.path.join(outdir, CHECKPOINT))
+        self.write_checkpoint(checkpoint)
         summary = self._outputs(outdir, n0, wall, s.k - k_start)
         return summary
 
