@@ -4,7 +4,6 @@ and energy conservation in the elastic limit."""
 
 import math
 
-import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 

@@ -5,7 +5,6 @@ Runs serially and under ``mpiexec -n 2``: the decomposed run uses MPI.COMM_WORLD
 with a serial run on MPI.COMM_SELF made on every rank.
 """
 
-import json
 import os
 import subprocess
 import sys

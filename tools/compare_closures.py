@@ -26,7 +26,6 @@ DEFAULT_SCENES = [_simrun.REPO / "configs" / "nmr_38hz.yaml",
 def phase_profiles(h5_path):
     """{phase_rad: (z*, radially averaged T*)} of the phase groups of a result.h5."""
     import h5py
-    import numpy as np
 
     out = {}
     with h5py.File(h5_path, "r") as h5:

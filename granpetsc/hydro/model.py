@@ -21,7 +21,7 @@ from granpetsc.grid import PHI, THETA, U, V, Grid
 from granpetsc.hydro.discretisation import PHI_MAX, RZDiscretisation
 from granpetsc.hydro.hydrostatic import hydrostatic_column
 from granpetsc.hydro.output import build_summary, write_outputs
-from granpetsc.hydro.scales import GRAVITY, Scales
+from granpetsc.hydro.scales import Scales
 from granpetsc.petsc_options import set_default
 
 log = logging.getLogger("granpetsc.hydro")

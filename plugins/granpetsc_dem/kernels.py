@@ -69,7 +69,6 @@ def forces(pos, vpred, acc, nown, nbr_start, nbr_idx, P, zb, vb):
 
     ``zb``, ``vb``: base position and velocity at t_{k+1}.
     """
-    dt = P[0]
     rad = P[1]
     diam = P[2]
     mass = P[3]
