@@ -109,3 +109,31 @@ def delete_key(path):
         del node[last]
 
     return mutate
+
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def mpi_env() -> dict:
+    """Environment for mpiexec subprocesses (Open MPI as root, oversubscription allowed)."""
+    env = dict(os.environ)
+    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
+               OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1")
+    return env
+
+
+def run_granpetsc(scene, outdir, ranks=1, extra=()):
+    """``[mpiexec -n ranks] granpetsc run scene -o outdir *extra`` from the repository root; asserts
+    exit 0 and returns summary.json."""
+    import json
+    import shutil
+    import subprocess
+
+    exe = str(Path(sys.executable).with_name("granpetsc"))
+    cmd = [exe, "run", str(scene), "-o", str(outdir), *extra]
+    if ranks > 1:
+        cmd = [shutil.which("mpiexec") or "mpiexec", "-n", str(ranks), *cmd]
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=mpi_env(), timeout=1500,
+                          cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return json.loads((Path(outdir) / "summary.json").read_text())

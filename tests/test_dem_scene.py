@@ -5,6 +5,7 @@ import math
 import subprocess
 
 import h5py
+import numpy as np
 import pytest
 from mpi4py import MPI
 
@@ -130,3 +131,24 @@ def test_cli_run_smoke_scene(granpetsc_exe, tmp_path):
     check = subprocess.run([str(granpetsc_exe), "check", "configs/dem_highfreq_11khz.yaml"],
                            capture_output=True, text=True, timeout=120)
     assert check.returncode == 0, check.stderr
+
+
+@pytest.mark.serial_only
+def test_11khz_scene_profiles_equal_on_1_2_4_ranks(tmp_path):
+    """configs/dem_highfreq_11khz.yaml (shortened) through the CLI: the same coarse-grained
+    profiles and base heat flux on 1, 2 and 4 ranks (empty upper bins are null in summary.json)."""
+    from conftest import ROOT, run_granpetsc
+
+    short = ("--set", "dem.warmup=0.002", "--set", "dem.duration=0.004")
+    runs = {n: run_granpetsc(ROOT / "configs" / "dem_highfreq_11khz.yaml", tmp_path / f"n{n}",
+                             ranks=n, extra=short) for n in (1, 2, 4)}
+    ref = runs[1]
+    assert ref["grains"]["final"] == ref["grains"]["initial"] == 40
+    for n in (2, 4):
+        s = runs[n]
+        assert s["ranks"] == n
+        for key in ("T_star", "phi"):
+            got, want = (np.array(r["profiles"][key], dtype=float) for r in (s, ref))
+            assert np.isfinite(want[:3]).all()
+            np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-14)
+        assert s["base"]["heat_flux"] == pytest.approx(ref["base"]["heat_flux"], rel=1e-10)

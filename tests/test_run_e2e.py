@@ -4,41 +4,18 @@ These tests spawn ``granpetsc run`` (serially and under ``mpiexec -n 2``), so th
 """
 
 import json
-import os
-import shutil
-import subprocess
-import sys
 import xml.etree.ElementTree as ET
-from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT, run_granpetsc
 pytestmark = pytest.mark.serial_only
 
 SUMMARY_KEYS = {"status", "model", "closure", "ranks", "wall_time_s", "steps", "grains",
                 "cycles_run", "periodic_state", "cycle_change", "profiles", "base",
                 "sound_speed_star_mean", "energy_budget"}
-
-
-def mpi_env():
-    env = dict(os.environ)
-    env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1",
-               OMPI_MCA_rmaps_base_oversubscribe="1", OMP_NUM_THREADS="1")
-    return env
-
-
-def granpetsc_run(scene, outdir, ranks=1, extra=()):
-    exe = str(Path(sys.executable).with_name("granpetsc"))
-    cmd = [exe, "run", str(scene), "-o", str(outdir), *extra]
-    if ranks > 1:
-        cmd = [shutil.which("mpiexec") or "mpiexec", "-n", str(ranks), *cmd]
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=mpi_env(), timeout=1500,
-                          cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return json.loads((Path(outdir) / "summary.json").read_text())
 
 
 @pytest.fixture(scope="module", params=["jenkins_richman", "garzo_dufty"])
@@ -47,8 +24,8 @@ def smoke_runs(request, tmp_path_factory):
     base = tmp_path_factory.mktemp(f"smoke_{request.param}")
     scene = ROOT / "configs" / "smoke.yaml"
     extra = ("--set", f"closure.model={request.param}")
-    one = granpetsc_run(scene, base / "n1", ranks=1, extra=extra)
-    two = granpetsc_run(scene, base / "n2", ranks=2, extra=extra)
+    one = run_granpetsc(scene, base / "n1", ranks=1, extra=extra)
+    two = run_granpetsc(scene, base / "n2", ranks=2, extra=extra)
     assert one["closure"] == two["closure"] == request.param
     return base, one, two
 
@@ -105,7 +82,7 @@ def test_same_result_on_one_and_two_ranks(smoke_runs):
 @pytest.mark.parametrize("scene", ["nmr_38hz.yaml", "nmr_38hz_garzo.yaml"])
 def test_main_scene_reaches_periodic_state_with_closed_energy_budget(tmp_path, scene):
     """The README's main job (mpiexec -n 2 granpetsc run configs/nmr_38hz.yaml) and ATD-Garzo."""
-    summary = granpetsc_run(ROOT / "configs" / scene, tmp_path / "nmr", ranks=2)
+    summary = run_granpetsc(ROOT / "configs" / scene, tmp_path / "nmr", ranks=2)
     assert summary["status"] == "periodic" and summary["periodic_state"]
     assert summary["grains"]["relative_drift"] < 1e-10
     budget = summary["energy_budget"]
