@@ -92,3 +92,22 @@ def test_main_scene_reaches_periodic_state_with_closed_energy_budget(tmp_path, s
     with h5py.File(tmp_path / "nmr" / "result.h5", "r") as h5:
         phases = sorted(g for g in h5 if g.startswith("phase_"))
         assert len(phases) == 12
+
+
+def test_static_cell_with_richman_base_reaches_a_steady_state(tmp_path):
+    """configs/highfreq_11khz_steady.yaml (SSM-Jenkins, Richman base, no time-resolved drive):
+    status steady, the energy budget closes, same result on 1 and 2 ranks."""
+    scene = ROOT / "configs" / "highfreq_11khz_steady.yaml"
+    one = run_granpetsc(scene, tmp_path / "n1", ranks=1)
+    two = run_granpetsc(scene, tmp_path / "n2", ranks=2)
+    for s in (one, two):
+        assert s["status"] == "steady" and s["periodic_state"]
+        assert s["grains"]["relative_drift"] < 1e-10
+        b = s["energy_budget"]
+        assert b["imbalance_rel"] < 1e-6
+        assert abs(b["energy_change"]) < 2e-3 * b["base_input"]     # steady: input = losses
+        assert s["base"]["heat_flux"] > 0          # the vibrating base feeds the bed
+    assert two["base"]["heat_flux"] == pytest.approx(one["base"]["heat_flux"], rel=1e-8)
+    np.testing.assert_allclose(two["profiles"]["T_star"], one["profiles"]["T_star"], rtol=1e-8)
+    with h5py.File(tmp_path / "n1" / "result.h5", "r") as h5:
+        assert not [g for g in h5 if g.startswith("phase_")]   # no phases without a drive period

@@ -144,3 +144,37 @@ def test_no_forcing():
         np.testing.assert_array_equal(out, 0.0)
     assert f.period is None and f.periods == ()
     assert f.rms_velocity == 0.0 and f.peak_acceleration == 0.0
+
+
+def test_richman_wall_eq_3_34_and_static_limit():
+    from granpetsc_forcing.sine import SineForcing
+    from granpetsc_walls.jenkins_louge import JenkinsLougeWall
+    from granpetsc_walls.richman import RichmanWall
+
+    theta, p = np.array([0.01, 0.09, 1.0]), np.array([16.5, 10.0, 3.0])
+    wall = RichmanWall(None, restitution=0.7, rms_velocity=0.26)
+    v2 = 0.26 ** 2
+    expected = np.sqrt(2 / np.pi) * p * (2 * v2 / np.sqrt(theta + v2) - 0.3 * np.sqrt(theta + v2))
+    np.testing.assert_allclose(wall.heat_flux(0.1, theta, p, 0.0), expected, rtol=1e-14)
+    # hot gas, slow wall: the wall takes energy out; cold gas: it puts energy in
+    assert wall.heat_flux(0.1, 10.0, 1.0, 0.0) < 0 < wall.heat_flux(0.1, 1e-4, 1.0, 0.0)
+    static = RichmanWall(None, restitution=0.6, rms_velocity=0.0)
+    np.testing.assert_allclose(static.heat_flux(0.2, theta, p, 0.0),
+                               JenkinsLougeWall(None, restitution=0.6).heat_flux(0.2, theta, p, 0.0),
+                               rtol=1e-14)
+    from_forcing = RichmanWall(None, SineForcing(frequency=50.0, velocity=0.37), restitution=0.7)
+    assert from_forcing.rms_velocity == pytest.approx(0.37 / np.sqrt(2))
+    with pytest.raises(ParameterError) as info:
+        RichmanWall(None, restitution=0.7)
+    assert info.value.name == "rms_velocity"
+    with pytest.raises(ParameterError):
+        RichmanWall(None, restitution=1.3, rms_velocity=0.2)
+
+
+def test_richman_wall_in_a_static_frame_needs_its_velocity():
+    from granpetsc_forcing.sine import NoForcing
+    from granpetsc_walls.richman import RichmanWall
+
+    with pytest.raises(ParameterError) as info:
+        RichmanWall(None, NoForcing(), restitution=0.7)
+    assert info.value.name == "rms_velocity"

@@ -5,9 +5,11 @@ Runs the ``dem`` model on a scene (default ``configs/dem_highfreq_11khz.yaml``: 
 0.74 m/s peak-to-peak) for each frequency, keeping the peak base velocity of the scene, and
 tabulates the cycle-averaged power the base delivers per unit area, Q_b, against Richman's
 flat-base value (thesis Eq. 3.34) evaluated with the DEM's own base temperature and
-P = N m g / (π R²).  The thesis finds Q_b close to Richman up to ~5 kHz, collapsing towards
-~20 kHz (grain–base contact ~40 µs becomes comparable to the period).  Writes ``sweep.md``,
-``sweep.json`` and ``sweep.png`` under ``--out``.
+P = N m g / (π R²), and against the frequency-independent hard-sphere prediction of the steady
+continuum model (``--continuum``, default configs/highfreq_11khz_steady.yaml: SSM-Jenkins with a
+Richman base).  The thesis finds Q_b close to the hard-sphere value up to ~5 kHz, collapsing
+towards ~20 kHz (grain–base contact ~40 µs becomes comparable to the period).  Writes
+``sweep.md``, ``sweep.json`` and ``sweep.png`` under ``--out``.
 
   tools/dem_frequency_sweep.py --out out/dem_sweep
   tools/dem_frequency_sweep.py --out /tmp/sw --freqs 2 20 --warmup 0.01 --duration 0.01   # quick
@@ -49,17 +51,41 @@ def run_one(scene_path, freq_hz, warmup, duration, grains=None, seed=None):
             "grains": scene.grains.count, "wall_s": wall}
 
 
-def table(rows):
-    lines = ["| f (kHz) | Q_b DEM (W/m²) | Q_b Richman (W/m²) | DEM / Richman | base T* |",
-             "|---:|---:|---:|---:|---:|"]
+def run_continuum(scene_path, dem_scene_path, grains=None):
+    """Base heat flux [W/m²] of the steady continuum model (frequency independent), with the
+    DEM scene's grain count and rms base velocity."""
+    from mpi4py import MPI
+
+    from granpetsc.config import build_forcing, load_scene
+    from granpetsc.hydro.model import KineticRZModel
+
+    dem_scene = load_scene(dem_scene_path, [f"grains.count={grains}"] if grains else [])
+    rms = build_forcing(dem_scene).rms_velocity
+    scene = load_scene(scene_path, [f"grains.count={dem_scene.grains.count}",
+                                    f"walls.base.rms_velocity={rms!r}"])
+    with tempfile.TemporaryDirectory(prefix="dem_sweep_continuum_") as out:
+        summary = KineticRZModel(scene, MPI.COMM_SELF).run(out)
+    return {"heat_flux_W_m2": summary["base"]["heat_flux"], "status": summary["status"],
+            "base_T_star": summary["base"]["T_star"], "scene": str(scene_path)}
+
+
+def table(rows, continuum):
+    q_c = continuum["heat_flux_W_m2"] if continuum else None
+    lines = ["| f (kHz) | Q_b DEM (W/m²) | Q_b Richman (W/m²) | DEM / Richman | base T* |"
+             + (" DEM / continuum |" if q_c else ""),
+             "|---:|---:|---:|---:|---:|" + ("---:|" if q_c else "")]
     for r in rows:
         t = r["base_T_star"]
         lines.append(f"| {r['frequency_hz'] / 1e3:.2f} | {r['heat_flux_W_m2']:.4g} | "
-                     f"{r['richman_W_m2']:.4g} | {r['ratio']:.3f} | {t if t is None else round(t, 3)} |")
+                     f"{r['richman_W_m2']:.4g} | {r['ratio']:.3f} | {t if t is None else round(t, 3)} |"
+                     + (f" {r['heat_flux_W_m2'] / q_c:.3f} |" if q_c else ""))
+    if q_c:
+        lines.append(f"\nContinuum steady model ({continuum['scene']}, status {continuum['status']}): "
+                     f"Q_b = {q_c:.4g} W/m², base T* = {continuum['base_T_star']:.3f}.")
     return "\n".join(lines)
 
 
-def plot(rows, path):
+def plot(rows, path, continuum=None):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -72,6 +98,9 @@ def plot(rows, path):
     ax.set_xlabel("base frequency (kHz)")
     ax.set_ylabel("base heat flux Q_b (W/m²)")
     ax.set_title(f"{rows[0]['grains']} grains, peak base velocity {rows[0]['peak_velocity_m_s']:.2f} m/s")
+    if continuum:
+        ax.axhline(continuum["heat_flux_W_m2"], color="k", ls=":",
+                   label="continuum steady model (hard spheres, Richman base)")
     ax.axhline(0.0, color="0.7", lw=0.8)
     ax.legend()
     fig.tight_layout()
@@ -87,21 +116,26 @@ def main(argv=None):
     ap.add_argument("--duration", type=float, default=0.2, help="s sampled (default 0.2)")
     ap.add_argument("--grains", type=int, help="override grains.count")
     ap.add_argument("--seed", type=int)
+    ap.add_argument("--continuum", default=str(HERE.parent / "configs" / "highfreq_11khz_steady.yaml"),
+                    help="steady kinetic_rz scene giving the hard-sphere prediction ('' to skip)")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    continuum = run_continuum(args.continuum, args.scene, args.grains) if args.continuum else None
+    if continuum:
+        print(f"continuum steady model: Q_b = {continuum['heat_flux_W_m2']:.4g} W/m^2", flush=True)
     rows = []
     for f in args.freqs:
         row = run_one(args.scene, f * 1e3, args.warmup, args.duration, args.grains, args.seed)
         rows.append(row)
         print(f"{f:6.2f} kHz: Q_b = {row['heat_flux_W_m2']:.4g} W/m^2, Richman {row['richman_W_m2']:.4g}, "
               f"ratio {row['ratio']:.3f} ({row['wall_s']:.1f} s)", flush=True)
-    text = table(rows)
+    text = table(rows, continuum)
     print(text)
     (out / "sweep.md").write_text(text + "\n")
-    (out / "sweep.json").write_text(json.dumps(rows, indent=2))
-    plot(rows, out / "sweep.png")
+    (out / "sweep.json").write_text(json.dumps({"dem": rows, "continuum": continuum}, indent=2))
+    plot(rows, out / "sweep.png", continuum)
     print(f"wrote {out / 'sweep.md'}, sweep.json, sweep.png")
     return 0
 

@@ -4,7 +4,8 @@ The tracker is the TS post-step callback. After each accepted step it walks the 
 step (interpolating the state with ``TS.interpolate``), accumulates trapezoidal time integrals of
 the state and of the energy-budget rates, closes a cycle at each multiple of the period and stops
 the run (``TS_CONVERGED_USER``) once the relative L2 change of the cycle-averaged φ and θ between
-consecutive cycles is below ``numerics.periodic_tol`` after ``numerics.min_cycles`` cycles.
+consecutive cycles is below ``numerics.periodic_tol`` after ``numerics.min_cycles`` cycles. A cell
+without a drive period is tracked the same way in windows of √(d/g): that detects a steady state.
 """
 
 import logging
@@ -19,6 +20,7 @@ from granpetsc.grid import PHI, THETA
 
 log = logging.getLogger("granpetsc.progress")
 
+STEADY_WINDOW = 1.0   # √(d/g): averaging window of runs without a drive period
 DT_COLLAPSE = 1e-9    # time steps below this fraction of the period (or of √(d/g)) ...
 COLLAPSE_STEPS = 50   # ... this many times in a row end the run as diverged
 
@@ -34,8 +36,11 @@ class CycleTracker:
         self.grid = model.grid
         self.disc = model.disc
         num = model.scene.numerics
-        self.period = model.period
-        self.phases = num.output_phases if self.period else 0
+        #: A static cell is tracked in windows of STEADY_WINDOW time units: the same cycle-change
+        #: test then detects a steady state.
+        self.steady = model.period is None
+        self.period = STEADY_WINDOW if self.steady else model.period
+        self.phases = 1 if self.steady else num.output_phases
         self.tol = num.periodic_tol
         self.min_cycles = num.min_cycles
         self.t_end = t_end
@@ -125,7 +130,7 @@ class CycleTracker:
         the state is then singular (typically approaching close packing) and would never finish.
         """
         t, X = ts.getTime(), ts.getSolution()
-        dt_ref = self.period if self.period else 1.0
+        dt_ref = self.period
         self._tiny_steps = self._tiny_steps + 1 if ts.getTimeStep() < DT_COLLAPSE * dt_ref else 0
         if self._tiny_steps >= COLLAPSE_STEPS:
             self.collapsed = True

@@ -1,10 +1,12 @@
 """Domain integrals of one state: grain count (thesis Eq. 4.3) and the energy budget (DESIGN §6).
 
 All in scaled units (d, g, ρ_p): energy in ρ_p g d⁴, rates in ρ_p g d⁴ / √(d/g). The total energy
-E = ∫[½φ|u|² + (3/2)φθ + φz] dV changes as dE/dt = P_in + ∮J dA − ∫Γ dV, with P_in = −a(t)∫φv dV
-the work of the shaking-frame force (a = z_b''/g) and J the wall heat fluxes into the gas. Kinetic
-energy and P_in are summed over the velocity faces (face volumes 2πr_face Δr Δz), the discrete
-counterparts of the momentum equation's inertia and body force.
+E = ∫[½φ|u|² + (3/2)φθ + φz] dV changes as dE/dt = P_in − P_wall − ∫Γ dV. The input P_in is the
+work of the shaking-frame force, −a(t)∫φv dV (a = z_b''/g), plus the wall energy fluxes J into the
+gas where they are positive (a vibrating wall such as Richman's); P_wall collects where they are
+negative (dissipative walls). Kinetic energy and the frame power are summed over the velocity
+faces (face volumes 2πr_face Δr Δz), the discrete counterparts of the momentum equation's inertia
+and body force.
 """
 
 import math
@@ -28,23 +30,22 @@ def local_integrals(disc, t, X):
     base_area = 2.0 * math.pi * g.r_centre[1:-1] * g.dr
     side_area = 2.0 * math.pi * g.radius * g.dz
     flux = T["wall_flux"]
-    flux_in = 0.0
+    areas = {"base": base_area, "lid": base_area, "side": side_area}
+    gained = lost = 0.0  # wall energy flux into / out of the gas, split face by face
+    for name, f in flux.items():
+        gained += float(np.sum(np.maximum(f, 0.0) * areas[name]))
+        lost -= float(np.sum(np.minimum(f, 0.0) * areas[name]))
     base_in = base_phi = base_theta = 0.0
     if "base" in flux:
         base_in = float(np.sum(flux["base"] * base_area))
         base_phi = float(np.sum(T["base_phi"] * base_area))
         base_theta = float(np.sum(T["base_theta"] * base_area))
-        flux_in += base_in
-    if "lid" in flux:
-        flux_in += float(np.sum(flux["lid"] * base_area))
-    if "side" in flux:
-        flux_in += float(np.sum(flux["side"]) * side_area)
     return np.array([
         np.sum(phi * vol) / (math.pi / 6.0),
         np.sum(0.5 * T["phi_east"] * u ** 2 * east_vol)
         + np.sum((0.5 * T["phi_north"] * v ** 2 + 1.5 * phi * theta + phi * z) * vol),
-        -a * np.sum(T["phi_north"] * v * vol),
-        -flux_in,
+        -a * np.sum(T["phi_north"] * v * vol) + gained,
+        lost,
         np.sum(T["dissipation"] * vol),
         base_in, base_phi, base_theta,
     ])

@@ -15,7 +15,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from granpetsc.config.build import build_closure, build_forcing, build_walls
-from granpetsc.diagnostics.cycles import CycleTracker
+from granpetsc.diagnostics.cycles import STEADY_WINDOW, CycleTracker
 from granpetsc.errors import SolverError
 from granpetsc.grid import PHI, THETA, U, V, Grid
 from granpetsc.hydro.discretisation import PHI_MAX, RZDiscretisation
@@ -27,6 +27,7 @@ from granpetsc.petsc_options import set_default
 log = logging.getLogger("granpetsc.hydro")
 
 STEPS_PER_PERIOD_MIN = 40  # DESIGN §5: dt_max ≤ period/40
+STEADY_DT_MAX = 0.25       # √(d/g): static cells march to their steady state in larger steps
 
 
 class KineticRZModel:
@@ -95,7 +96,7 @@ class KineticRZModel:
     # ------------------------------------------------------------------- solver
     def set_default_options(self):
         """PETSc defaults of this model (lower precedence than scene and command line)."""
-        dt_max = (self.period / STEPS_PER_PERIOD_MIN) if self.period else 0.05
+        dt_max = (self.period / STEPS_PER_PERIOD_MIN) if self.period else STEADY_DT_MAX
         defaults = {
             "ts_type": "bdf", "ts_bdf_order": 2, "ts_adapt_type": "basic",
             "ts_adapt_dt_max": dt_max, "ts_rtol": 1e-4, "ts_atol": 1e-6,
@@ -191,8 +192,8 @@ class KineticRZModel:
             t_end = num.end_time / self.scales.time
         elif self.period:
             t_end = num.cycles * self.period
-        else:
-            t_end = 50.0
+        else:  # a static cell runs until steady (windows of √(d/g)), at most 10 windows a cycle
+            t_end = 10.0 * num.cycles * STEADY_WINDOW
         tracker = CycleTracker(self, t_end)
         try:
             ts = self.integrate(X, t_end, tracker=tracker)

@@ -91,7 +91,7 @@ def build_summary(model, tracker, ts, X):
                 "phi": series["base_phi"][-1] / base_area,
                 "heat_flux": series["base_flux_in"][-1] / base_area * s.heat_flux}
         energy_budget = None
-    status = "periodic" if tracker.periodic else "end_time"
+    status = ("steady" if tracker.steady else "periodic") if tracker.periodic else "end_time"
     summary = {
         "status": status,
         "model": model.name,
@@ -125,7 +125,7 @@ def write_outputs(model, outdir, tracker, X, failed):
     last = tracker.last_cycle
     average = gather_owned(model, last["average"]) if last is not None else None
     phase_states = {}
-    if last is not None and model.scene.output.every_phase:
+    if last is not None and model.scene.output.every_phase and not tracker.steady:
         for k in sorted(last["phases"]):
             phase_states[k] = gather_owned(model, last["phases"][k])
     if grid.comm.getRank() != 0:
