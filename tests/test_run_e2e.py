@@ -111,3 +111,21 @@ def test_static_cell_with_richman_base_reaches_a_steady_state(tmp_path):
     np.testing.assert_allclose(two["profiles"]["T_star"], one["profiles"]["T_star"], rtol=1e-8)
     with h5py.File(tmp_path / "n1" / "result.h5", "r") as h5:
         assert not [g for g in h5 if g.startswith("phase_")]   # no phases without a drive period
+
+
+@pytest.mark.parametrize("side_restitution, roll", [(0.68, True), (1.0, False)])
+def test_pept_convection_roll_needs_an_inelastic_side_wall(tmp_path, side_restitution, roll):
+    """Thesis §3.6: the steady PEPT bed rolls (up at the axis, down at the wall) only when the side
+    wall is inelastic; with an elastic side wall nothing flows down at the wall (what is left of
+    the flow near the base, a slow expansion, is ten times weaker than the roll)."""
+    summary = run_granpetsc(ROOT / "configs" / "pept_steady.yaml", tmp_path,
+                            extra=("--set", "numerics.grid=[7,30]",
+                                   "--set", f"walls.side.restitution={side_restitution}"))
+    assert summary["status"] == "steady"
+    with h5py.File(tmp_path / "result.h5", "r") as h5:
+        v = h5["final/v"][...]                       # (nz, nr), m/s
+    near_base = v[1:6]
+    if roll:
+        assert near_base[:, 0].min() > 1e-3 and near_base[:, -1].max() < -1e-3
+    else:
+        assert near_base.min() > -1e-6 and np.abs(near_base).max() < 1e-3
