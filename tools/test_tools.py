@@ -1,6 +1,6 @@
 """Unit tests of the benchmark tools' pure parts (no simulation is run).
 
-Run with ``.venv/bin/python -m pytest tools/test_tools.py`` (tools/ is not in pytest's testpaths).
+Run by `make test` (tools/ is in pytest's testpaths).
 """
 
 import json
@@ -171,3 +171,36 @@ def test_error_paragraph_drops_petsc_stack():
            "-----\n")
     assert _simrun.error_paragraph(err) == ("granpetsc: error: the solver failed: stopped (PETSc error code 76 "
                                             "[0] Error reported by MUMPS) at t = 1 s.")
+
+
+def test_overlay_profiles_drops_empty_bins_and_tabulates(tmp_path):
+    import overlay_profiles
+
+    summary = {"model": "dem", "closure": None, "status": "end_time",
+               "profiles": {"z_star": [0.5, 1.5, 2.5], "T_star": [2.0, None, 1.0],
+                            "phi": [0.1, 0.05, None]},
+               "base": {"T_star": 2.25, "phi": 0.11, "heat_flux": 3.857}}
+    run = tmp_path / "dem11k"
+    run.mkdir()
+    (run / "summary.json").write_text(json.dumps(summary))
+    label, loaded = overlay_profiles.load_run(run)
+    assert label == "dem11k (dem, —)" and loaded == summary
+    assert overlay_profiles.profile(summary, "T_star") == ([0.5, 2.5], [2.0, 1.0])
+    assert overlay_profiles.profile(summary, "phi") == ([0.5, 1.5], [0.1, 0.05])
+    table = overlay_profiles.base_table([(label, summary)])
+    assert "| dem11k (dem, —) | end_time | 2.25 | 0.11 | 3.857 |" in table
+    out = tmp_path / "o.png"
+    assert overlay_profiles.main([str(run), "-o", str(out)]) == 0 and out.stat().st_size > 0
+
+
+def test_dem_sweep_table_with_and_without_the_continuum_column():
+    import dem_frequency_sweep
+
+    rows = [{"frequency_hz": 1000.0, "heat_flux_W_m2": 4.582, "richman_W_m2": 2.942,
+             "ratio": 1.557, "base_T_star": 4.016}]
+    plain = dem_frequency_sweep.table(rows, None)
+    assert "DEM / continuum" not in plain and "| 1.00 | 4.582 | 2.942 | 1.557 | 4.016 |" in plain
+    cont = {"heat_flux_W_m2": 3.85, "status": "steady", "base_T_star": 2.089, "scene": "s.yaml"}
+    with_c = dem_frequency_sweep.table(rows, cont)
+    assert "| 1.00 | 4.582 | 2.942 | 1.557 | 4.016 | 1.190 |" in with_c
+    assert "Q_b = 3.85 W/m²" in with_c
