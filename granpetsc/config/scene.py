@@ -94,7 +94,9 @@ class Numerics:
     """Discretisation and run control.
 
     ``grid`` (nr, nz) cells; ``cycles`` maximum drive cycles; ``min_cycles`` before a periodic state
-    may be declared; ``periodic_tol`` relative cycle-to-cycle change for a periodic state;
+    may be declared; ``periodic_tol`` relative cycle-to-cycle change for a periodic state (a scene
+    without a drive period is averaged in windows of √(d/g) instead of cycles, runs at most
+    10 × ``cycles`` windows and stops at a steady state);
     ``output_phases`` phases per cycle written; ``end_time`` [s] or None (run by cycles);
     ``initial_temperature`` θ0 [m²/s²] or None (model default); ``phi_floor``, ``theta_floor``
     positivity floors (φ dimensionless, θ [m²/s²]); ``petsc`` PETSc options (no leading '-').
