@@ -123,7 +123,3 @@ class Grid:
         if self.comm.getRank() != 0:
             return None
         return seq.getArray(readonly=True).reshape(self.nz, self.nr, 4).copy()
-
-    def scatter_fields(self, fields, X):
-        """Set global ``X`` from a natural-order (nz, nr, 4) array given on every rank."""
-        self.owned(X, readonly=False)[...] = fields[self.ys:self.ye, self.xs:self.xe]

@@ -31,7 +31,6 @@ from petsc4py import PETSc
 
 from granpetsc.grid import PHI, THETA, U, V
 
-WALL_NAMES = ("base", "side", "lid")
 PHI_MAX = 0.64  # random close packing: the Torquato branch of g0 diverges here
 PHI_CEILING = PHI_MAX - 1e-6  # closures are evaluated below it so coefficients stay finite
 
@@ -55,8 +54,8 @@ class RZDiscretisation:
         zero = getattr(closure, "zero_terms", frozenset())
         self.has_dufour = "mu_phi" not in zero
         self.has_first_order_cooling = "zeta_U" not in zero
-        self.reflect = {name: (-1.0 if walls[name].velocity_condition == "no_slip" else 1.0)
-                        for name in WALL_NAMES}
+        self.reflect = {name: (-1.0 if wall.velocity_condition == "no_slip" else 1.0)
+                        for name, wall in walls.items()}
         self.source = None
         self.function_evaluations = 0
         self._last_terms = None

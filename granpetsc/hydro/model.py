@@ -20,7 +20,7 @@ from granpetsc.errors import SolverError
 from granpetsc.grid import PHI, THETA, U, V, Grid
 from granpetsc.hydro.discretisation import PHI_MAX, RZDiscretisation
 from granpetsc.hydro.hydrostatic import hydrostatic_column
-from granpetsc.hydro.output import build_summary, write_outputs
+from granpetsc.hydro.output import build_summary, gathered_states, write_outputs
 from granpetsc.hydro.scales import Scales
 from granpetsc.petsc_options import set_default
 
@@ -198,11 +198,12 @@ class KineticRZModel:
         try:
             ts = self.integrate(X, t_end, tracker=tracker)
         except SolverError:
-            write_outputs(self, outdir, tracker, X, failed=True)
+            write_outputs(self, outdir, tracker, *gathered_states(self, tracker, X), failed=True)
             raise
-        summary = build_summary(self, tracker, ts, X)
+        final, average = gathered_states(self, tracker, X)
+        summary = build_summary(self, tracker, ts, final, average)
         summary["wall_time_s"] = time.perf_counter() - wall_start
-        write_outputs(self, outdir, tracker, X, failed=False)
+        write_outputs(self, outdir, tracker, final, average, failed=False)
         return summary
 
 

@@ -35,7 +35,14 @@ def si_fields(model, state):
             "v_face": state[..., V] * s.velocity}
 
 
-def build_summary(model, tracker, ts, X):
+def gathered_states(model, tracker, X):
+    """(final state, last cycle average or None) in natural order on rank 0 (None elsewhere)."""
+    last = tracker.last_cycle
+    average = gather_owned(model, last["average"]) if last is not None else None
+    return model.grid.gather_fields(X), average
+
+
+def build_summary(model, tracker, ts, final, average):
     """The summary.json mapping of a finished run (identical on every rank)."""
     s = model.scales
     grid = model.grid
@@ -44,7 +51,7 @@ def build_summary(model, tracker, ts, X):
     grains0, grains1 = series["grains"][0], series["grains"][-1]
     last = tracker.last_cycle
     source = "cycle_average" if last is not None else "final_state"
-    state = gather_owned(model, last["average"]) if last is not None else grid.gather_fields(X)
+    state = average if last is not None else final
     out = None
     if comm.rank == 0:
         r, z = grid.global_r(), grid.global_z()
@@ -117,13 +124,12 @@ def build_summary(model, tracker, ts, X):
     return summary
 
 
-def write_outputs(model, outdir, tracker, X, failed):
-    """Write result.h5 and result.xdmf (or failed_checkpoint.h5 when ``failed``) on rank 0."""
+def write_outputs(model, outdir, tracker, final, average, failed):
+    """Write result.h5 and result.xdmf (or failed_checkpoint.h5 when ``failed``) on rank 0, from
+    the states of :func:`gathered_states`."""
     grid = model.grid
     s = model.scales
-    final = grid.gather_fields(X)
     last = tracker.last_cycle
-    average = gather_owned(model, last["average"]) if last is not None else None
     phase_states = {}
     if last is not None and model.scene.output.every_phase and not tracker.steady:
         for k in sorted(last["phases"]):
