@@ -94,3 +94,31 @@ def test_energy_conserved_elastic_1e6_steps():
     assert system.k == 1_000_000
     assert system.rebuilds > 100  # the grains did move and collide
     assert worst < 1e-6
+
+
+@pytest.mark.parametrize("frequency", (300.0, 20_000.0))
+def test_heat_flux_is_the_energy_the_base_gives_the_grain(frequency):
+    """One grain bouncing on a vibrating base (no side wall, no lid): the accumulated Σ F_b v_z dt
+    (the DEM heat flux) equals the grain's change of kinetic + potential energy between two
+    instants out of contact; the base work Σ F_b v_b dt exceeds it by what the contact dissipated."""
+    from granpetsc_forcing.sine import SineForcing
+
+    P = make_params(diameter=D, mass=M, contacts=TABLE_5_2, side=False, lid=False)
+    system = DEMSystem(P, SineForcing(frequency, velocity=0.37))
+    system.set_state([0], [[0.0, 0.0, 1.5 * D]], [[0.0, 0.0, -0.2]])
+    system.start_sampling(200_000, 1000)
+
+    def grain_energy():
+        _, pos, vel, _ = system.gather()
+        return 0.5 * M * float(vel[0] @ vel[0]) + M * 9.81 * float(pos[0, 2])
+
+    e0 = grain_energy()
+    system.advance(200_000, sampling=True)
+    _, pos, _, _ = system.gather()
+    zb, _ = system._base(system.k)
+    assert pos[0, 2] - zb > 0.55 * D  # out of contact at the end, too
+    contacts = system.work
+    gained = grain_energy() - e0
+    assert abs(gained) > 1e-8  # the base did change the grain's energy
+    assert contacts[2] == pytest.approx(gained, rel=1e-5)
+    assert contacts[0] > contacts[2]

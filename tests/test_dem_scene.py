@@ -84,7 +84,9 @@ def test_model_run_summary_and_result_conventions(tmp_path_factory):
     prof = summary["profiles"]
     assert len(prof["z_star"]) == len(prof["T_star"]) == len(prof["phi"]) == 10
     assert prof["z_star"][0] == pytest.approx(1.0)  # H = 20d in 10 rows
-    assert summary["base"]["heat_flux"] > 0
+    # 4 ms from rest is a transient: the heat flux may have either sign, but the base's damped
+    # contacts always take more work than they pass on to the grains
+    assert summary["base"]["base_work_flux"] > max(summary["base"]["heat_flux"], 0.0)
     assert summary["kinetic_energy"]["drive"][0]["frequency_hz"] == pytest.approx(11110.0)
     assert summary["dem"]["restitution_base_at_peak_velocity"] == pytest.approx(0.75, abs=0.05)
     comm.Barrier()

@@ -3,12 +3,14 @@
 
 Runs the ``dem`` model on a scene (default ``configs/dem_highfreq_11khz.yaml``: 40 grains, R = 7 mm,
 0.74 m/s peak-to-peak) for each frequency, keeping the peak base velocity of the scene, and
-tabulates the cycle-averaged power the base delivers per unit area, Q_b, against Richman's
+tabulates the base heat flux Q_b (the energy the base contacts give the grains per unit area and
+time: base work minus what the contacts dissipate) against Richman's
 flat-base value (thesis Eq. 3.34) evaluated with the DEM's own base temperature and
 P = N m g / (π R²), and against the frequency-independent hard-sphere prediction of the steady
 continuum model (``--continuum``, default configs/highfreq_11khz_steady.yaml: SSM-Jenkins with a
 Richman base).  The thesis finds Q_b close to the hard-sphere value up to ~5 kHz, collapsing
-towards ~20 kHz (grain–base contact ~40 µs becomes comparable to the period).  Writes
+towards ~20 kHz (grain–base contact ~40 µs becomes comparable to the period: the base work then
+goes into the contact's damping, not into the grains; the base work is tabulated too).  Writes
 ``sweep.md``, ``sweep.json`` and ``sweep.png`` under ``--out``.
 
   tools/dem_frequency_sweep.py --out out/dem_sweep
@@ -46,7 +48,8 @@ def run_one(scene_path, freq_hz, warmup, duration, grains=None, seed=None):
         wall = time.perf_counter() - start
     base = summary["base"]
     return {"frequency_hz": freq_hz, "heat_flux_W_m2": base["heat_flux"],
-            "richman_W_m2": base["heat_flux_richman"], "ratio": base["heat_flux_over_richman"],
+            "base_work_W_m2": base["base_work_flux"], "richman_W_m2": base["heat_flux_richman"],
+            "ratio": base["heat_flux_over_richman"],
             "base_T_star": base["T_star"], "peak_velocity_m_s": summary["drive"]["peak_velocity_m_s"],
             "grains": scene.grains.count, "wall_s": wall}
 
@@ -71,13 +74,14 @@ def run_continuum(scene_path, dem_scene_path, grains=None):
 
 def table(rows, continuum):
     q_c = continuum["heat_flux_W_m2"] if continuum else None
-    lines = ["| f (kHz) | Q_b DEM (W/m²) | Q_b Richman (W/m²) | DEM / Richman | base T* |"
-             + (" DEM / continuum |" if q_c else ""),
-             "|---:|---:|---:|---:|---:|" + ("---:|" if q_c else "")]
+    lines = ["| f (kHz) | Q_b DEM (W/m²) | base work DEM (W/m²) | Q_b Richman (W/m²) | DEM / Richman "
+             "| base T* |" + (" DEM / continuum |" if q_c else ""),
+             "|---:|---:|---:|---:|---:|---:|" + ("---:|" if q_c else "")]
     for r in rows:
         t = r["base_T_star"]
         lines.append(f"| {r['frequency_hz'] / 1e3:.2f} | {r['heat_flux_W_m2']:.4g} | "
-                     f"{r['richman_W_m2']:.4g} | {r['ratio']:.3f} | {t if t is None else round(t, 3)} |"
+                     f"{r['base_work_W_m2']:.4g} | {r['richman_W_m2']:.4g} | {r['ratio']:.3f} | "
+                     f"{t if t is None else round(t, 3)} |"
                      + (f" {r['heat_flux_W_m2'] / q_c:.3f} |" if q_c else ""))
     if q_c:
         lines.append(f"\nContinuum steady model ({continuum['scene']}, status {continuum['status']}): "
@@ -94,6 +98,7 @@ def plot(rows, path, continuum=None):
     f = [r["frequency_hz"] / 1e3 for r in rows]
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(f, [r["heat_flux_W_m2"] for r in rows], "o-", label="soft-sphere DEM")
+    ax.plot(f, [r["base_work_W_m2"] for r in rows], "^-.", color="0.5", label="DEM base work")
     ax.plot(f, [r["richman_W_m2"] for r in rows], "s--", label="Richman (Eq. 3.34, DEM base T)")
     ax.set_xlabel("base frequency (kHz)")
     ax.set_ylabel("base heat flux Q_b (W/m²)")
@@ -112,8 +117,9 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--scene", default=str(HERE.parent / "configs" / "dem_highfreq_11khz.yaml"))
     ap.add_argument("--freqs", nargs="+", type=float, default=list(DEFAULT_FREQS_KHZ), help="kHz")
-    ap.add_argument("--warmup", type=float, default=0.1, help="s before sampling (default 0.1)")
-    ap.add_argument("--duration", type=float, default=0.2, help="s sampled (default 0.2)")
+    ap.add_argument("--warmup", type=float, default=0.3,
+                    help="s before sampling (default 0.3: the bed settles slowest at high frequency)")
+    ap.add_argument("--duration", type=float, default=0.3, help="s sampled (default 0.3)")
     ap.add_argument("--grains", type=int, help="override grains.count")
     ap.add_argument("--seed", type=int)
     ap.add_argument("--continuum", default=str(HERE.parent / "configs" / "highfreq_11khz_steady.yaml"),

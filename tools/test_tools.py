@@ -196,11 +196,11 @@ def test_overlay_profiles_drops_empty_bins_and_tabulates(tmp_path):
 def test_dem_sweep_table_with_and_without_the_continuum_column():
     import dem_frequency_sweep
 
-    rows = [{"frequency_hz": 1000.0, "heat_flux_W_m2": 4.582, "richman_W_m2": 2.942,
-             "ratio": 1.557, "base_T_star": 4.016}]
+    rows = [{"frequency_hz": 1000.0, "heat_flux_W_m2": 4.582, "base_work_W_m2": 6.25,
+             "richman_W_m2": 2.942, "ratio": 1.557, "base_T_star": 4.016}]
     plain = dem_frequency_sweep.table(rows, None)
-    assert "DEM / continuum" not in plain and "| 1.00 | 4.582 | 2.942 | 1.557 | 4.016 |" in plain
+    assert "DEM / continuum" not in plain and "| 1.00 | 4.582 | 6.25 | 2.942 | 1.557 | 4.016 |" in plain
     cont = {"heat_flux_W_m2": 3.85, "status": "steady", "base_T_star": 2.089, "scene": "s.yaml"}
     with_c = dem_frequency_sweep.table(rows, cont)
-    assert "| 1.00 | 4.582 | 2.942 | 1.557 | 4.016 | 1.190 |" in with_c
+    assert "| 1.00 | 4.582 | 6.25 | 2.942 | 1.557 | 4.016 | 1.190 |" in with_c
     assert "Q_b = 3.85 W/m²" in with_c

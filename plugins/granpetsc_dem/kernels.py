@@ -65,8 +65,12 @@ def drift(pos, vel, acc, vpred, xref, nown, dt, half_skin):
 
 @njit(cache=True)
 def forces(pos, vpred, acc, nown, nbr_start, nbr_idx, P, zb, vb):
-    """Accelerations a_{k+1} of the owned grains; returns (power into grains from the base, lid).
+    """Accelerations a_{k+1} of the owned grains; returns the powers [W] at t_{k+1}.
 
+    ``(F_b v_b, F_l v_b, F_b v_z)``: the work rate of the base and of the lid on the grains (base
+    work, which includes what the contact itself dissipates) and the rate at which the base contacts
+    change the grains' energy, Σ F_b v_z (the heat flux into the bed: base work minus the
+    γ δ^{1/2} (dδ/dt)² dissipated in the contact, up to the elastic energy stored in it).
     ``zb``, ``vb``: base position and velocity at t_{k+1}.
     """
     rad = P[1]
@@ -81,6 +85,7 @@ def forces(pos, vpred, acc, nown, nbr_start, nbr_idx, P, zb, vb):
     inv_m = 1.0 / mass
     pbase = 0.0
     plid = 0.0
+    pgrain = 0.0
     d2max = diam * diam
     for i in range(nown):
         xi, yi, zi = pos[i, 0], pos[i, 1], pos[i, 2]
@@ -120,6 +125,7 @@ def forces(pos, vpred, acc, nown, nbr_start, nbr_idx, P, zb, vb):
                 f = _normal_force(kgb, ggb, delta, ddot, tension)
                 fz += f
                 pbase += f * vb
+                pgrain += f * vpred[i, 2]
         if use_lid != 0.0:
             delta = zi + rad - (zb + hlid)
             if delta > 0.0:
@@ -130,7 +136,7 @@ def forces(pos, vpred, acc, nown, nbr_start, nbr_idx, P, zb, vb):
         acc[i, 0] = fx * inv_m
         acc[i, 1] = fy * inv_m
         acc[i, 2] = fz * inv_m - g
-    return pbase, plid
+    return pbase, plid, pgrain
 
 
 @njit(cache=True)
@@ -299,7 +305,8 @@ def run_serial(pos, vel, acc, vpred, xref, gid, n, nbr_start, nbr_idx, P, zb, vb
     ``zb``/``vb`` hold the base motion at t_{k0} ... t_{k0+nsteps}.  When ``sampling`` is true, every
     step k with k % sample_every == 0 adds to ``bins`` (phase from k dt mod ``period``; no phases
     when period <= 0) and stores the kinetic energy in ke[(k - ke_k0) // sample_every]; ``work``
-    accumulates [base work, lid work] in J.  Returns (nbr_start, nbr_idx, rebuilds).
+    accumulates [base work, lid work, energy the base contacts gave the grains] in J.  Returns
+    (nbr_start, nbr_idx, rebuilds).
     """
     dt = P[0]
     half_skin = 0.5 * P[15]
@@ -312,11 +319,12 @@ def run_serial(pos, vel, acc, vpred, xref, gid, n, nbr_start, nbr_idx, P, zb, vb
             nbr_start, nbr_idx = build_neighbours(pos, gid, n, n, cutoff)
             set_reference(pos, xref, n)
             rebuilds += 1
-        pb, pl = forces(pos, vpred, acc, n, nbr_start, nbr_idx, P, zb[s + 1], vb[s + 1])
+        pb, pl, pg = forces(pos, vpred, acc, n, nbr_start, nbr_idx, P, zb[s + 1], vb[s + 1])
         kick(vel, acc, n, dt)
         if sampling:
             work[0] += pb * dt
             work[1] += pl * dt
+            work[2] += pg * dt
             if k % sample_every == 0:
                 ph = phase_index(k, dt, period, nphase)
                 ke[(k - ke_k0) // sample_every] += sample(pos, vel, n, P[3], zb[s + 1], vb[s + 1],
@@ -342,11 +350,12 @@ def finish_step(pos, vel, acc, vpred, nown, nbr_start, nbr_idx, P, zb, vb, k, sa
                 sampling, period, bins, ke, ke_k0, work):
     """Steps 3–4 of one step (parallel path): forces, kick and sampling at global step k."""
     dt = P[0]
-    pb, pl = forces(pos, vpred, acc, nown, nbr_start, nbr_idx, P, zb, vb)
+    pb, pl, pg = forces(pos, vpred, acc, nown, nbr_start, nbr_idx, P, zb, vb)
     kick(vel, acc, nown, dt)
     if sampling:
         work[0] += pb * dt
         work[1] += pl * dt
+        work[2] += pg * dt
         if k % sample_every == 0:
             ph = phase_index(k, dt, period, bins.shape[0] - 1)
             ke[(k - ke_k0) // sample_every] += sample(pos, vel, nown, P[3], zb, vb, P[5], P[6],

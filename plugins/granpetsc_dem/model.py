@@ -217,7 +217,8 @@ class DEMModel:
         freq, amp = measure.spectrum(ke, s.sample_every * s.dt)
         duration = nsamples * s.sample_every * s.dt
         area = math.pi * c.radius**2
-        heat_flux = work[0] / duration / area if duration > 0 else None
+        heat_flux = work[2] / duration / area if duration > 0 else None
+        base_work_flux = work[0] / duration / area if duration > 0 else None
         theta0 = float(prof["theta"][0]) if np.isfinite(prof["theta"][0]) else 0.0
         e_nominal = scene.walls["base"].params.get("restitution")
         vms = float(getattr(self.forcing, "rms_velocity", 0.0)) ** 2
@@ -251,11 +252,13 @@ class DEMModel:
             "sound_speed_star_mean": float(np.mean(c_star[good])) if np.any(good) else None,
             "base": {"T_star": float(prof["T_star"][0]) if np.isfinite(prof["T_star"][0]) else None,
                      "phi": float(prof["phi"][0]), "heat_flux": heat_flux,
+                     "base_work_flux": base_work_flux,
                      "heat_flux_richman": richman,
                      "heat_flux_over_richman": (heat_flux / richman) if richman else None,
                      "restitution_richman": e_b},
-            "energy_budget": {"base_input": work[0] / (duration / period) if period else work[0],
-                              "lid_input": work[1] / (duration / period) if period else work[1],
+            "energy_budget": {"base_input": work[2] / (duration / period) if period else work[2],
+                              "base_work": work[0] / (duration / period) if period else work[0],
+                              "lid_work": work[1] / (duration / period) if period else work[1],
                               "units": "J per cycle" if period else "J"},
             "grid": [nr, nz],
             "drive": {"period_s": period,

@@ -96,7 +96,7 @@ class DEMSystem:
         self.nphase = int(nphase) if self.period > 0 else 0
         nz, nr = bins
         self.bins = np.zeros((self.nphase + 1, nz, nr, K.NSAMP))
-        self.work = np.zeros(2)
+        self.work = np.zeros(3)
         self.k = 0
         self.rebuilds = 0
         self._block = None
