@@ -4,7 +4,7 @@ import math
 
 import pytest
 import yaml
-from conftest import delete_key as _delete, set_key as _set, write_scene
+from conftest import ROOT, delete_key as _delete, set_key as _set, write_scene
 
 from granpetsc.config import (
     Scene,
@@ -379,3 +379,12 @@ def test_packing_message_gives_minimum_height(scene_dict):
     g = scene_from_dict({**scene_dict, "cell": {"radius": 4.5e-3, "height": "8d"}}).grains
     h_min = g.solid_volume / (0.64 * math.pi * 4.5e-3**2)
     assert f"{h_min:.4g} m" in str(info.value)
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
+def test_every_bundled_scene_is_valid_and_builds_its_plugins(path):
+    scene = load_scene(path)
+    forcing = build_forcing(scene)
+    assert scene.walls["base"] and set(build_walls(scene, forcing)) >= {"base"}
+    if scene.model_name == "kinetic_rz":
+        assert build_closure(scene) is not None

@@ -102,6 +102,24 @@ def test_model_run_summary_and_result_conventions(tmp_path_factory):
             assert 0 < grains <= 20 + 1e-9
 
 
+def test_modulated_drive_phases_over_the_modulation_and_lags_at_both_lines(tmp_path_factory):
+    """An amplitude-modulated base (thesis ch. 6) drives the DEM through the same forcing
+    contract: phases span the modulation cycle and the KE lag is reported at f_m and f_c."""
+    from granpetsc_dem.model import DEMModel
+
+    comm = MPI.COMM_WORLD
+    out = comm.bcast(str(tmp_path_factory.mktemp("demam")) if comm.rank == 0 else None)
+    d = dem_scene()
+    d["forcing"] = {"model": "square_am", "frequency": 11110.0, "modulation_frequency": 1000.0,
+                    "duty": 0.4, "velocity": 0.37}
+    summary = DEMModel(scene_from_dict(d), comm).run(out)
+    assert summary["drive"]["period_s"] == pytest.approx(1e-3)
+    lines = summary["kinetic_energy"]["drive"]
+    assert [round(x["frequency_hz"]) for x in lines] == [1000, 11110]
+    assert [x["reference"] for x in lines] == ["base_velocity_squared", "base_position"]
+    assert all(0 <= x["phase_from_onset_rad"] < 2 * math.pi for x in lines)
+
+
 @pytest.mark.serial_only
 def test_cli_dem_restitution(granpetsc_exe, tmp_path):
     from conftest import write_scene

@@ -53,6 +53,9 @@ class KineticRZModel:
         self.grid = Grid(comm, nr, nz, scene.cell.radius / s.length, scene.cell.height / s.length)
         period = getattr(self.forcing, "period", None)
         self.period = None if period is None else period / s.time
+        periods = getattr(self.forcing, "periods", None) or ((period,) if period else ())
+        #: Shortest drive period (dimensionless): a modulated drive's carrier bounds the step.
+        self.shortest_period = min(periods) / s.time if periods else None
         self.disc = RZDiscretisation(
             self.grid, s, self.closure, self.walls, self.frame_acceleration,
             phi_floor=scene.numerics.phi_floor,
@@ -96,7 +99,7 @@ class KineticRZModel:
     # ------------------------------------------------------------------- solver
     def set_default_options(self):
         """PETSc defaults of this model (lower precedence than scene and command line)."""
-        dt_max = (self.period / STEPS_PER_PERIOD_MIN) if self.period else STEADY_DT_MAX
+        dt_max = (self.shortest_period / STEPS_PER_PERIOD_MIN) if self.period else STEADY_DT_MAX
         defaults = {
             "ts_type": "bdf", "ts_bdf_order": 2, "ts_adapt_type": "basic",
             "ts_adapt_dt_max": dt_max, "ts_rtol": 1e-4, "ts_atol": 1e-6,

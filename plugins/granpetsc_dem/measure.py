@@ -80,9 +80,12 @@ def _coefficient(x, t, f):
 def drive_response(ke, t, forcing):
     """Amplitude and phase lag of the kinetic energy at each drive frequency below Nyquist.
 
-    Lag = arg(reference) − arg(KE) in [0, 2π), the reference being whichever of z_b(t) and
-    v_b(t)² has the larger component at that frequency (z_b for a carrier, v_b² for an amplitude
-    modulation).
+    ``phase_lag_rad`` = arg(reference) − arg(KE) in [0, 2π), the reference being whichever of z_b(t)
+    and v_b(t)² has the larger component at that frequency (z_b for a carrier, v_b² for an
+    amplitude modulation), and ``lag_time_s`` the same as a time.  ``phase_from_onset_rad`` is the
+    KE line's phase from the start of the drive's cycle (t = 0 mod 1/f: for a square modulation the
+    switch to the high level), −arg(KE) in [0, 2π) with KE ∝ cos(2πft − phase): the convention of
+    thesis Table 6.1, which quotes the lag against "the phase of the driving signal".
     """
     out = []
     if ke.size < 4:
@@ -99,7 +102,8 @@ def drive_response(ke, t, forcing):
         name = max(coeffs, key=lambda n: abs(coeffs[n]) / scale[n])
         lag = (np.angle(coeffs[name]) - np.angle(c_ke)) % (2.0 * math.pi)
         out.append({"frequency_hz": f, "amplitude_J": float(abs(c_ke)), "phase_lag_rad": float(lag),
-                    "lag_time_s": float(lag / (2.0 * math.pi * f)), "reference": name})
+                    "lag_time_s": float(lag / (2.0 * math.pi * f)), "reference": name,
+                    "phase_from_onset_rad": float(-np.angle(c_ke) % (2.0 * math.pi))})
     return out
 
 

@@ -17,6 +17,31 @@ from granpetsc.parameters import positive_finite
 G_STANDARD = 9.81
 
 
+def carrier_amplitude(omega, amplitude=None, acceleration=None, velocity=None):
+    """a0 [m] from exactly one of ``amplitude`` a0 [m], ``acceleration`` Γ = a0ω²/g [units of g]
+    or ``velocity`` a0ω [m/s, peak]; ω [rad/s] is the angular frequency of the vibration."""
+    given = {
+        k: v
+        for k, v in (("amplitude", amplitude), ("acceleration", acceleration), ("velocity", velocity))
+        if v is not None
+    }
+    if len(given) != 1:
+        which = ", ".join(given) if given else "none"
+        raise ParameterError(
+            "amplitude",
+            "give exactly one of amplitude [m], acceleration [units of g] or velocity [m/s]; "
+            f"got {which}",
+        )
+    (key, value), = given.items()
+    units = {"amplitude": "m", "acceleration": "units of g", "velocity": "m/s, peak a0*omega"}
+    value = positive_finite(key, value, units[key])
+    if key == "amplitude":
+        return value
+    if key == "acceleration":
+        return value * G_STANDARD / omega**2
+    return value / omega
+
+
 class SineForcing:
     """z_b(t) = a0 cos(ωt), ω = 2πf (thesis §4.2: shaking-frame force +a0ω² cos ωt ẑ).
 
@@ -29,27 +54,7 @@ class SineForcing:
     def __init__(self, frequency, amplitude=None, acceleration=None, velocity=None):
         self.frequency = positive_finite("frequency", frequency, "Hz")
         self.omega = 2.0 * math.pi * self.frequency
-        given = {
-            k: v
-            for k, v in (("amplitude", amplitude), ("acceleration", acceleration), ("velocity", velocity))
-            if v is not None
-        }
-        if len(given) != 1:
-            which = ", ".join(given) if given else "none"
-            raise ParameterError(
-                "amplitude",
-                "give exactly one of amplitude [m], acceleration [units of g] or velocity [m/s]; "
-                f"got {which}",
-            )
-        (key, value), = given.items()
-        units = {"amplitude": "m", "acceleration": "units of g", "velocity": "m/s, peak a0*omega"}
-        value = positive_finite(key, value, units[key])
-        if key == "amplitude":
-            a0 = value
-        elif key == "acceleration":
-            a0 = value * G_STANDARD / self.omega**2
-        else:
-            a0 = value / self.omega
+        a0 = carrier_amplitude(self.omega, amplitude, acceleration, velocity)
         #: Amplitude a0 [m].
         self.amplitude = a0
         self.period = 1.0 / self.frequency
