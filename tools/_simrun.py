@@ -1,6 +1,7 @@
 """Shared helpers of the benchmark tools: launch ``granpetsc run`` under mpiexec and read its outputs.
 
-Used by ``work_precision.py``, ``memory_check.py`` and ``stress.py``.  Only the standard library
+Used by ``work_precision.py``, ``memory_check.py`` and ``stress.py``; ``pyplot``/``save_figure``
+by every tool that draws a PNG.  Only the standard library
 is imported at module level (numpy where a function needs it), so ``--help`` is instant.
 
 A run is one subprocess (``mpiexec -n RANKS granpetsc run SCENE -o OUTDIR --set ... PETSC...``)
@@ -393,3 +394,22 @@ def run_main(main) -> None:
     except KeyboardInterrupt:
         print("interrupted; the runs started were ended", file=sys.stderr)
         sys.exit(130)
+
+
+def pyplot():
+    """matplotlib.pyplot on the non-interactive Agg backend (tools run headless)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path, dpi=120):
+    """Lay out, write ``path`` (PNG at ``dpi``) and release the figure."""
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    fig.savefig(path, dpi=dpi)
+    plt.close(fig)

@@ -40,9 +40,7 @@ def phase_profiles(h5_path):
 
 def plot(runs, path):
     """Cycle averages (left) and phase-resolved T*(z*) (one panel per closure) to ``path``."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _simrun.pyplot()
     import numpy as np
 
     fig, axes = plt.subplots(1, 2 + len(runs), figsize=(4.2 * (2 + len(runs)), 4.5))
@@ -61,9 +59,7 @@ def plot(runs, path):
             ax.plot(T, z, color=colour, label=f"{np.degrees(phase):.0f}°")
         ax.set(xlabel="T* (radial average)", ylabel="z*", title=f"{label}: phases")
         ax.legend(fontsize=7, ncol=2)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _simrun.save_figure(fig, path)
 
 
 def main(argv=None) -> int:

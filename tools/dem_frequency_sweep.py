@@ -26,6 +26,10 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import _simrun  # noqa: E402
+
 HERE = Path(__file__).resolve().parent
 DEFAULT_FREQS_KHZ = (1.0, 2.0, 3.0, 5.0, 8.0, 11.11, 15.0, 20.0, 25.0, 30.0)
 
@@ -90,10 +94,7 @@ def table(rows, continuum):
 
 
 def plot(rows, path, continuum=None):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _simrun.pyplot()
 
     f = [r["frequency_hz"] / 1e3 for r in rows]
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -108,9 +109,7 @@ def plot(rows, path, continuum=None):
                    label="continuum steady model (hard spheres, Richman base)")
     ax.axhline(0.0, color="0.7", lw=0.8)
     ax.legend()
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _simrun.save_figure(fig, path)
 
 
 def main(argv=None):

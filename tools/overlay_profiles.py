@@ -16,6 +16,10 @@ import json
 import sys
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import _simrun  # noqa: E402
+
 
 def load_run(run_dir):
     """(label, summary) of a run directory (or of a summary.json path)."""
@@ -46,9 +50,7 @@ def base_table(runs):
 
 
 def plot(runs, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _simrun.pyplot()
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 4.5), sharey=True)
     for label, s in runs:
@@ -58,9 +60,7 @@ def plot(runs, path):
     axes[0].set(xlabel="T* (radial average)", ylabel="z*")
     axes[1].set(xlabel="φ (radial average)")
     axes[0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _simrun.save_figure(fig, path)
 
 
 def main(argv=None) -> int:

@@ -204,3 +204,23 @@ def test_dem_sweep_table_with_and_without_the_continuum_column():
     with_c = dem_frequency_sweep.table(rows, cont)
     assert "| 1.00 | 4.582 | 6.25 | 2.942 | 1.557 | 4.016 | 1.190 |" in with_c
     assert "Q_b = 3.85 W/m²" in with_c
+
+
+def test_am_response_phases_average_on_the_circle_and_tabulate():
+    import dem_am_response
+
+    mean, sd = dem_am_response.circular_mean_std([0.1, 2 * math.pi - 0.1])
+    assert min(mean, 2 * math.pi - mean) == pytest.approx(0.0, abs=1e-12)
+    assert sd == pytest.approx(0.1, rel=1e-2)
+    rows = [{"duty": d, "modulation_hz": 20.0, "amplitude_J": a, "mean_J": 2.0, "phase_lag_rad": lag,
+             "phase_from_onset_rad": lag + 2 * math.pi * 20.0 * d / 40.0}
+            for d, a, lag in ((0.4, 0.5, 1.0), (0.4, 0.7, 1.2), (0.2, 0.4, 1.6))]
+    summary = dem_am_response.summarise(rows)
+    assert [s["duty"] for s in summary] == [0.2, 0.4]
+    dc40 = summary[1]
+    assert dc40["seeds"] == 2 and dc40["relative_amplitude"] == pytest.approx(0.3)
+    assert dc40["phase_lag_rad"] == pytest.approx(1.1, abs=1e-12)
+    assert dc40["lag_time_s"] == pytest.approx(1.1 / (2 * math.pi * 20.0))
+    text = dem_am_response.table(summary)
+    assert "| 0.40 | 2 | 0.300 ± 0.050 | 1.10 ± 0.10 | 8.8 |" in text and "| 2.55 |" in text
+    assert "| 0.20 | 1 |" in text and "| – |" in text

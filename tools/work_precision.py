@@ -33,14 +33,14 @@ from pathlib import Path
 
 try:  # run as a script (tools/ on sys.path) or imported as tools.work_precision
     from _simrun import (add_common_arguments, run_main, error_paragraph, fmt, grid_set, grid_tag,
-                         load_summary, markdown_table, parse_floats, parse_grid, parse_grids,
-                         resolve_scene, run_command, run_simulation, split_petsc,
-                         terminate_on_sigterm, write_json)
+                         load_summary, markdown_table, parse_floats, parse_grid, parse_grids, pyplot,
+                         resolve_scene, run_command, run_simulation, save_figure,
+                         split_petsc, terminate_on_sigterm, write_json)
 except ImportError:  # pragma: no cover
     from tools._simrun import (add_common_arguments, run_main, error_paragraph, fmt, grid_set, grid_tag,
-                               load_summary, markdown_table, parse_floats, parse_grid, parse_grids,
-                               resolve_scene, run_command, run_simulation, split_petsc,
-                               terminate_on_sigterm, write_json)
+                               load_summary, markdown_table, parse_floats, parse_grid, parse_grids, pyplot,
+                               resolve_scene, run_command, run_simulation, save_figure,
+                               split_petsc, terminate_on_sigterm, write_json)
 
 DEFAULT_GRIDS = ["4x16", "8x32", "16x64"]
 DEFAULT_RTOLS = ["1e-2", "3e-3", "1e-3", "3e-4"]
@@ -158,10 +158,7 @@ def profile_rows(profile):
 
 def plot(runs, reference, target_error, target_time, path) -> None:
     """log–log wall time vs error, one line per grid, the target box shaded."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
     from matplotlib.patches import Rectangle
 
     fig, ax = plt.subplots(figsize=(7, 5), dpi=120)
@@ -197,9 +194,7 @@ def plot(runs, reference, target_error, target_time, path) -> None:
     ax.set_title(f"work–precision: {Path(reference.get('scene', '')).name} ({ref})", fontsize=9)
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+    save_figure(fig, path)
 
 
 # ----------------------------------------------------------------------------- driver
