@@ -27,3 +27,16 @@ def restitution(value, name="restitution", symbol="e"):
     if not (0.0 < e <= 1.0):
         raise ParameterError(name, f"{name} must satisfy 0 < {symbol} <= 1, got {value!r}")
     return e
+
+
+def unit_fraction(name, value, what, *, open_low, open_high):
+    """``value`` as a float in [0, 1], the ends excluded where ``open_low``/``open_high``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ParameterError(name, f"{name} must be a number ({what}), got {value!r}")
+    v = float(value)
+    above = v > 0.0 if open_low else v >= 0.0
+    below = v < 1.0 if open_high else v <= 1.0
+    if not (math.isfinite(v) and above and below):
+        interval = ("(" if open_low else "[") + "0, 1" + (")" if open_high else "]")
+        raise ParameterError(name, f"{name} must lie in {interval} ({what}), got {value!r}")
+    return v

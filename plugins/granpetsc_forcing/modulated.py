@@ -9,38 +9,25 @@ Fig. 6.17); ``periods`` = (1/f_m, 1/f_c) are the drive's lines for the kinetic-e
 (thesis Table 6.1).  Same forcing contract as ``granpetsc_forcing.sine``.
 """
 
+import functools
 import math
-import numbers
 
 import numpy as np
 
 from granpetsc.errors import ParameterError
-from granpetsc.parameters import positive_finite
+from granpetsc.parameters import positive_finite, unit_fraction
 from granpetsc_forcing.sine import G_STANDARD, carrier_amplitude
 
-#: Midpoints per modulation period for the cycle mean of A² (rms velocity); A is C¹, so the
-#: midpoint rule is accurate to ~1e-9 here.
+#: Midpoints per modulation period for the cycle means of A² and (dA/dt)² (rms velocity).
 _RMS_QUADRATURE_POINTS = 1 << 16
-
-
-def _fraction(name, value, low_open, high_open, what):
-    """``value`` as a float in the interval (0, 1) with the ends open or closed as given."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ParameterError(name, f"{name} must be a number ({what}), got {value!r}")
-    v = float(value)
-    above = v > 0.0 if low_open else v >= 0.0
-    below = v < 1.0 if high_open else v <= 1.0
-    if not (math.isfinite(v) and above and below):
-        interval = ("(" if low_open else "[") + "0, 1" + (")" if high_open else "]")
-        raise ParameterError(name, f"{name} must lie in {interval} ({what}), got {value!r}")
-    return v
 
 
 class _ModulatedSine:
     """Shared carrier × envelope algebra; subclasses define ``_shape(s)`` → (H, dH/ds, d²H/ds²) of
     the unit envelope H ∈ [0, 1] over the modulation phase s = f_m t (A = ratio + (1 − ratio) H)."""
 
-    def __init__(self, frequency, modulation_frequency, ratio, amplitude, acceleration, velocity):
+    def __init__(self, frequency, modulation_frequency, ratio=0.5, amplitude=None, acceleration=None,
+                 velocity=None):
         self.frequency = positive_finite("frequency", frequency, "carrier frequency f_c, Hz")
         self.modulation_frequency = positive_finite(
             "modulation_frequency", modulation_frequency, "envelope frequency f_m, Hz")
@@ -50,7 +37,8 @@ class _ModulatedSine:
                 f"modulation_frequency must be at most half the carrier frequency "
                 f"({0.5 * self.frequency:g} Hz) for an amplitude modulation, got "
                 f"{self.modulation_frequency:g} Hz")
-        self.ratio = _fraction("ratio", ratio, False, False, "low/high amplitude ratio")
+        self.ratio = unit_fraction("ratio", ratio, "low/high amplitude ratio", open_low=False,
+                                   open_high=False)
         self.omega = 2.0 * math.pi * self.frequency
         #: Carrier amplitude at the high level, a_hi [m].
         self.amplitude = carrier_amplitude(self.omega, amplitude, acceleration, velocity)
@@ -63,15 +51,15 @@ class _ModulatedSine:
         #: Γ = a_hi ω_c²/g (dimensionless).
         self.gamma = self.peak_acceleration / G_STANDARD
 
-    def _finish(self):
+    @functools.cached_property
+    def rms_velocity(self):
         """rms base velocity over a modulation cycle, carrier-averaged (f_c ≫ f_m):
         a_hi √((ω_c² ⟨A²⟩ + ⟨(dA/dt)²⟩)/2) [m/s]."""
         s = (np.arange(_RMS_QUADRATURE_POINTS) + 0.5) / _RMS_QUADRATURE_POINTS
         a, da, _ = self._envelope(s)
         rate = da * self.modulation_frequency
         mean_square = float(np.mean(a * a)) * self.omega**2 + float(np.mean(rate * rate))
-        #: rms base velocity over a modulation cycle [m/s].
-        self.rms_velocity = self.amplitude * math.sqrt(0.5 * mean_square)
+        return self.amplitude * math.sqrt(0.5 * mean_square)
 
     def _envelope(self, s):
         """A, dA/ds, d²A/ds² at modulation phase s."""
@@ -84,6 +72,7 @@ class _ModulatedSine:
         return self._envelope(self.modulation_frequency * np.asarray(t, dtype=float))[0]
 
     def _parts(self, t):
+        """A, dA/dt [1/s], d²A/dt² [1/s²], cos ω_c t, sin ω_c t at times t [s]."""
         t = np.asarray(t, dtype=float)
         fm = self.modulation_frequency
         a, da, d2a = self._envelope(fm * t)
@@ -123,7 +112,8 @@ class SquareAMForcing(_ModulatedSine):
     def __init__(self, frequency, modulation_frequency, duty, ratio=0.5, rise_time=None,
                  amplitude=None, acceleration=None, velocity=None):
         super().__init__(frequency, modulation_frequency, ratio, amplitude, acceleration, velocity)
-        self.duty = _fraction("duty", duty, True, True, "fraction of the cycle at the high level")
+        self.duty = unit_fraction("duty", duty, "fraction of the cycle at the high level",
+                                  open_low=True, open_high=True)
         if rise_time is None:
             rise_time = 1.0 / self.frequency
         self.rise_time = positive_finite("rise_time", rise_time, "s, length of each switch")
@@ -134,7 +124,6 @@ class SquareAMForcing(_ModulatedSine):
                 "rise_time",
                 f"rise_time must be at most min(duty, 1 - duty)/modulation_frequency = "
                 f"{longest / self.modulation_frequency:g} s, got {self.rise_time:g} s")
-        self._finish()
 
     def __repr__(self):
         return (f"SquareAMForcing(frequency={self.frequency!r}, modulation_frequency="
@@ -170,11 +159,6 @@ class SineAMForcing(_ModulatedSine):
     """
 
     name = "sine_am"
-
-    def __init__(self, frequency, modulation_frequency, ratio=0.5, amplitude=None,
-                 acceleration=None, velocity=None):
-        super().__init__(frequency, modulation_frequency, ratio, amplitude, acceleration, velocity)
-        self._finish()
 
     def __repr__(self):
         return (f"SineAMForcing(frequency={self.frequency!r}, modulation_frequency="
