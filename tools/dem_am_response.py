@@ -18,7 +18,6 @@ cycles with the envelope, as Fig. 6.11) under ``--out``.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import tempfile
@@ -29,9 +28,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _simrun  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
 #: Thesis Table 6.1 (DC40, 20 Hz): phase from the drive's onset [rad].
 THESIS_DC40_PHASE = 2.55
+#: Thesis §6.4 (Eq. 6.1, Fig. 6.13): time constant 1/b of a dilute elastic gas's energy rise [s].
+THESIS_LAG_TIME_CONSTANT = 0.015
 
 
 def run_one(scene_path, duty, seed, warmup=None, duration=None):
@@ -66,7 +66,7 @@ def circular_mean_std(angles):
     import numpy as np
 
     z = np.mean(np.exp(1j * np.asarray(angles, float)))
-    spread = math.sqrt(max(-2.0 * math.log(max(abs(z), 1e-300)), 0.0))
+    spread = math.sqrt(max(0.0, -2.0 * math.log(max(abs(z), 1e-300))))  # max(0.0, -0.0) is +0.0
     return float(np.angle(z) % (2 * math.pi)), spread
 
 
@@ -90,21 +90,18 @@ def summarise(rows):
 
 
 def table(summary):
-    lines = ["| duty | seeds | KE line / mean KE | lag behind v_b² (rad) | lag time (ms) "
-             "| phase from onset (rad) | thesis (rad) |",
-             "|---:|---:|---:|---:|---:|---:|---:|"]
-    for s in summary:
-        thesis = f"{THESIS_DC40_PHASE:.2f}" if math.isclose(s["duty"], 0.4) else "–"
-        lines.append(
-            f"| {s['duty']:.2f} | {s['seeds']} | {s['relative_amplitude']:.3f} ± "
-            f"{s['relative_amplitude_sd']:.3f} | {s['phase_lag_rad']:.2f} ± {s['phase_lag_sd']:.2f} | "
-            f"{1e3 * s['lag_time_s']:.1f} | {s['phase_from_onset_rad']:.2f} ± "
-            f"{s['phase_from_onset_sd']:.2f} | {thesis} |")
+    header = ["duty", "seeds", "KE line / mean KE", "lag behind v_b² (rad)", "lag time (ms)",
+              "phase from onset (rad)", "thesis (rad)"]
+    rows = [[f"{s['duty']:.2f}", s["seeds"],
+             f"{s['relative_amplitude']:.3f} ± {s['relative_amplitude_sd']:.3f}",
+             f"{s['phase_lag_rad']:.2f} ± {s['phase_lag_sd']:.2f}", f"{1e3 * s['lag_time_s']:.1f}",
+             f"{s['phase_from_onset_rad']:.2f} ± {s['phase_from_onset_sd']:.2f}",
+             f"{THESIS_DC40_PHASE:.2f}" if math.isclose(s["duty"], 0.4) else "–"] for s in summary]
     fm = summary[0]["modulation_hz"] if summary else 20.0
-    estimate = math.atan(2 * math.pi * fm * 0.015)
-    lines.append(f"\nThesis §6.4 estimate (first-order lag, 1/b = 0.015 s): {estimate:.2f} rad behind the "
-                 f"envelope at {fm:g} Hz.")
-    return "\n".join(lines)
+    estimate = math.atan(2 * math.pi * fm * THESIS_LAG_TIME_CONSTANT)
+    return (_simrun.markdown_table(header, rows)
+            + f"\n\nThesis §6.4 estimate (first-order lag, 1/b = {THESIS_LAG_TIME_CONSTANT:g} s): "
+            f"{estimate:.2f} rad behind the envelope at {fm:g} Hz.")
 
 
 def plot(series_by_duty, path, scene_path):
@@ -134,7 +131,7 @@ def plot(series_by_duty, path, scene_path):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scene", default=str(HERE.parent / "configs" / "dem_am_square_dc40.yaml"))
+    ap.add_argument("--scene", default=str(_simrun.REPO / "configs" / "dem_am_square_dc40.yaml"))
     ap.add_argument("--duties", nargs="+", type=float, default=[0.2, 0.4])
     ap.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
     ap.add_argument("--warmup", type=float, help="s before sampling (default: the scene's)")
@@ -155,7 +152,7 @@ def main(argv=None):
     text = table(summary)
     print("\n" + text)
     (out / "am_response.md").write_text(text + "\n")
-    (out / "am_response.json").write_text(json.dumps({"runs": rows, "summary": summary}, indent=2))
+    _simrun.write_json(out / "am_response.json", {"runs": rows, "summary": summary})
     plot(series_by_duty, out / "am_response.png", args.scene)
     print(f"wrote {out}/am_response.md, am_response.json, am_response.png")
     return 0

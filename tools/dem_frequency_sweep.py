@@ -20,7 +20,6 @@ goes into the contact's damping, not into the grains; the base work is tabulated
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import tempfile
 import time
@@ -30,7 +29,6 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _simrun  # noqa: E402
 
-HERE = Path(__file__).resolve().parent
 DEFAULT_FREQS_KHZ = (1.0, 2.0, 3.0, 5.0, 8.0, 11.11, 15.0, 20.0, 25.0, 30.0)
 
 
@@ -78,19 +76,17 @@ def run_continuum(scene_path, dem_scene_path, grains=None):
 
 def table(rows, continuum):
     q_c = continuum["heat_flux_W_m2"] if continuum else None
-    lines = ["| f (kHz) | Q_b DEM (W/m²) | base work DEM (W/m²) | Q_b Richman (W/m²) | DEM / Richman "
-             "| base T* |" + (" DEM / continuum |" if q_c else ""),
-             "|---:|---:|---:|---:|---:|---:|" + ("---:|" if q_c else "")]
-    for r in rows:
-        t = r["base_T_star"]
-        lines.append(f"| {r['frequency_hz'] / 1e3:.2f} | {r['heat_flux_W_m2']:.4g} | "
-                     f"{r['base_work_W_m2']:.4g} | {r['richman_W_m2']:.4g} | {r['ratio']:.3f} | "
-                     f"{t if t is None else round(t, 3)} |"
-                     + (f" {r['heat_flux_W_m2'] / q_c:.3f} |" if q_c else ""))
+    header = ["f (kHz)", "Q_b DEM (W/m²)", "base work DEM (W/m²)", "Q_b Richman (W/m²)",
+              "DEM / Richman", "base T*"] + (["DEM / continuum"] if q_c else [])
+    body = [[f"{r['frequency_hz'] / 1e3:.2f}", f"{r['heat_flux_W_m2']:.4g}", f"{r['base_work_W_m2']:.4g}",
+             f"{r['richman_W_m2']:.4g}", f"{r['ratio']:.3f}",
+             r["base_T_star"] if r["base_T_star"] is None else round(r["base_T_star"], 3)]
+            + ([f"{r['heat_flux_W_m2'] / q_c:.3f}"] if q_c else []) for r in rows]
+    text = _simrun.markdown_table(header, body)
     if q_c:
-        lines.append(f"\nContinuum steady model ({continuum['scene']}, status {continuum['status']}): "
-                     f"Q_b = {q_c:.4g} W/m², base T* = {continuum['base_T_star']:.3f}.")
-    return "\n".join(lines)
+        text += (f"\n\nContinuum steady model ({continuum['scene']}, status {continuum['status']}): "
+                 f"Q_b = {q_c:.4g} W/m², base T* = {continuum['base_T_star']:.3f}.")
+    return text
 
 
 def plot(rows, path, continuum=None):
@@ -114,14 +110,14 @@ def plot(rows, path, continuum=None):
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--scene", default=str(HERE.parent / "configs" / "dem_highfreq_11khz.yaml"))
+    ap.add_argument("--scene", default=str(_simrun.REPO / "configs" / "dem_highfreq_11khz.yaml"))
     ap.add_argument("--freqs", nargs="+", type=float, default=list(DEFAULT_FREQS_KHZ), help="kHz")
     ap.add_argument("--warmup", type=float, default=0.3,
                     help="s before sampling (default 0.3: the bed settles slowest at high frequency)")
     ap.add_argument("--duration", type=float, default=0.3, help="s sampled (default 0.3)")
     ap.add_argument("--grains", type=int, help="override grains.count")
     ap.add_argument("--seed", type=int)
-    ap.add_argument("--continuum", default=str(HERE.parent / "configs" / "highfreq_11khz_steady.yaml"),
+    ap.add_argument("--continuum", default=str(_simrun.REPO / "configs" / "highfreq_11khz_steady.yaml"),
                     help="steady kinetic_rz scene giving the hard-sphere prediction ('' to skip)")
     ap.add_argument("--out", required=True)
     args = ap.parse_args(argv)
@@ -139,7 +135,7 @@ def main(argv=None):
     text = table(rows, continuum)
     print(text)
     (out / "sweep.md").write_text(text + "\n")
-    (out / "sweep.json").write_text(json.dumps({"dem": rows, "continuum": continuum}, indent=2))
+    _simrun.write_json(out / "sweep.json", {"dem": rows, "continuum": continuum})
     plot(rows, out / "sweep.png", continuum)
     print(f"wrote {out / 'sweep.md'}, sweep.json, sweep.png")
     return 0

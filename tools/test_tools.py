@@ -212,6 +212,7 @@ def test_am_response_phases_average_on_the_circle_and_tabulate():
     mean, sd = dem_am_response.circular_mean_std([0.1, 2 * math.pi - 0.1])
     assert min(mean, 2 * math.pi - mean) == pytest.approx(0.0, abs=1e-12)
     assert sd == pytest.approx(0.1, rel=1e-2)
+    assert math.copysign(1.0, dem_am_response.circular_mean_std([1.0])[1]) == 1.0  # one seed: +0
     rows = [{"duty": d, "modulation_hz": 20.0, "amplitude_J": a, "mean_J": 2.0, "phase_lag_rad": lag,
              "phase_from_onset_rad": lag + 2 * math.pi * 20.0 * d / 40.0}
             for d, a, lag in ((0.4, 0.5, 1.0), (0.4, 0.7, 1.2), (0.2, 0.4, 1.6))]
