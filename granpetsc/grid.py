@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from petsc4py import PETSc
 
+from granpetsc.errors import InputError
+
 PHI, THETA, U, V = 0, 1, 2, 3
 COMPONENTS = ("phi", "theta", "u", "v")
 
@@ -44,8 +46,16 @@ class Grid:
         da = PETSc.DMDA().create(
             dim=2, dof=4, sizes=(self.nr, self.nz), stencil_type=PETSc.DMDA.StencilType.BOX,
             stencil_width=1, boundary_type=(PETSc.DM.BoundaryType.NONE,) * 2, comm=comm, setup=False)
+        da.setMatType(PETSc.Mat.Type.BAIJ)  # 4×4 blocks: faster assembly and LU than AIJ
         da.setFromOptions()
         da.setUp()
+        if tuple(da.getSizes()) != (self.nr, self.nz) or da.getDof() != 4 or da.getStencilWidth() != 1:
+            raise InputError(
+                f"PETSc options changed the grid to {'x'.join(map(str, da.getSizes()))} cells (dof "
+                f"{da.getDof()}, stencil width {da.getStencilWidth()}); the scene's numerics.grid "
+                f"sets it ({self.nr}x{self.nz}): remove -da_grid_x/-da_grid_y/-da_refine and the "
+                f"like from the command line and set numerics.grid instead (e.g. --set "
+                f"numerics.grid=[16,64]).", key="numerics.grid")
         for k, name in enumerate(COMPONENTS):
             da.setFieldName(k, name)
         self.da = da

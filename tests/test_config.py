@@ -44,6 +44,8 @@ class StrictForcing:
 class NamedErrorWall:
     """Wall that raises ParameterError for a roughness above 1."""
 
+    velocity_condition = "no_slip"
+
     def __init__(self, grains, forcing=None, *, roughness=0.0):
         if roughness > 1:
             raise ParameterError("roughness", "roughness must be <= 1")
@@ -60,6 +62,8 @@ class AnyParamsClosure:
 
 class NoForcingArgWall:
     """Wall that breaks the contract (no ``forcing`` argument)."""
+
+    velocity_condition = "slip"
 
     def __init__(self, grains):
         self.grains = grains
@@ -230,6 +234,16 @@ def test_plugin_classes_passed_directly(tmp_path, scene_dict):
     d = scene.to_dict()
     assert d["forcing"]["model"].endswith(":StrictForcing")
     assert scene_from_dict(d).to_dict() == d
+
+
+@pytest.mark.parametrize("condition", ["noslip", None, 1.0])
+def test_unknown_velocity_condition_is_an_error(scene_dict, condition):
+    """A wall's velocity condition is no_slip or slip; anything else names the wall, never slip."""
+    wall = type("OddWall", (NamedErrorWall,), {"velocity_condition": condition})
+    scene_dict["walls"]["lid"] = {"model": wall}
+    with pytest.raises(InputError) as info:
+        scene_from_dict(scene_dict)
+    assert info.value.key == "walls.lid" and "no_slip" in str(info.value)
 
 
 # ----------------------------------------------------------------------------- malformed scenes

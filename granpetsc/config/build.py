@@ -13,6 +13,7 @@ from __future__ import annotations
 import inspect
 
 from granpetsc import plugins
+from granpetsc.contracts import velocity_condition
 from granpetsc.errors import InputError, ParameterError
 
 _POSITIONAL_OR_KW = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
@@ -161,7 +162,9 @@ def build_wall(scene, name: str, forcing=None):
     cls = plugin_class("granpetsc.walls", spec, section)
     supplied = SUPPLIED["walls"]
     values = {"grains": scene.grains, "forcing": forcing}
-    return construct(cls, section, spec.params, supplied, values)
+    wall = construct(cls, section, spec.params, supplied, values)
+    velocity_condition(wall, name)
+    return wall
 
 
 def build_walls(scene, forcing=None) -> dict:

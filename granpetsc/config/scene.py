@@ -99,7 +99,12 @@ class Numerics:
     10 × ``cycles`` windows and stops at a steady state);
     ``output_phases`` phases per cycle written; ``end_time`` [s] or None (run by cycles);
     ``initial_temperature`` θ0 [m²/s²] or None (model default); ``phi_floor``, ``theta_floor``
-    positivity floors (φ dimensionless, θ [m²/s²]); ``petsc`` PETSc options (no leading '-').
+    positivity floors (φ dimensionless, θ [m²/s²]); ``petsc`` PETSc options (no leading '-');
+    ``periodic_acceleration`` how a driven cell reaches its periodic state: ``anderson``
+    (Anderson mixing of the cycle map, the default) or ``none`` (the plain march);
+    ``steady_solver`` how a static cell reaches its steady state: ``newton`` (a Newton solve of
+    the steady equations with pseudo-transient continuation, the default) or ``march`` (time
+    marching until the window change falls below ``periodic_tol``).
     """
 
     grid: tuple = (16, 64)
@@ -112,6 +117,8 @@ class Numerics:
     phi_floor: float = 1.0e-8
     theta_floor: float = 1.0e-8
     petsc: dict = field(default_factory=dict)
+    periodic_acceleration: str = "anderson"
+    steady_solver: str = "newton"
 
     def to_dict(self) -> dict:
         """Plain dict; ``grid`` as a list."""
@@ -126,6 +133,8 @@ class Numerics:
             "phi_floor": self.phi_floor,
             "theta_floor": self.theta_floor,
             "petsc": dict(self.petsc),
+            "periodic_acceleration": self.periodic_acceleration,
+            "steady_solver": self.steady_solver,
         }
 
 

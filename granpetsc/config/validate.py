@@ -26,6 +26,9 @@ TOP_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics"
 GRAINS_KEYS = ("count", "diameter", "mass", "density", "restitution")
 CELL_KEYS = ("radius", "height")
 NUMERICS_KEYS = tuple(Numerics().to_dict())
+#: numerics.periodic_acceleration and numerics.steady_solver values (the first is the default)
+PERIODIC_ACCELERATIONS = ("anderson", "none")
+STEADY_SOLVERS = ("newton", "march")
 OUTPUT_KEYS = ("path", "every_phase")
 DEM_KEYS = tuple(Dem().to_dict())
 CONTACT_KEYS = ("k", "gamma")
@@ -318,7 +321,17 @@ def _numerics(raw) -> Numerics:
         ),
         theta_floor=_number(base["theta_floor"], k + "theta_floor", "temperature floor in m^2/s^2", minimum=0.0),
         petsc=_petsc(base["petsc"]),
+        periodic_acceleration=_choice(base["periodic_acceleration"], k + "periodic_acceleration",
+                                      PERIODIC_ACCELERATIONS),
+        steady_solver=_choice(base["steady_solver"], k + "steady_solver", STEADY_SOLVERS),
     )
+
+
+def _choice(value, key: str, choices) -> str:
+    """One of the strings ``choices``; InputError naming the key and the choices otherwise."""
+    if not isinstance(value, str) or value not in choices:
+        raise InputError(f"must be one of {', '.join(choices)}, got {_show(value)}.", key=key)
+    return value
 
 
 def _output(raw) -> Output:

@@ -115,12 +115,35 @@ class CycleTracker:
     def start(self, ts, X):
         """Record the initial state (call once before ``TS.solve``)."""
         x0, i0 = self.grid.owned(X).copy(), integrals(self.disc, ts.getTime(), X)
-        self._record(ts, ts.getTime(), i0)
+        self._record(ts.getTime(), ts.getTimeStep(), ts.getSNESIterations(), i0)
         self._prev = (ts.getTime(), x0, i0)
         self._energy_start = i0["energy"]
         if self.period:
             self._phase_states[0] = x0
             self._next_event = 1
+
+    def record_pseudo_step(self, step, dtau, newton_iterations, X):
+        """Time series entry of a pseudo-step of a steady solve (t = the step's number)."""
+        self._record(float(step), dtau, newton_iterations, integrals(self.disc, 0.0, X))
+
+    def close_steady(self, X):
+        """A steady state solved, not marched: the final state stands for the average and its
+        instantaneous energy rates for the budget (over a window of unit length)."""
+        x, ints = self.grid.owned(X).copy(), integrals(self.disc, 0.0, X)
+        budget = {k: ints[k] for k in RATES}
+        budget["energy_change"] = 0.0
+        self.last_cycle = {"average": x, "phases": {}, "budget": budget, "t_start": -1.0,
+                           "t_end": 0.0}
+        self.periodic = True
+
+    def restart(self, ts, X):
+        """Continue from a state that jumped at the current time (an accelerated cycle start):
+        it opens the new cycle, and its energy starts the cycle's budget."""
+        t = ts.getTime()
+        x, ints = self.grid.owned(X).copy(), integrals(self.disc, t, X)
+        self._prev = (t, x, ints)
+        self._energy_start = ints["energy"]
+        self._phase_states[0] = x
 
     def post_step(self, ts):
         """TS post-step callback: bookkeeping after every accepted step; stops a periodic run.
@@ -137,7 +160,7 @@ class CycleTracker:
             ts.setConvergedReason(PETSc.TS.ConvergedReason.DIVERGED_STEP_REJECTED)
             return
         x1, i1 = self.grid.owned(X).copy(), integrals(self.disc, t, X)
-        self._record(ts, t, i1)
+        self._record(t, ts.getTimeStep(), ts.getSNESIterations(), i1)
         t0, x0, i0 = self._prev
         if self.period:
             while self._event_time(self._next_event) <= t * (1.0 + 1e-12) + 1e-14:
@@ -158,11 +181,11 @@ class CycleTracker:
             self._accumulate(t0, x0, i0, t, x1, i1)
         self._prev = (t, x1, i1)
 
-    def _record(self, ts, t, ints):
+    def _record(self, t, dt, newton_iterations, ints):
         s = self.series
         s["t"].append(t)
-        s["dt"].append(ts.getTimeStep())
-        s["snes_iterations"].append(ts.getSNESIterations())
+        s["dt"].append(dt)
+        s["snes_iterations"].append(newton_iterations)
         for k in INTEGRALS:
             s[k].append(ints[k])
 

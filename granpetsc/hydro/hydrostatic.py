@@ -13,8 +13,9 @@ from granpetsc.errors import InputError
 PHI_CEILING = 0.6399
 
 
-def _solve_monotone(fun, target, lo, hi, iterations=60):
-    """Vectorised safeguarded Newton for fun(x) = target, fun increasing on [lo, hi].
+def _solve_monotone(fun, target, lo, hi, guess, iterations=60):
+    """Vectorised safeguarded Newton for fun(x) = target, fun increasing on [lo, hi], from
+    ``guess`` (clipped into the interval).
 
     Targets outside [fun(lo), fun(hi)] give the nearer end of the interval.
     """
@@ -22,7 +23,7 @@ def _solve_monotone(fun, target, lo, hi, iterations=60):
     hi = np.full_like(target, hi)
     f_lo, f_hi = fun(lo), fun(hi)
     target = np.clip(target, f_lo, f_hi)
-    x = lo + (hi - lo) * (target - f_lo) / np.where(f_hi > f_lo, f_hi - f_lo, 1.0)
+    x = np.clip(guess, lo, hi)
     for _ in range(iterations):
         f = fun(x) - target
         lo = np.where(f < 0.0, x, lo)
@@ -56,12 +57,13 @@ def march(phi_base, theta, dz, nz, pressure, gravity=1.0):
     for j in range(nz - 1):
         rhs = pressure(columns[j], theta_arr) - half * columns[j]
         positive = rhs > lhs(np.zeros_like(rhs))
-        nxt = _solve_monotone(lhs, rhs, 0.0, PHI_CEILING)
+        # the cell below is a close guess: Newton then needs a few iterations, not a bisection
+        nxt = _solve_monotone(lhs, rhs, 0.0, PHI_CEILING, guess=columns[j])
         columns[j + 1] = np.where(positive & (columns[j] > 0), nxt, 0.0)
     return columns
 
 
-def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0, rounds=4):
+def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0, rounds=2):
     """The discrete hydrostatic φ_j (length nz) holding ``solid_height`` = Σ φ_j Δz (scaled)."""
     capacity = PHI_CEILING * dz * nz
     if not 0.0 < solid_height < capacity:

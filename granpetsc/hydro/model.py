@@ -21,6 +21,8 @@ from granpetsc.grid import PHI, THETA, U, V, Grid
 from granpetsc.hydro.discretisation import PHI_MAX, RZDiscretisation
 from granpetsc.hydro.hydrostatic import hydrostatic_column
 from granpetsc.hydro.output import build_summary, gathered_states, write_outputs
+from granpetsc.hydro.periodic import PeriodAccelerator
+from granpetsc.hydro.steady import SteadySolver
 from granpetsc.hydro.scales import Scales
 from granpetsc.petsc_options import set_default
 
@@ -28,6 +30,7 @@ log = logging.getLogger("granpetsc.hydro")
 
 STEPS_PER_PERIOD_MIN = 40  # DESIGN §5: dt_max ≤ period/40
 STEADY_DT_MAX = 0.25       # √(d/g): static cells march to their steady state in larger steps
+DEFAULT_TS_RTOL = 1e-4
 
 
 class KineticRZModel:
@@ -56,6 +59,8 @@ class KineticRZModel:
         periods = getattr(self.forcing, "periods", None) or ((period,) if period else ())
         #: Shortest drive period (dimensionless): a modulated drive's carrier bounds the step.
         self.shortest_period = min(periods) / s.time if periods else None
+        #: the Anderson accelerator of the last integration (None: plain march or steady solve)
+        self.accelerator = None
         self.disc = RZDiscretisation(
             self.grid, s, self.closure, self.walls, self.frame_acceleration,
             phi_floor=scene.numerics.phi_floor,
@@ -98,14 +103,28 @@ class KineticRZModel:
 
     # ------------------------------------------------------------------- solver
     def set_default_options(self):
-        """PETSc defaults of this model (lower precedence than scene and command line)."""
+        """PETSc defaults of this model (lower precedence than scene and command line).
+
+        Time stepping: BDF2 with error-based step adaptivity, Δt ≤ shortest drive period/40.
+        Newton: the error of an inexact Newton solve is about |F|/shift with shift ≈ 1.5/Δt, so
+        a relative residual drop of ts_rtol leaves a solution error near 1 % of the step's
+        error tolerance (measured on the 38.2 Hz scene: the cycle-averaged T* profile changes
+        by 2e-5 relative against snes_rtol 1e-10, with 28 % fewer residuals and 36 % fewer
+        Jacobians); hence ``snes_rtol`` = ``ts_rtol``. The Jacobian is reused for 4 Newton
+        iterations, across steps (``snes_lag_jacobian_persists``): a fresh one costs about as
+        much as four residuals plus its LU. Linear solves: direct LU of the 4×4-block matrix
+        (MUMPS in parallel) in natural ordering, which is banded for the tall narrow grids of
+        the thesis's cells.
+        """
         dt_max = (self.shortest_period / STEPS_PER_PERIOD_MIN) if self.period else STEADY_DT_MAX
+        options = PETSc.Options()
+        ts_rtol = options.getReal("ts_rtol", DEFAULT_TS_RTOL)
         defaults = {
             "ts_type": "bdf", "ts_bdf_order": 2, "ts_adapt_type": "basic",
-            "ts_adapt_dt_max": dt_max, "ts_rtol": 1e-4, "ts_atol": 1e-6,
+            "ts_adapt_dt_max": dt_max, "ts_rtol": DEFAULT_TS_RTOL, "ts_atol": 1e-6,
             "ts_max_snes_failures": -1, "ts_max_reject": 100,
             "snes_type": "newtonls", "snes_linesearch_type": "bt",
-            "snes_rtol": 1e-10, "snes_atol": 1e-11, "snes_stol": 1e-14, "snes_max_it": 25,
+            "snes_rtol": ts_rtol, "snes_atol": 1e-9, "snes_stol": 1e-14, "snes_max_it": 25,
             "snes_lag_jacobian": 4, "snes_lag_jacobian_persists": True,
             "snes_force_iteration": True,
             "ksp_type": "preonly", "pc_type": "lu",
@@ -113,7 +132,7 @@ class KineticRZModel:
         if self.comm.getSize() > 1:
             defaults["pc_factor_mat_solver_type"] = "mumps"
         else:
-            defaults["pc_factor_mat_ordering_type"] = "nd"
+            defaults["pc_factor_mat_ordering_type"] = "natural"
         self._own_defaults = [key for key, value in defaults.items() if set_default(key, value)]
         return dt_max
 
@@ -134,20 +153,48 @@ class KineticRZModel:
         if post_step is not None:
             ts.setPostStep(post_step)
         ts.setFromOptions()
-        options = PETSc.Options()
-        for key in self._own_defaults:  # read by now: don't leak into the next model in this process
-            options.delValue(key)
+        self._clear_own_defaults()
         return ts
+
+    def _clear_own_defaults(self):
+        """Remove the defaults this model set (read by now): none leaks into the next model."""
+        options = PETSc.Options()
+        for key in self._own_defaults:
+            options.delValue(key)
 
     def integrate(self, X, t_end, dt0=None, tracker=None):
         """Advance global Vec ``X`` in place to scaled time ``t_end``; returns the TS.
 
         ``tracker`` (a :class:`CycleTracker`) records the run after every step and may stop it.
+        A driven cell with ``numerics.periodic_acceleration: anderson`` is integrated cycle by
+        cycle, each cycle-end state replaced by its Anderson extrapolation
+        (:class:`granpetsc.hydro.periodic.PeriodAccelerator`) and the BDF history restarted.
         Raises :class:`SolverError` if PETSc gives up.
         """
         ts = self.make_ts(t_end, dt0, None if tracker is None else tracker.post_step)
         if tracker is not None:
             tracker.start(ts, X)
+        self.accelerator = None
+        if (tracker is not None and self.period
+                and self.scene.numerics.periodic_acceleration == "anderson"):
+            self.accelerator = PeriodAccelerator(self.grid, theta_floor=self.disc.theta_floor)
+            self.accelerator.start(X)
+        cycle = 0
+        while True:
+            if self.accelerator is not None:
+                cycle += 1
+                ts.setMaxTime(min(cycle * self.period, t_end))
+            self._solve(ts, X, tracker)
+            done = (ts.getConvergedReason() != PETSc.TS.ConvergedReason.CONVERGED_TIME
+                    or ts.getTime() >= t_end * (1.0 - 1e-12))
+            if self.accelerator is None or done or tracker.periodic:
+                return ts
+            if self.accelerator.update(X):
+                ts.restartStep()
+                tracker.restart(ts, X)
+
+    def _solve(self, ts, X, tracker):
+        """One TS.solve; SolverError with what, where and when if PETSc gives up."""
         try:
             ts.solve(X)
         except PETSc.Error as exc:
@@ -160,7 +207,6 @@ class KineticRZModel:
             if tracker is not None and tracker.collapsed:
                 what = f"the time step collapsed below {ts.getTimeStep() * self.scales.time:.2g} s"
             raise SolverError(self._failure_message(ts, X, what))
-        return ts
 
     def _failure_message(self, ts, X, what):
         s = self.scales
@@ -184,6 +230,28 @@ class KineticRZModel:
                 f"{ts.getTimeStep() * s.time:.3g} s.{where} Try a finer numerics.grid, a smaller "
                 f"-ts_adapt_dt_max, a larger numerics.theta_floor, or a gentler drive.")
 
+    def solve_steady(self, X, tracker):
+        """Solve the steady equations from ``X`` in place (:class:`SteadySolver`); the tracker
+        records every pseudo-step and then the steady state. Returns the solver."""
+        self.set_default_options()
+        solver = SteadySolver(self, dt0=0.1 * STEADY_DT_MAX)
+        tracker.record_pseudo_step(0, 0.0, 0, X)
+
+        def on_step(k, x):
+            _, dtau, residual, its = solver.history[-1]
+            tracker.record_pseudo_step(k, dtau, its, x)
+            if self.rank == 0:
+                log.log(logging.INFO if k % 10 == 0 else logging.DEBUG,
+                        "pseudo-step %d  dτ* = %.3g  steady residual %.3e  Newton its %d",
+                        k, dtau, residual, its)
+
+        try:
+            solver.solve(X, on_step=on_step)
+        finally:
+            self._clear_own_defaults()
+        tracker.close_steady(X)
+        return solver
+
     # ---------------------------------------------------------------------- run
     def run(self, outdir):
         """Run the scene, write ``outdir``/result.h5 (+ .xdmf); return the summary dict."""
@@ -198,13 +266,30 @@ class KineticRZModel:
         else:  # a static cell runs until steady (windows of √(d/g)), at most 10 windows a cycle
             t_end = 10.0 * num.cycles * STEADY_WINDOW
         tracker = CycleTracker(self, t_end)
+        steady = None
         try:
-            ts = self.integrate(X, t_end, tracker=tracker)
+            if self.period is None and num.end_time is None and num.steady_solver == "newton":
+                steady = self.solve_steady(X, tracker)
+                steps, t_final = len(steady.history) - 1, 0.0
+            else:
+                ts = self.integrate(X, t_end, tracker=tracker)
+                steps, t_final = ts.getStepNumber(), ts.getTime()
         except SolverError:
             write_outputs(self, outdir, tracker, *gathered_states(self, tracker, X), failed=True)
             raise
         final, average = gathered_states(self, tracker, X)
-        summary = build_summary(self, tracker, ts, final, average)
+        summary = build_summary(self, tracker, steps, t_final, final, average)
+        if steady is not None:
+            summary["steady_solver"] = "newton"
+            summary["steady_residual"] = steady.history[-1][2]
+            summary["steady_residual_initial"] = steady.history[0][2]
+            summary["newton_iterations"] = steady.newton_iterations
+        summary["jacobian_evaluations"] = int(self.disc.jacobian_evaluations)
+        if self.accelerator is not None:
+            summary["periodic_acceleration"] = {"method": "anderson",
+                                                "depth": self.accelerator.depth,
+                                                "updates": self.accelerator.updates,
+                                                "fallbacks": self.accelerator.fallbacks}
         summary["wall_time_s"] = time.perf_counter() - wall_start
         write_outputs(self, outdir, tracker, final, average, failed=False)
         return summary

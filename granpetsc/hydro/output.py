@@ -42,8 +42,9 @@ def gathered_states(model, tracker, X):
     return model.grid.gather_fields(X), average
 
 
-def build_summary(model, tracker, ts, final, average):
-    """The summary.json mapping of a finished run (identical on every rank)."""
+def build_summary(model, tracker, steps, t_end, final, average):
+    """The summary.json mapping of a run that took ``steps`` (time or pseudo-time) steps and
+    ended at scaled time ``t_end`` (identical on every rank)."""
     s = model.scales
     grid = model.grid
     comm = grid.comm.tompi4py()
@@ -104,9 +105,9 @@ def build_summary(model, tracker, ts, final, average):
         "model": model.name,
         "closure": model.scene.closure.name,
         "ranks": grid.comm.getSize(),
-        "steps": int(ts.getStepNumber()),
+        "steps": int(steps),
         "function_evaluations": int(model.disc.function_evaluations),
-        "t_end_s": float(ts.getTime() * s.time),
+        "t_end_s": float(t_end * s.time),
         "grains": {"initial": grains0, "final": grains1,
                    "relative_drift": abs(grains1 - grains0) / grains0},
         "cycles_run": tracker.cycles_run,

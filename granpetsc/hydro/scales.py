@@ -7,7 +7,7 @@ viscosities and conductivities / (ρ_p d √(g d)), energy fluxes / (ρ_p (g d)^
 from dataclasses import dataclass
 import math
 
-GRAVITY = 9.81  # m/s^2
+from granpetsc.constants import GRAVITY
 
 
 @dataclass(frozen=True)

@@ -39,32 +39,33 @@ class JenkinsRichman(KineticClosure):
         - ``zeta0``    [1/s]     ζ0 = Γ/((3/2)ρθ), Γ = 12(1−e²)ρGθ^{3/2}/(d√π)          (Eq. 3.9)
         - ``mu_phi``   [kg m/s³] 0;  ``zeta_U`` [-] 0;  ``chi`` [-] g0(φ)
         """
-        phi, theta = np.broadcast_arrays(np.asarray(phi, dtype=float), np.asarray(theta, dtype=float))
+        phi, theta = np.asarray(phi, dtype=float), np.asarray(theta, dtype=float)
+        if phi.shape != theta.shape:
+            phi, theta = np.broadcast_arrays(phi, theta)
         e, d = self.restitution, self.diameter
-        chi, _ = self.chi(phi)
-        chi = np.broadcast_to(chi, phi.shape)
-        G = phi * chi
-        rho = self.particle_density * phi
-        sqrt_theta = np.sqrt(theta)
         with np.errstate(divide="ignore", invalid="ignore"):
+            chi = np.broadcast_to(self.chi(phi)[0], phi.shape)
+            G = phi * chi
+            rho = self.particle_density * phi
+            sqrt_theta = np.sqrt(theta)
             p = rho * theta * (1.0 + 2.0 * (1.0 + e) * G)
-            lambda_b = (8.0 / (3.0 * _SQRT_PI)) * rho * d * G * sqrt_theta
-            pref = rho * d * _SQRT_PI * sqrt_theta
+            rho_sqrt_theta = rho * sqrt_theta
+            lambda_b = (8.0 * d / (3.0 * _SQRT_PI)) * rho_sqrt_theta * G
+            pref = (d * _SQRT_PI) * rho_sqrt_theta
             # ρ/G = ρ_p/χ keeps the dilute terms finite as φ → 0.
-            rho_over_G = self.particle_density / chi
-            dpref = rho_over_G * d * _SQRT_PI * sqrt_theta
-            eta = dpref * (5.0 / 96.0) + (pref / 6.0) * (
-                1.0 + 0.8 * (1.0 + 12.0 / math.pi) * G
-            )
-            kappa = dpref * (75.0 / 384.0) + (15.0 * pref / 16.0) * (
-                1.0 + 1.2 * (1.0 + 32.0 / (9.0 * math.pi)) * G
-            )
+            dpref = (self.particle_density * d * _SQRT_PI) * sqrt_theta / chi
+            eta = dpref * (5.0 / 96.0) + pref * (1.0 / 6.0) * (1.0 + 0.8 * (1.0 + 12.0 / math.pi) * G)
+            kappa = dpref * (75.0 / 384.0) + pref * (15.0 / 16.0) * (
+                1.0 + 1.2 * (1.0 + 32.0 / (9.0 * math.pi)) * G)
             # ζ0 = Γ/((3/2)ρθ) = 8(1 − e²) G √θ/(d√π)
-            zeta0 = 8.0 * (1.0 - e * e) * G * sqrt_theta / (d * _SQRT_PI)
-        out = {"p": p, "eta": eta, "lambda_b": lambda_b, "kappa": kappa, "zeta0": zeta0, "chi": chi}
-        out = {k: np.array(v, dtype=float) for k, v in out.items()}  # 0-d arrays, never numpy scalars
-        out["mu_phi"] = np.zeros(phi.shape)
-        out["zeta_U"] = np.zeros(phi.shape)
+            zeta0 = (8.0 * (1.0 - e * e) / (d * _SQRT_PI)) * G * sqrt_theta
+        out = {"p": p, "eta": eta, "lambda_b": lambda_b, "kappa": kappa, "zeta0": zeta0,
+               "chi": np.array(chi, dtype=float)}
+        if phi.ndim == 0:  # 0-d arrays, never numpy scalars
+            out = {k: np.array(v, dtype=float) for k, v in out.items()}
+        zeros = np.zeros(phi.shape)
+        out["mu_phi"] = zeros
+        out["zeta_U"] = zeros
         return out
 
     def reduced(self, phi):

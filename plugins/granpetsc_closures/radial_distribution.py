@@ -16,9 +16,10 @@ PHI_RCP = 0.64
 
 def _cs(phi):
     """Carnahan–Starling χ = (2 − φ)/(2(1 − φ)³) and dχ/dφ = (5 − 2φ)/(2(1 − φ)⁴)."""
-    one_m = 1.0 - phi
-    chi = (2.0 - phi) / (2.0 * one_m**3)
-    dchi = (5.0 - 2.0 * phi) / (2.0 * one_m**4)
+    inv = 1.0 / (1.0 - phi)
+    half_inv3 = 0.5 * inv * inv * inv   # products, not **3: numpy's pow is slow on small arrays
+    chi = (2.0 - phi) * half_inv3
+    dchi = (5.0 - 2.0 * phi) * half_inv3 * inv
     return chi, dchi
 
 
@@ -50,14 +51,15 @@ def carnahan_starling_torquato(phi):
     """
     phi = np.asarray(phi, dtype=float)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        chi_cs, dchi_cs = _cs(phi)
-        gap = PHI_RCP - phi
-        chi_t = CHI_FREEZE * (PHI_RCP - PHI_FREEZE) / gap
-        dchi_t = chi_t / gap
-    dense = phi >= PHI_FREEZE
-    jammed = phi >= PHI_RCP
-    chi = np.where(jammed, np.inf, np.where(dense, chi_t, chi_cs))
-    dchi = np.where(jammed, np.inf, np.where(dense, dchi_t, dchi_cs))
+        chi, dchi = _cs(phi)
+        dense = phi >= PHI_FREEZE
+        if np.any(dense):  # the Torquato branch only where it applies
+            gap = PHI_RCP - phi[dense]
+            chi_t = np.where(gap > 0.0, CHI_FREEZE * (PHI_RCP - PHI_FREEZE) / gap, np.inf)
+            chi = np.array(chi)
+            dchi = np.array(dchi)
+            chi[dense] = chi_t
+            dchi[dense] = np.where(gap > 0.0, chi_t / gap, np.inf)
     return np.asarray(chi), np.asarray(dchi)
 
 

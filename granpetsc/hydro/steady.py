@@ -1,0 +1,140 @@
+"""Steady scenes solved, not marched: pseudo-transient continuation into Newton on F(X, 0) = 0.
+
+A static cell (no drive period; a vibrating base enters as a Richman wall) has a steady state
+F(X, Ẋ = 0) = 0. That system is singular on its own: with zero-flux walls the mass equation
+∇·(φu) = 0 holds for every grain count, so the steady equations leave the total mass free.
+Pseudo-transient continuation (Kelley & Keyes 1998, SIAM J. Numer. Anal. 35, 508) closes it by
+the grain count: each pseudo-step solves
+
+    (X − X_k)/Δτ_k ⊙ M + F(X, 0) = 0,        M = dF/dẊ (the model's inertia),
+
+whose mass rows (φ − φ_k)/Δτ + ∇·(φu) = 0 sum to zero over the cell, so every step conserves
+the grain count exactly while fixing the singular direction. Δτ grows by switched evolution
+relaxation, Δτ_{k+1} = Δτ_k · ‖F_k‖/‖F_{k+1}‖ (at most ×10, at least ×0.1 per step, up to
+``MAX_PSEUDO_STEP``); far from the solution the steps are small (a time march that reaches
+Newton's basin), near it Δτ → ∞ and the steps are Newton steps of the steady equations. The
+solve stops on the steady residual ‖F(X, 0)‖₂, not on a change between iterates.
+"""
+
+import logging
+import math
+
+import numpy as np
+from petsc4py import PETSc
+
+from granpetsc.errors import SolverError
+from granpetsc.grid import COMPONENTS
+
+log = logging.getLogger("granpetsc.progress")
+
+STEADY_RTOL = 1e-10        # ‖F(X, 0)‖ relative to its initial value ...
+STEADY_ATOL = 1e-12        # ... or absolute (scaled units, per unknown, root mean square)
+MAX_PSEUDO_STEPS = 2000
+MAX_PSEUDO_STEP = 1e12     # √(d/g): Δτ cap (Newton on the steady equations)
+MAX_RETRIES = 12           # failed pseudo-steps in a row (each quarters Δτ) before giving up
+
+
+class SteadySolver:
+    """Pseudo-transient continuation of :class:`granpetsc.hydro.model.KineticRZModel`'s residual.
+
+    ``dt0`` is the first pseudo-step (scaled time). Newton options (``-snes_*``) apply.
+    """
+
+    def __init__(self, model, dt0):
+        self.model = model
+        self.disc = model.disc
+        self.grid = model.grid
+        self.dt0 = float(dt0)
+        self.history = []       # (pseudo-step, Δτ, ‖F(X,0)‖, Newton iterations)
+        self.newton_iterations = 0
+        self._xk = self.grid.da.createGlobalVec()
+        self._xdot = self.grid.da.createGlobalVec()
+        self._zero = self.grid.da.createGlobalVec()
+        self._zero.set(0.0)
+        self._dtau = self.dt0
+
+    # ---------------------------------------------------------------- callbacks
+    def _set_xdot(self, X):
+        X.copy(self._xdot)
+        self._xdot.axpy(-1.0, self._xk)
+        self._xdot.scale(1.0 / self._dtau)
+
+    def function(self, snes, X, G):
+        """SNES function of one pseudo-step: F(X, (X − X_k)/Δτ)."""
+        self._set_xdot(X)
+        self.disc.ifunction(None, 0.0, X, self._xdot, G)
+
+    def jacobian(self, snes, X, J, P):
+        """SNES Jacobian of one pseudo-step: dF/dX + (1/Δτ) dF/dẊ."""
+        self._set_xdot(X)
+        self.disc.ijacobian(None, 0.0, X, self._xdot, 1.0 / self._dtau, J, P)
+
+    def steady_residual(self, X):
+        """‖F(X, 0)‖₂ and the owned steady residual array."""
+        F = self.disc.residual_arrays(0.0, X, self.grid.owned(self._zero))
+        return math.sqrt(self.grid.sum(float(np.sum(F * F)))), F
+
+    # -------------------------------------------------------------------- solve
+    def solve(self, X, on_step=None):
+        """Drive global Vec ``X`` in place to the steady state; returns ‖F(X, 0)‖₂.
+
+        ``on_step(k, X)`` is called after every accepted pseudo-step. Raises
+        :class:`SolverError` (what stalled, where) when the residual stops falling.
+        """
+        snes = PETSc.SNES().create(self.grid.comm)
+        snes.setDM(self.grid.da)
+        G = self.grid.da.createGlobalVec()
+        J = self.grid.da.createMatrix()
+        snes.setFunction(self.function, G)
+        snes.setJacobian(self.jacobian, J, J)
+        snes.setFromOptions()
+        n = X.getSize()
+        r0, _ = self.steady_residual(X)
+        target = max(STEADY_RTOL * r0, STEADY_ATOL * math.sqrt(n))
+        r = r0
+        self.history.append((0, 0.0, r0, 0))
+        retries = 0
+        step = 0
+        while r > target:
+            if step >= MAX_PSEUDO_STEPS:
+                raise SolverError(self._stall_message(X, r, r0, target, "ran out of pseudo-steps"))
+            X.copy(self._xk)
+            try:
+                snes.solve(None, X)
+                ok = snes.getConvergedReason() > 0
+            except PETSc.Error:
+                ok = False
+            r_new = self.steady_residual(X)[0] if ok else math.inf
+            if not ok or not math.isfinite(r_new):
+                self._xk.copy(X)
+                retries += 1
+                self._dtau *= 0.25
+                if retries > MAX_RETRIES:
+                    raise SolverError(self._stall_message(
+                        X, r, r0, target, f"Newton failed {retries} times in a row"))
+                continue
+            retries = 0
+            step += 1
+            its = snes.getIterationNumber()
+            self.newton_iterations += its
+            self.history.append((step, self._dtau, r_new, its))
+            self._dtau = min(self._dtau * min(max(r / r_new, 0.1), 10.0), MAX_PSEUDO_STEP)
+            r = r_new
+            if on_step is not None:
+                on_step(step, X)
+        snes.destroy()
+        G.destroy()
+        J.destroy()
+        return r
+
+    def _stall_message(self, X, r, r0, target, what):
+        _, F = self.steady_residual(X)
+        j, i, c = np.unravel_index(int(np.argmax(np.abs(F))), F.shape)
+        local = (float(np.abs(F).max()), self.grid.r_centre[i + 1], self.grid.z_centre[j + 1],
+                 COMPONENTS[c])
+        worst = max(self.grid.comm.tompi4py().allgather(local))
+        return (f"the steady solve stalled ({what}) after {len(self.history) - 1} pseudo-steps: "
+                f"steady residual {r:.3g} (initial {r0:.3g}, target {target:.3g}); the largest "
+                f"residual, {worst[0]:.3g}, is in the {worst[3]} equation at r* = {worst[1]:.3g}, "
+                f"z* = {worst[2]:.3g}. Try numerics.steady_solver: march, a finer numerics.grid, "
+                f"or a hotter numerics.initial_temperature.")

@@ -1,0 +1,408 @@
+"""Compiled (numba) stencil of the axisymmetric granular Navier–Stokes equations, one function per term.
+
+Scaled units (:mod:`granpetsc.hydro.scales`), ρ = φ, frame of the shaking cell (closures.md §2,
+thesis Eq. 3.1–3.3 with the 3/2 factor restored):
+
+    ∂φ/∂t + (1/r)∂(rφu)/∂r + ∂(φv)/∂z = 0                                           (mass)
+    φ(∂u/∂t + u·∇u) = −∂p/∂r + (1/r)∂(rτ_rr)/∂r + ∂τ_rz/∂z − τ_θθ/r                 (radial momentum)
+    φ(∂v/∂t + u·∇v) = −∂p/∂z + (1/r)∂(rτ_rz)/∂r + ∂τ_zz/∂z − φ(1 + z_b''/g)         (axial momentum)
+    (3/2)φ(∂θ/∂t + u·∇θ) = −∇·q − p∇·u + Φ_v − (3/2)φθ(ζ0 + ζ_U∇·u)                (energy)
+
+with τ = 2ηS̊ + λ_b(∇·u)I, q = −κ∇θ − μ_φ∇φ (conduction + Dufour term) and
+Φ_v = 2η[(∂_r u)² + (u/r)² + (∂_z v)² + ½(∂_z u + ∂_r v)² − ⅓(∇·u)²] + λ_b(∇·u)².
+
+Arrays: a *padded patch* ``P`` (NY, NX, 4) = owned block plus one neighbour layer, boundary ghosts
+already filled (:mod:`granpetsc.hydro.boundaries`); closure coefficients ``K`` (NY, NX, NCOEF) on the
+same cells (indices ``K_*``); owned terms ``T`` (NTERMS, ny, nx) (indices ``T_*``). Padded cell (J, I)
+is owned cell (J − 1, I − 1); a face quantity sits at the face stored with its cell (u east, v north).
+Geometry ``geo`` = (r_centre, r_east) of the padded columns, with ``dr``, ``dz``.
+
+The discrete energy budget is consistent by construction: the MAC gradient is the negative
+adjoint of the divergence (pressure work), the corner shear heating is shared with the annulus
+weights of the momentum stencil (viscous work = viscous heating), and internal-energy advection
+uses the mass fluxes. Every function here is pure arithmetic on its arrays and never indexes
+outside them.
+"""
+
+import numpy as np
+from numba import njit
+
+PHI, THETA, U, V = 0, 1, 2, 3
+
+# closure coefficients on the padded patch (scaled units)
+K_P, K_ETA, K_LAMBDA, K_KAPPA, K_ZETA0, K_DUFOUR, K_ZETA_U, K_PHI, K_THETA = range(9)
+NCOEF = 9
+
+# owned terms
+(T_MASS, T_U_ADVECTION, T_U_MOMENTUM, T_U_INERTIA, T_PHI_EAST, T_V_ADVECTION, T_V_MOMENTUM,
+ T_V_INERTIA, T_PHI_NORTH, T_BODY_FORCE, T_HEAT_CONDUCTION, T_ENERGY_ADVECTION, T_VISCOUS_HEATING,
+ T_DISSIPATION, T_PRESSURE_WORK, T_ENERGY_INERTIA, T_DIV, T_P) = range(18)
+NTERMS = 18
+TERM_NAMES = ("mass", "u_advection", "u_momentum", "u_inertia_coeff", "phi_east", "v_advection",
+              "v_momentum", "v_inertia_coeff", "phi_north", "body_force", "heat_conduction",
+              "energy_advection", "viscous_heating", "dissipation", "pressure_work",
+              "energy_inertia_coeff", "div", "p")
+
+# strain-rate work array (NSTRAIN, NY, NX)
+S_DUDR, S_UOR, S_DVDZ, S_DIV, S_TRR, S_TTT, S_TZZ, S_SHEAR, S_ETA_K, S_TRZ = range(10)
+NSTRAIN = 10
+
+
+@njit(cache=True)
+def strain_rates(P, K, rc, dr, dz, axis, S):
+    """Cell-centred strain rates and normal stresses, and corner shear stress τ_rz = η_k γ_k.
+
+    Centres (J, I ≥ 1): ∂u/∂r, u/r, ∂v/∂z, ∇·u, τ_rr = 2η∂_r u + (λ_b − ⅔η)∇·u, τ_θθ, τ_zz.
+    Corners (r_east[I], z_north[J]), J ≤ NY−2, I ≤ NX−2: γ = ∂_z u + ∂_r v (0 on the axis),
+    η_k the mean of the four surrounding cells.
+    """
+    idr = 1.0 / dr
+    idz = 1.0 / dz
+    irc = 1.0 / rc
+    NY, NX = P.shape[0], P.shape[1]
+    S[:] = 0.0
+    for J in range(1, NY):
+        for I in range(1, NX):
+            dudr = (P[J, I, U] - P[J, I - 1, U]) * idr
+            uor = 0.5 * (P[J, I, U] + P[J, I - 1, U]) * irc[I]
+            dvdz = (P[J, I, V] - P[J - 1, I, V]) * idz
+            div = dudr + uor + dvdz
+            eta = K[J, I, K_ETA]
+            bulk = (K[J, I, K_LAMBDA] - (2.0 / 3.0) * eta) * div
+            S[S_DUDR, J, I] = dudr
+            S[S_UOR, J, I] = uor
+            S[S_DVDZ, J, I] = dvdz
+            S[S_DIV, J, I] = div
+            S[S_TRR, J, I] = 2.0 * eta * dudr + bulk
+            S[S_TTT, J, I] = 2.0 * eta * uor + bulk
+            S[S_TZZ, J, I] = 2.0 * eta * dvdz + bulk
+    for J in range(NY - 1):
+        for I in range(NX - 1):
+            shear = (P[J + 1, I, U] - P[J, I, U]) * idz + (P[J, I + 1, V] - P[J, I, V]) * idr
+            if axis and I == 0:
+                shear = 0.0
+            eta_k = 0.25 * (K[J, I, K_ETA] + K[J + 1, I, K_ETA] + K[J, I + 1, K_ETA]
+                            + K[J + 1, I + 1, K_ETA])
+            S[S_SHEAR, J, I] = shear
+            S[S_ETA_K, J, I] = eta_k
+            S[S_TRZ, J, I] = eta_k * shear
+
+
+@njit(cache=True)
+def mass_fluxes(P, re, rflux, zflux):
+    """Face mass fluxes with central face values: r_e φ_e u (east faces), φ_n v (north faces)."""
+    NY, NX = P.shape[0], P.shape[1]
+    for J in range(NY):
+        for I in range(NX - 1):
+            rflux[J, I] = re[I] * 0.5 * (P[J, I, PHI] + P[J, I + 1, PHI]) * P[J, I, U]
+    for J in range(NY - 1):
+        for I in range(NX):
+            zflux[J, I] = 0.5 * (P[J, I, PHI] + P[J + 1, I, PHI]) * P[J, I, V]
+
+
+@njit(cache=True)
+def mass_balance(rflux, zflux, rc, dr, dz, T):
+    """∇·(φu) = (1/r)∂(rφu)/∂r + ∂(φv)/∂z in conservative form on annulus volumes (Eq. 3.1)."""
+    idr = 1.0 / dr
+    idz = 1.0 / dz
+    irc = 1.0 / rc
+    ny, nx = T.shape[1], T.shape[2]
+    for j in range(ny):
+        for i in range(nx):
+            J, I = j + 1, i + 1
+            T[T_MASS, j, i] = ((rflux[J, I] - rflux[J, I - 1]) * (irc[I] * idr)
+                               + (zflux[J, I] - zflux[J - 1, I]) * idz)
+
+
+@njit(cache=True)
+def radial_momentum(P, K, S, rc, re, dr, dz, phi_floor, T):
+    """Radial momentum on east faces (Eq. 3.2, r): inertia coefficient φ_e, advection u·∇u and
+    ∂p/∂r − (1/r)∂(rτ_rr)/∂r − ∂τ_rz/∂z + τ_θθ/r."""
+    idr = 1.0 / dr
+    idz = 1.0 / dz
+    ire = 1.0 / re
+    ny, nx = T.shape[1], T.shape[2]
+    for j in range(ny):
+        for i in range(nx):
+            J, I = j + 1, i + 1
+            phi_e = 0.5 * (P[J, I, PHI] + P[J, I + 1, PHI])
+            vbar = 0.25 * (P[J, I, V] + P[J, I + 1, V] + P[J - 1, I, V] + P[J - 1, I + 1, V])
+            T[T_PHI_EAST, j, i] = phi_e
+            T[T_U_INERTIA, j, i] = max(phi_e, phi_floor)
+            T[T_U_ADVECTION, j, i] = (P[J, I, U] * (P[J, I + 1, U] - P[J, I - 1, U]) * (0.5 * idr)
+                                      + vbar * (P[J + 1, I, U] - P[J - 1, I, U]) * (0.5 * idz))
+            T[T_U_MOMENTUM, j, i] = (
+                (K[J, I + 1, K_P] - K[J, I, K_P]) * idr
+                - (rc[I + 1] * S[S_TRR, J, I + 1] - rc[I] * S[S_TRR, J, I]) * (ire[I] * idr)
+                - (S[S_TRZ, J, I] - S[S_TRZ, J - 1, I]) * idz
+                + 0.5 * (S[S_TTT, J, I] + S[S_TTT, J, I + 1]) * ire[I])
+
+
+@njit(cache=True)
+def axial_momentum(P, K, S, rc, re, dr, dz, phi_floor, frame_acceleration, T):
+    """Axial momentum on north faces (Eq. 3.2, z): inertia coefficient φ_n, advection u·∇v,
+    ∂p/∂z − (1/r)∂(rτ_rz)/∂r − ∂τ_zz/∂z and the shaking-frame weight φ_n(1 + z_b''/g)."""
+    idr = 1.0 / dr
+    idz = 1.0 / dz
+    irc = 1.0 / rc
+    ny, nx = T.shape[1], T.shape[2]
+    for j in range(ny):
+        for i in range(nx):
+            J, I = j + 1, i + 1
+            phi_n = 0.5 * (P[J, I, PHI] + P[J + 1, I, PHI])
+            ubar = 0.25 * (P[J, I, U] + P[J + 1, I, U] + P[J, I - 1, U] + P[J + 1, I - 1, U])
+            T[T_PHI_NORTH, j, i] = phi_n
+            T[T_V_INERTIA, j, i] = max(phi_n, phi_floor)
+            T[T_V_ADVECTION, j, i] = (ubar * (P[J, I + 1, V] - P[J, I - 1, V]) * (0.5 * idr)
+                                      + P[J, I, V] * (P[J + 1, I, V] - P[J - 1, I, V]) * (0.5 * idz))
+            T[T_BODY_FORCE, j, i] = phi_n * (1.0 + frame_acceleration)
+            T[T_V_MOMENTUM, j, i] = (
+                (K[J + 1, I, K_P] - K[J, I, K_P]) * idz
+                - (re[I] * S[S_TRZ, J, I] - re[I - 1] * S[S_TRZ, J, I - 1]) * (irc[I] * idr)
+                - (S[S_TZZ, J + 1, I] - S[S_TZZ, J, I]) * idz)
+
+
+@njit(cache=True)
+def conduction_fluxes(P, K, dr, dz, qr, qz):
+    """Fourier heat flux q = −κ∇θ (Eq. 3.3/3.8) on the faces of the owned cells.
+
+    qr (ny, nx+1): radial faces of owned rows; qz (ny+1, nx): axial faces of owned columns.
+    """
+    idr = 1.0 / dr
+    idz = 1.0 / dz
+    ny, nxf = qr.shape
+    for j in range(ny):
+        for f in range(nxf):
+            J = j + 1
+            kap = 0.5 * (K[J, f, K_KAPPA] + K[J, f + 1, K_KAPPA])
+            qr[j, f] = -kap * (P[J, f + 1, THETA] - P[J, f, THETA]) * idr
+    nyf, nx = qz.shape
+    for f in range(nyf):
+        for i in range(nx):
+            I = i + 1
+            kap = 0.5 * (K[f, I, K_KAPPA] + K[f + 1, I, K_KAPPA])
+            qz[f, i] = -kap * (P[f + 1, I, THETA] - P[f, I, THETA]) * idz
+
+
+@njit(cache=True)
+def dufour_fluxes(K, dr, dz, qr, qz):
+    """Dufour-like flux −μ_φ∇φ written as −(φμ_φ)∇ln φ (closures.md §2), added to qr, qz:
+    φμ_φ = θκ0μ* stays finite as φ → 0."""
+    idr = 1.0 / dr
+    idz = 1.0 / dz
+    ny, nxf = qr.shape
+    for j in range(ny):
+        for f in range(nxf):
+            J = j + 1
+            duf = 0.5 * (K[J, f, K_DUFOUR] + K[J, f + 1, K_DUFOUR])
+            qr[j, f] -= duf * (np.log(K[J, f + 1, K_PHI]) - np.log(K[J, f, K_PHI])) * idr
+    nyf, nx = qz.shape
+    for f in range(nyf):
+        for i in range(nx):
+            I = i + 1
+            duf = 0.5 * (K[f, I, K_DUFOUR] + K[f + 1, I, K_DUFOUR])
+            qz[f, i] -= duf * (np.log(K[f + 1, I, K_PHI]) - np.log(K[f, I, K_PHI])) * idz
+
+
+@njit(cache=True)
+def heat_conduction(qr, qz, rc, re, dr, dz, T):
+    """∇·q = (1/r)∂(r q_r)/∂r + ∂q_z/∂z on annulus volumes (wall faces carry the wall fluxes)."""
+    idr = 1.0 / dr
+    idz = 1.0 / dz
+    irc = 1.0 / rc
+    ny, nx = T.shape[1], T.shape[2]
+    for j in range(ny):
+        for i in range(nx):
+            I = i + 1
+            T[T_HEAT_CONDUCTION, j, i] = ((re[I] * qr[j, i + 1] - re[I - 1] * qr[j, i]) * (irc[I] * idr)
+                                          + (qz[j + 1, i] - qz[j, i]) * idz)
+
+
+@njit(cache=True)
+def energy_advection(P, rflux, zflux, rc, dr, dz, T):
+    """(3/2)φu·∇θ in flux form with the mass fluxes: Σ(3/2)θ∂φ/∂t + this term telescopes, so
+    advection neither creates nor destroys internal energy."""
+    idr = 1.0 / dr
+    idz = 1.0 / dz
+    irc = 1.0 / rc
+    ny, nx = T.shape[1], T.shape[2]
+    for j in range(ny):
+        for i in range(nx):
+            J, I = j + 1, i + 1
+            th = P[J, I, THETA]
+            T[T_ENERGY_ADVECTION, j, i] = 0.75 * (
+                (rflux[J, I] * (P[J, I + 1, THETA] - th) + rflux[J, I - 1] * (th - P[J, I - 1, THETA]))
+                * (irc[I] * idr)
+                + (zflux[J, I] * (P[J + 1, I, THETA] - th) + zflux[J - 1, I] * (th - P[J - 1, I, THETA]))
+                * idz)
+
+
+@njit(cache=True)
+def viscous_heating(K, S, rc, re, T):
+    """Φ_v = 2η[(∂_r u)² + (u/r)² + (∂_z v)² − ⅓(∇·u)²] + λ_b(∇·u)² + corner shear heating
+    η_kγ_k², each corner's share weighted by its annulus radius so that ΣΦ_v dV is the discrete
+    viscous work exactly (closures.md §2)."""
+    irc = 1.0 / rc
+    ny, nx = T.shape[1], T.shape[2]
+    for j in range(ny):
+        for i in range(nx):
+            J, I = j + 1, i + 1
+            corner = 0.0
+            for dj in (0, 1):
+                for di in (0, 1):
+                    gam = S[S_SHEAR, J - dj, I - di]
+                    corner += S[S_ETA_K, J - dj, I - di] * gam * gam * re[I - di]
+            corner *= 0.25 * irc[I]
+            div = S[S_DIV, J, I]
+            T[T_VISCOUS_HEATING, j, i] = (
+                2.0 * K[J, I, K_ETA] * (S[S_DUDR, J, I] ** 2 + S[S_UOR, J, I] ** 2
+                                        + S[S_DVDZ, J, I] ** 2 - div * div / 3.0)
+                + corner + K[J, I, K_LAMBDA] * div * div)
+
+
+@njit(cache=True)
+def collisional_cooling(K, S, first_order, T):
+    """Collisional dissipation (3/2)φθ(ζ0 + ζ_U∇·u) (Eq. 3.9; ζ_U of the revised Enskog theory)."""
+    ny, nx = T.shape[1], T.shape[2]
+    for j in range(ny):
+        for i in range(nx):
+            J, I = j + 1, i + 1
+            rate = K[J, I, K_ZETA0]
+            if first_order:
+                rate += K[J, I, K_ZETA_U] * S[S_DIV, J, I]
+            T[T_DISSIPATION, j, i] = 1.5 * K[J, I, K_PHI] * K[J, I, K_THETA] * rate
+
+
+@njit(cache=True)
+def pressure_work(P, K, S, phi_floor, T):
+    """Pressure work p∇·u, the energy-equation inertia coefficient (3/2)φ, ∇·u and p (owned)."""
+    ny, nx = T.shape[1], T.shape[2]
+    for j in range(ny):
+        for i in range(nx):
+            J, I = j + 1, i + 1
+            p = K[J, I, K_P]
+            T[T_P, j, i] = p
+            T[T_DIV, j, i] = S[S_DIV, J, I]
+            T[T_PRESSURE_WORK, j, i] = p * S[S_DIV, J, I]
+            T[T_ENERGY_INERTIA, j, i] = 1.5 * max(P[J, I, PHI], phi_floor)
+
+
+@njit(cache=True)
+def all_terms(P, K, rc, re, dr, dz, axis, phi_floor, frame_acceleration, dufour, first_order,
+              base_flux, lid_flux, side_flux, owns, T):
+    """Every owned term ``T`` of the patch; ``owns`` = (base, lid, side) flags of this block, whose
+    wall heat fluxes into the gas (``*_flux``) replace the conduction flux on the wall faces."""
+    NY, NX = P.shape[0], P.shape[1]
+    ny, nx = NY - 2, NX - 2
+    S = np.empty((NSTRAIN, NY, NX))
+    strain_rates(P, K, rc, dr, dz, axis, S)
+    rflux = np.empty((NY, NX - 1))
+    zflux = np.empty((NY - 1, NX))
+    mass_fluxes(P, re, rflux, zflux)
+    mass_balance(rflux, zflux, rc, dr, dz, T)
+    radial_momentum(P, K, S, rc, re, dr, dz, phi_floor, T)
+    axial_momentum(P, K, S, rc, re, dr, dz, phi_floor, frame_acceleration, T)
+    qr = np.empty((ny, nx + 1))
+    qz = np.empty((ny + 1, nx))
+    conduction_fluxes(P, K, dr, dz, qr, qz)
+    if dufour:
+        dufour_fluxes(K, dr, dz, qr, qz)
+    if owns[0]:
+        qz[0, :] = base_flux          # q_z = +J on the base (J into the gas, +z inward)
+    if owns[1]:
+        qz[ny, :] = -lid_flux
+    if owns[2]:
+        qr[:, nx] = -side_flux
+    heat_conduction(qr, qz, rc, re, dr, dz, T)
+    energy_advection(P, rflux, zflux, rc, dr, dz, T)
+    viscous_heating(K, S, rc, re, T)
+    collisional_cooling(K, S, first_order, T)
+    pressure_work(P, K, S, phi_floor, T)
+
+
+@njit(cache=True)
+def combine_residual(T, xdot, raw, side, lid, F):
+    """F(t, X, Ẋ) of the four equations from the terms (implicit form F = 0); on the side wall
+    (u) and the lid (v) the stored face velocities are algebraic unknowns held at zero."""
+    ny, nx = T.shape[1], T.shape[2]
+    for j in range(ny):
+        for i in range(nx):
+            F[j, i, PHI] = xdot[j, i, PHI] + T[T_MASS, j, i]
+            F[j, i, U] = (T[T_U_INERTIA, j, i] * (xdot[j, i, U] + T[T_U_ADVECTION, j, i])
+                          + T[T_U_MOMENTUM, j, i])
+            F[j, i, V] = (T[T_V_INERTIA, j, i] * (xdot[j, i, V] + T[T_V_ADVECTION, j, i])
+                          + T[T_V_MOMENTUM, j, i] + T[T_BODY_FORCE, j, i])
+            F[j, i, THETA] = (T[T_ENERGY_INERTIA, j, i] * xdot[j, i, THETA]
+                              + T[T_ENERGY_ADVECTION, j, i] + T[T_HEAT_CONDUCTION, j, i]
+                              + T[T_PRESSURE_WORK, j, i] - T[T_VISCOUS_HEATING, j, i]
+                              + T[T_DISSIPATION, j, i])
+    if side:
+        for j in range(ny):
+            F[j, nx - 1, U] = raw[j, nx - 1, U]
+    if lid:
+        for i in range(nx):
+            F[ny - 1, i, V] = raw[ny - 1, i, V]
+
+
+def new_terms(P):
+    """An owned terms array for padded patch ``P``."""
+    return np.empty((NTERMS, P.shape[0] - 2, P.shape[1] - 2))
+
+
+@njit(cache=True)
+def closure_inputs(P, phi_floor, phi_ceiling, theta_floor, theta_scale, phi, theta_si):
+    """The closure's arguments on the padded patch: φ clipped to [floor, ceiling] and θ ≥ floor
+    converted to SI (m²/s²) by ``theta_scale``."""
+    NY, NX = P.shape[0], P.shape[1]
+    for J in range(NY):
+        for I in range(NX):
+            phi[J, I] = min(max(P[J, I, PHI], phi_floor), phi_ceiling)
+            theta_si[J, I] = max(P[J, I, THETA], theta_floor) * theta_scale
+
+
+@njit(cache=True)
+def pack_coefficients(p, eta, lambda_b, kappa, zeta0, mu_phi, zeta_u, phi, theta_si, scale, K):
+    """Closure output (SI) → scaled coefficient array ``K`` (..., NCOEF).
+
+    ``scale`` = (pressure, viscosity, rate, heat flux × length, θ) scales; ``mu_phi`` and
+    ``zeta_u`` may be empty (the closure has no such term): their entries are then 0. The
+    Dufour entry is φμ_φ (closures.md §2).
+    """
+    n = p.size
+    Kf = K.reshape(n, NCOEF)
+    pf, ef, lf, kf, zf = p.ravel(), eta.ravel(), lambda_b.ravel(), kappa.ravel(), zeta0.ravel()
+    phif, thf = phi.ravel(), theta_si.ravel()
+    muf, zuf = mu_phi.ravel(), zeta_u.ravel()
+    for k in range(n):
+        Kf[k, K_P] = pf[k] / scale[0]
+        Kf[k, K_ETA] = ef[k] / scale[1]
+        Kf[k, K_LAMBDA] = lf[k] / scale[1]
+        Kf[k, K_KAPPA] = kf[k] / scale[1]
+        Kf[k, K_ZETA0] = zf[k] / scale[2]
+        Kf[k, K_DUFOUR] = phif[k] * muf[k] / scale[3] if muf.size else 0.0
+        Kf[k, K_ZETA_U] = zuf[k] if zuf.size else 0.0
+        Kf[k, K_PHI] = phif[k]
+        Kf[k, K_THETA] = thf[k] / scale[4]
+
+
+@njit(cache=True)
+def residual(P, K, rc, re, dr, dz, axis, phi_floor, phi_max, frame_acceleration, dufour,
+             first_order, base_flux, lid_flux, side_flux, owns, xdot, raw, T, F):
+    """Terms ``T`` and residual ``F`` of a ghost-filled patch (:func:`all_terms`,
+    :func:`combine_residual`); ``owns`` = (base, lid, side). Returns False (and F = NaN) when the
+    state is outside the closure's domain (φ ≥ ``phi_max``) or F is not finite, so that SNES/TS
+    reject the step and retry."""
+    all_terms(P, K, rc, re, dr, dz, axis, phi_floor, frame_acceleration, dufour, first_order,
+              base_flux, lid_flux, side_flux, owns, T)
+    combine_residual(T, xdot, raw, owns[2], owns[1], F)
+    ok = True
+    for j in range(raw.shape[0]):
+        for i in range(raw.shape[1]):
+            if raw[j, i, PHI] >= phi_max:
+                ok = False
+            for c in range(4):
+                if not np.isfinite(F[j, i, c]):
+                    ok = False
+    if not ok:
+        F[:] = np.nan
+    return ok
