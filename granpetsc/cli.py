@@ -425,6 +425,7 @@ def cmd_run(args, petsc_args) -> int:
     from granpetsc import plugins
     from granpetsc.config import load_scene
     from granpetsc.petsc_options import apply_scene_options
+    from granpetsc.ranks import run_model
 
     scene = load_scene(args.scene, args.set)
     try:
@@ -446,8 +447,7 @@ def cmd_run(args, petsc_args) -> int:
             _write_text(outdir / "scene.yaml", scene.to_yaml())
         start = time.perf_counter()
         try:
-            model = model_cls(scene, comm=comm)
-            summary = model.run(outdir)
+            summary = run_model(model_cls, scene, comm, outdir)
         except SolverError as exc:
             log.error("solver failed after %.1f s: %s", time.perf_counter() - start, exc,
                       extra=_FILE_ONLY)

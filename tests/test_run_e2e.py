@@ -20,10 +20,11 @@ SUMMARY_KEYS = {"status", "model", "closure", "ranks", "wall_time_s", "steps", "
 
 @pytest.fixture(scope="module", params=["jenkins_richman", "garzo_dufty"])
 def smoke_runs(request, tmp_path_factory):
-    """The smoke scene with each built-in closure, on 1 and on 2 ranks."""
+    """The smoke scene with each built-in closure, on 1 and on 2 ranks (decomposed: by default a
+    grid this small would be solved on one rank)."""
     base = tmp_path_factory.mktemp(f"smoke_{request.param}")
     scene = ROOT / "configs" / "smoke.yaml"
-    extra = ("--set", f"closure.model={request.param}")
+    extra = ("--set", f"closure.model={request.param}", "--set", "numerics.min_cells_per_rank=1")
     one = run_granpetsc(scene, base / "n1", ranks=1, extra=extra)
     two = run_granpetsc(scene, base / "n2", ranks=2, extra=extra)
     assert one["closure"] == two["closure"] == request.param
@@ -84,6 +85,7 @@ def test_main_scene_reaches_periodic_state_with_closed_energy_budget(tmp_path, s
     """The README's main job (mpiexec -n 2 granpetsc run configs/nmr_38hz.yaml) and ATD-Garzo."""
     summary = run_granpetsc(ROOT / "configs" / scene, tmp_path / "nmr", ranks=2)
     assert summary["status"] == "periodic" and summary["periodic_state"]
+    assert summary["ranks"] == 2 and summary["solved_on_ranks"] == 1   # 8 × 32: one rank is faster
     assert summary["grains"]["relative_drift"] < 1e-10
     budget = summary["energy_budget"]
     assert budget["base_input"] > 0
@@ -98,8 +100,9 @@ def test_static_cell_with_richman_base_reaches_a_steady_state(tmp_path):
     """configs/highfreq_11khz_steady.yaml (SSM-Jenkins, Richman base, no time-resolved drive):
     status steady, the energy budget closes, same result on 1 and 2 ranks."""
     scene = ROOT / "configs" / "highfreq_11khz_steady.yaml"
-    one = run_granpetsc(scene, tmp_path / "n1", ranks=1)
-    two = run_granpetsc(scene, tmp_path / "n2", ranks=2)
+    decomposed = ("--set", "numerics.min_cells_per_rank=1")
+    one = run_granpetsc(scene, tmp_path / "n1", ranks=1, extra=decomposed)
+    two = run_granpetsc(scene, tmp_path / "n2", ranks=2, extra=decomposed)
     for s in (one, two):
         assert s["status"] == "steady" and s["periodic_state"]
         assert s["grains"]["relative_drift"] < 1e-10

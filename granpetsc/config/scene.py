@@ -104,7 +104,9 @@ class Numerics:
     (Anderson mixing of the cycle map, the default) or ``none`` (the plain march);
     ``steady_solver`` how a static cell reaches its steady state: ``newton`` (a Newton solve of
     the steady equations with pseudo-transient continuation, the default) or ``march`` (time
-    marching until the window change falls below ``periodic_tol``).
+    marching until the window change falls below ``periodic_tol``); ``min_cells_per_rank`` the
+    fewest grid cells a rank gets: a run launched on more ranks than nr·nz/min_cells_per_rank
+    solves on that many and lets the others sleep (small problems are slower on more ranks).
     """
 
     grid: tuple = (16, 64)
@@ -119,6 +121,7 @@ class Numerics:
     petsc: dict = field(default_factory=dict)
     periodic_acceleration: str = "anderson"
     steady_solver: str = "newton"
+    min_cells_per_rank: int = 4096
 
     def to_dict(self) -> dict:
         """Plain dict; ``grid`` as a list."""
@@ -135,6 +138,7 @@ class Numerics:
             "petsc": dict(self.petsc),
             "periodic_acceleration": self.periodic_acceleration,
             "steady_solver": self.steady_solver,
+            "min_cells_per_rank": self.min_cells_per_rank,
         }
 
 

@@ -324,6 +324,8 @@ def _numerics(raw) -> Numerics:
         periodic_acceleration=_choice(base["periodic_acceleration"], k + "periodic_acceleration",
                                       PERIODIC_ACCELERATIONS),
         steady_solver=_choice(base["steady_solver"], k + "steady_solver", STEADY_SOLVERS),
+        min_cells_per_rank=_integer(base["min_cells_per_rank"], k + "min_cells_per_rank",
+                                    "fewest grid cells per rank", minimum=1),
     )
 
 

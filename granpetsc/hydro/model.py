@@ -31,6 +31,7 @@ log = logging.getLogger("granpetsc.hydro")
 STEPS_PER_PERIOD_MIN = 40  # DESIGN §5: dt_max ≤ period/40
 STEADY_DT_MAX = 0.25       # √(d/g): static cells march to their steady state in larger steps
 DEFAULT_TS_RTOL = 1e-4
+NATURAL_ORDERING_MAX_NR = 16  # radial cells up to which the LU uses the natural ordering
 
 
 class KineticRZModel:
@@ -65,6 +66,13 @@ class KineticRZModel:
             self.grid, s, self.closure, self.walls, self.frame_acceleration,
             phi_floor=scene.numerics.phi_floor,
             theta_floor=scene.numerics.theta_floor / s.theta)
+
+    @staticmethod
+    def useful_ranks(scene, size):
+        """Ranks that make this scene faster: at least ``numerics.min_cells_per_rank`` cells
+        each (see :mod:`granpetsc.ranks`)."""
+        nr, nz = scene.numerics.grid
+        return max(1, min(size, (nr * nz) // scene.numerics.min_cells_per_rank))
 
     # ------------------------------------------------------------------ physics
     def frame_acceleration(self, t):
@@ -131,8 +139,9 @@ class KineticRZModel:
         }
         if self.comm.getSize() > 1:
             defaults["pc_factor_mat_solver_type"] = "mumps"
-        else:
-            defaults["pc_factor_mat_ordering_type"] = "natural"
+        else:  # natural ordering is banded, hence near-optimal, for narrow grids
+            defaults["pc_factor_mat_ordering_type"] = (
+                "natural" if self.grid.nr <= NATURAL_ORDERING_MAX_NR else "nd")
         self._own_defaults = [key for key, value in defaults.items() if set_default(key, value)]
         return dt_max
 
@@ -234,7 +243,7 @@ class KineticRZModel:
         """Solve the steady equations from ``X`` in place (:class:`SteadySolver`); the tracker
         records every pseudo-step and then the steady state. Returns the solver."""
         self.set_default_options()
-        solver = SteadySolver(self, dt0=0.1 * STEADY_DT_MAX)
+        solver = SteadySolver(self, dt0=STEADY_DT_MAX)
         tracker.record_pseudo_step(0, 0.0, 0, X)
 
         def on_step(k, x):
@@ -265,7 +274,7 @@ class KineticRZModel:
             t_end = num.cycles * self.period
         else:  # a static cell runs until steady (windows of √(d/g)), at most 10 windows a cycle
             t_end = 10.0 * num.cycles * STEADY_WINDOW
-        tracker = CycleTracker(self, t_end)
+        tracker = self.tracker = CycleTracker(self, t_end)
         steady = None
         try:
             if self.period is None and num.end_time is None and num.steady_solver == "newton":

@@ -10,10 +10,13 @@ the grain count: each pseudo-step solves
 
 whose mass rows (φ − φ_k)/Δτ + ∇·(φu) = 0 sum to zero over the cell, so every step conserves
 the grain count exactly while fixing the singular direction. Δτ grows by switched evolution
-relaxation, Δτ_{k+1} = Δτ_k · ‖F_k‖/‖F_{k+1}‖ (at most ×10, at least ×0.1 per step, up to
-``MAX_PSEUDO_STEP``); far from the solution the steps are small (a time march that reaches
-Newton's basin), near it Δτ → ∞ and the steps are Newton steps of the steady equations. The
-solve stops on the steady residual ‖F(X, 0)‖₂, not on a change between iterates.
+relaxation with a growth bias, Δτ_{k+1} = Δτ_k · 1.5‖F_k‖/‖F_{k+1}‖ (at most ×10, at least ×0.1
+per step, up to ``MAX_PSEUDO_STEP``); far from the solution the steps are small (a time march
+that reaches Newton's basin), near it Δτ → ∞ and the steps are Newton steps of the steady
+equations. The sequence stops on the steady residual ‖F(X, 0)‖₂, not on a change between
+iterates. On the PEPT column (2 × 120, lid 60 d) Δτ_0 = 0.25 with this bias takes 10
+pseudo-steps and 55 Newton iterations, where Δτ_0 = 0.025 without it took 74 and 278; T0*
+agrees to 6e-8 (snes_rtol 1e-4 in both; a looser 1e-2 per pseudo-step took more).
 """
 
 import logging
@@ -32,6 +35,7 @@ STEADY_ATOL = 1e-12        # ... or absolute (scaled units, per unknown, root me
 MAX_PSEUDO_STEPS = 2000
 MAX_PSEUDO_STEP = 1e12     # √(d/g): Δτ cap (Newton on the steady equations)
 MAX_RETRIES = 12           # failed pseudo-steps in a row (each quarters Δτ) before giving up
+SER_GROWTH = 1.5           # bias of the switched-evolution-relaxation step growth
 
 
 class SteadySolver:
@@ -118,7 +122,8 @@ class SteadySolver:
             its = snes.getIterationNumber()
             self.newton_iterations += its
             self.history.append((step, self._dtau, r_new, its))
-            self._dtau = min(self._dtau * min(max(r / r_new, 0.1), 10.0), MAX_PSEUDO_STEP)
+            growth = min(max(SER_GROWTH * r / r_new, 0.1), 10.0)
+            self._dtau = min(self._dtau * growth, MAX_PSEUDO_STEP)
             r = r_new
             if on_step is not None:
                 on_step(step, X)

@@ -1,0 +1,54 @@
+"""Run a model on the ranks that make it faster, let the others sleep.
+
+A small continuum problem on several ranks is slower than on one: every residual pays the same
+plugin (numpy) overhead on each rank, the ghost exchanges and reductions add latency, and
+Open MPI busy-polls while it waits. A model class may say how many ranks a scene can use
+(``useful_ranks(scene, size)``); the command runs it on a sub-communicator of that many ranks
+and the remaining ranks wait without spinning (a non-blocking barrier polled with sleeps), then
+share the outcome: the summary, or the error that the working ranks raised.
+"""
+
+import time
+
+POLL_SECONDS = 0.01
+
+
+def _wait(request):
+    while not request.Test():
+        time.sleep(POLL_SECONDS)
+
+
+def run_model(model_cls, scene, comm, outdir):
+    """``model_cls(scene, comm=...).run(outdir)`` on the useful ranks of mpi4py ``comm``.
+
+    Returns the summary on every rank (``solved_on_ranks`` added when fewer ranks worked) and
+    re-raises on every rank an error the working ranks raised.
+    """
+    useful = getattr(model_cls, "useful_ranks", None)
+    ranks = comm.size if useful is None else max(1, min(comm.size, int(useful(scene, comm.size))))
+    if ranks == comm.size:
+        return model_cls(scene, comm=comm).run(outdir)
+    from mpi4py import MPI
+
+    working = comm.rank < ranks
+    sub = comm.Split(0 if working else MPI.UNDEFINED, comm.rank)
+    outcome = None
+    try:
+        if working:
+            try:
+                summary = dict(model_cls(scene, comm=sub).run(outdir) or {})
+                summary["ranks"] = comm.size
+                summary["solved_on_ranks"] = ranks
+                outcome = ("ok", summary)
+            except Exception as exc:  # shared with the sleeping ranks, then raised here too
+                outcome = ("error", exc)
+                raise
+    finally:
+        _wait(comm.Ibarrier())
+        outcome = comm.bcast(outcome, root=0)
+        if sub != MPI.COMM_NULL:
+            sub.Free()
+    kind, value = outcome
+    if kind == "error":
+        raise value
+    return value

@@ -1,0 +1,137 @@
+"""The fast core's solvers against the plain ones: Anderson-accelerated periodic state = plain march,
+steady Newton solve = long time march, a stalled steady solve is a clear solver error, and PETSc
+options cannot change the grid. Runs serially and under mpiexec -n 2 (in-process, collective).
+"""
+
+import copy
+
+import numpy as np
+import pytest
+
+from conftest import SCENE_38HZ
+from granpetsc.config import scene_from_dict
+from granpetsc.errors import InputError, SolverError
+from granpetsc.hydro.model import KineticRZModel
+
+#: A laterally uniform steady column: the PEPT bed (thesis §3.6) with an adiabatic slip side wall,
+#: a Richman base and a lid at 30 d, on a 2 × 30 grid.
+STEADY_COLUMN = {
+    "model": "kinetic_rz",
+    "grains": {"count": 700, "diameter": 5.0e-3, "density": 2500.0, "restitution": 0.91},
+    "cell": {"radius": 70.0e-3, "height": "30d"},
+    "walls": {
+        "base": {"model": "richman", "restitution": 0.91, "rms_velocity": 0.341},
+        "side": {"model": "adiabatic", "slip": True},
+        "lid": {"model": "adiabatic"},
+    },
+    "forcing": {"model": "none"},
+    "closure": {"model": "jenkins_richman"},
+    "numerics": {"grid": [2, 30], "cycles": 400, "min_cycles": 4, "periodic_tol": 1e-10,
+                 "initial_temperature": 0.05},
+}
+
+
+def run(d, tmp_path, name, options=()):
+    """Run scene mapping ``d`` in-process with PETSc ``options`` (removed afterwards)."""
+    from petsc4py import PETSc
+
+    opts = PETSc.Options()
+    for key, value in options:
+        opts.setValue(key, value)
+    try:
+        model = KineticRZModel(scene_from_dict(d))
+        summary = model.run(_shared_dir(tmp_path, name))
+    finally:
+        for key, _ in options:
+            opts.delValue(key)
+    return model, summary
+
+
+def _shared_dir(tmp_path, name):
+    """One output directory name on every rank (rank 0's tmp_path)."""
+    from mpi4py import MPI
+
+    path = MPI.COMM_WORLD.bcast(str(tmp_path / name), root=0)
+    if MPI.COMM_WORLD.rank == 0:
+        import os
+
+        os.makedirs(path, exist_ok=True)
+    MPI.COMM_WORLD.barrier()
+    return path
+
+
+def cycle_average(model):
+    """Global cycle-averaged (φ, θ) of the last cycle, natural order, on every rank."""
+    from granpetsc.hydro.output import gather_owned
+
+    fields = gather_owned(model, model.tracker.last_cycle["average"])
+    return model.grid.comm.tompi4py().bcast(None if fields is None else fields[..., :2], root=0)
+
+
+@pytest.fixture
+def smoke_long():
+    d = copy.deepcopy(SCENE_38HZ)
+    d["numerics"] = {"grid": [4, 16], "cycles": 60, "min_cycles": 3, "output_phases": 4}
+    return d
+
+
+def test_anderson_periodic_state_equals_plain_march(tmp_path, smoke_long):
+    """Anderson's periodic state equals the plain march's within periodic_tol, in fewer cycles."""
+    tol = 1e-4
+    plain_d = copy.deepcopy(smoke_long)
+    plain_d["numerics"].update(periodic_tol=tol / 10, periodic_acceleration="none")
+    plain, s_plain = run(plain_d, tmp_path, "plain")
+    fast_d = copy.deepcopy(smoke_long)
+    fast_d["numerics"].update(periodic_tol=tol, periodic_acceleration="anderson")
+    fast, s_fast = run(fast_d, tmp_path, "anderson")
+    assert s_plain["status"] == s_fast["status"] == "periodic"
+    a, b = cycle_average(plain), cycle_average(fast)
+    diff = np.linalg.norm(a - b) / np.linalg.norm(a)
+    assert diff < tol, diff
+    # cycles the plain march needs to reach the same tolerance (its change list starts at cycle 2)
+    plain_cycles = 2 + next(k for k, c in enumerate(s_plain["cycle_changes"])
+                            if c < tol and k + 2 >= 3)
+    assert s_fast["cycles_run"] < plain_cycles, (s_fast["cycles_run"], plain_cycles)
+    assert s_fast["periodic_acceleration"]["updates"] >= 1
+    assert s_fast["grains"]["relative_drift"] < 1e-10
+
+
+def test_steady_newton_solve_equals_long_march(tmp_path):
+    """The pseudo-transient Newton solve reaches the state a long time march ends at, with the
+    grain count exact and the steady residual reported."""
+    newton_d = copy.deepcopy(STEADY_COLUMN)
+    newton, s_newton = run(newton_d, tmp_path, "newton")
+    march_d = copy.deepcopy(STEADY_COLUMN)
+    march_d["numerics"]["steady_solver"] = "march"
+    march, s_march = run(march_d, tmp_path, "march", options=[("ts_adapt_dt_max", "20")])
+    assert s_newton["status"] == s_march["status"] == "steady"
+    assert s_newton["steady_residual"] <= 1e-10 * s_newton["steady_residual_initial"] + 1e-10
+    assert s_newton["base"]["T_star"] == pytest.approx(s_march["base"]["T_star"], rel=1e-6)
+    np.testing.assert_allclose(s_newton["profiles"]["T_star"], s_march["profiles"]["T_star"],
+                               rtol=1e-5)
+    np.testing.assert_allclose(s_newton["profiles"]["phi"], s_march["profiles"]["phi"],
+                               rtol=1e-5, atol=1e-9)
+    assert s_newton["grains"]["relative_drift"] < 1e-12
+    assert s_newton["energy_budget"]["imbalance_rel"] < 1e-6
+
+
+def test_stalled_steady_solve_is_a_solver_error(tmp_path):
+    """A Newton that cannot converge (one iteration allowed) ends as SolverError naming the stall."""
+    with pytest.raises(SolverError) as info:
+        run(copy.deepcopy(STEADY_COLUMN), tmp_path, "stall", options=[("snes_max_it", "1")])
+    text = str(info.value)
+    assert "steady solve stalled" in text and "largest residual" in text and "z* =" in text
+
+
+@pytest.mark.parametrize("option", [("da_grid_x", "7"), ("da_grid_y", "9"), ("da_refine", "1")])
+def test_petsc_options_cannot_change_the_grid(tmp_path, option):
+    from petsc4py import PETSc
+
+    opts = PETSc.Options()
+    opts.setValue(*option)
+    try:
+        with pytest.raises(InputError) as info:
+            KineticRZModel(scene_from_dict(copy.deepcopy(SCENE_38HZ)))
+    finally:
+        opts.delValue(option[0])
+    assert info.value.key == "numerics.grid" and "-da_grid_x" in str(info.value)
