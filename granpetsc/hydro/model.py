@@ -32,6 +32,7 @@ STEPS_PER_PERIOD_MIN = 40  # DESIGN §5: dt_max ≤ period/40
 STEADY_DT_MAX = 0.25       # √(d/g): static cells march to their steady state in larger steps
 DEFAULT_TS_RTOL = 1e-4
 NATURAL_ORDERING_MAX_NR = 16  # radial cells up to which the LU uses the natural ordering
+ITERATIVE_MIN_CELLS = 16384   # grids from 64 × 256 up use GMRES + ILU instead of direct LU
 
 
 class KineticRZModel:
@@ -62,6 +63,8 @@ class KineticRZModel:
         self.shortest_period = min(periods) / s.time if periods else None
         #: the Anderson accelerator of the last integration (None: plain march or steady solve)
         self.accelerator = None
+        #: "ksp+pc" of the last solve
+        self.linear_solver = None
         self.disc = RZDiscretisation(
             self.grid, s, self.closure, self.walls, self.frame_acceleration,
             phi_floor=scene.numerics.phi_floor,
@@ -122,7 +125,9 @@ class KineticRZModel:
         iterations, across steps (``snes_lag_jacobian_persists``): a fresh one costs about as
         much as four residuals plus its LU. Linear solves: direct LU of the 4×4-block matrix
         (MUMPS in parallel) in natural ordering, which is banded for the tall narrow grids of
-        the thesis's cells.
+        the thesis's cells (nested dissection above NATURAL_ORDERING_MAX_NR radial cells); from
+        ITERATIVE_MIN_CELLS cells GMRES with block ILU(1), whose memory grows linearly with the
+        grid where LU's fill does not. Every choice is a default: -ksp_type, -pc_type ... win.
         """
         dt_max = (self.shortest_period / STEPS_PER_PERIOD_MIN) if self.period else STEADY_DT_MAX
         options = PETSc.Options()
@@ -137,7 +142,16 @@ class KineticRZModel:
             "snes_force_iteration": True,
             "ksp_type": "preonly", "pc_type": "lu",
         }
-        if self.comm.getSize() > 1:
+        if self.grid.nr * self.grid.nz >= ITERATIVE_MIN_CELLS:
+            # large grids: restarted GMRES, block-ILU(1) (additive Schwarz blocks in parallel)
+            defaults.update({"ksp_type": "gmres", "ksp_gmres_restart": 60, "ksp_rtol": 1e-3,
+                             "ksp_max_it": 300})
+            if self.comm.getSize() > 1:
+                defaults.update({"pc_type": "asm", "sub_pc_type": "ilu",
+                                 "sub_pc_factor_levels": 1})
+            else:
+                defaults.update({"pc_type": "ilu", "pc_factor_levels": 1})
+        elif self.comm.getSize() > 1:
             defaults["pc_factor_mat_solver_type"] = "mumps"
         else:  # natural ordering is banded, hence near-optimal, for narrow grids
             defaults["pc_factor_mat_ordering_type"] = (
@@ -163,6 +177,8 @@ class KineticRZModel:
             ts.setPostStep(post_step)
         ts.setFromOptions()
         self._clear_own_defaults()
+        ksp = ts.getSNES().getKSP()
+        self.linear_solver = f"{ksp.getType()}+{ksp.getPC().getType()}"
         return ts
 
     def _clear_own_defaults(self):
@@ -294,6 +310,7 @@ class KineticRZModel:
             summary["steady_residual_initial"] = steady.history[0][2]
             summary["newton_iterations"] = steady.newton_iterations
         summary["jacobian_evaluations"] = int(self.disc.jacobian_evaluations)
+        summary["linear_solver"] = self.linear_solver
         if self.accelerator is not None:
             summary["periodic_acceleration"] = {"method": "anderson",
                                                 "depth": self.accelerator.depth,

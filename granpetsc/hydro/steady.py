@@ -92,6 +92,8 @@ class SteadySolver:
         snes.setFunction(self.function, G)
         snes.setJacobian(self.jacobian, J, J)
         snes.setFromOptions()
+        ksp = snes.getKSP()
+        self.model.linear_solver = f"{ksp.getType()}+{ksp.getPC().getType()}"
         n = X.getSize()
         r0, _ = self.steady_residual(X)
         target = max(STEADY_RTOL * r0, STEADY_ATOL * math.sqrt(n))
