@@ -16,8 +16,11 @@ G0S = sorted(RADIAL_DISTRIBUTIONS)
 @pytest.mark.parametrize("cls", [JenkinsRichman, GarzoDufty], ids=lambda c: c.__name__)
 def test_builtin_closures_conform(cls, g0):
     report = check_closure(cls, g0=g0)
-    assert set(report.passed) == set(CHECKS) - {"derivatives"}
-    assert report.skipped == ["derivatives"]  # neither declares derivatives()
+    if cls is JenkinsRichman:   # declares its exact derivatives, which the kit checks
+        assert set(report.passed) == set(CHECKS) and report.skipped == []
+    else:
+        assert set(report.passed) == set(CHECKS) - {"derivatives"}
+        assert report.skipped == ["derivatives"]
     assert cls.__name__ in str(report)
 
 
@@ -70,7 +73,13 @@ def test_wrong_derivative_fails():
 
 
 # ----------------------------------------------------------------------- broken closures
-class EtaLinearInTheta(JenkinsRichman):
+class BrokenBase(JenkinsRichman):
+    """Jenkins–Richman without its derivatives() (each subclass breaks one coefficient)."""
+
+    derivatives = None
+
+
+class EtaLinearInTheta(BrokenBase):
     """The deliberately broken closure: η ∝ θ instead of √θ."""
 
     def coefficients(self, phi, theta):
@@ -79,21 +88,21 @@ class EtaLinearInTheta(JenkinsRichman):
         return k
 
 
-class MissingZetaU(JenkinsRichman):
+class MissingZetaU(BrokenBase):
     def coefficients(self, phi, theta):
         k = super().coefficients(phi, theta)
         del k["zeta_U"]
         return k
 
 
-class ScalarDufour(JenkinsRichman):
+class ScalarDufour(BrokenBase):
     def coefficients(self, phi, theta):
         k = super().coefficients(phi, theta)
         k["mu_phi"] = 0.0
         return k
 
 
-class NotVectorised(JenkinsRichman):
+class NotVectorised(BrokenBase):
     """Evaluates χ at the mean packing fraction of the array."""
 
     def coefficients(self, phi, theta):
@@ -102,41 +111,41 @@ class NotVectorised(JenkinsRichman):
         return k
 
 
-class NegativeDenseConductivity(JenkinsRichman):
+class NegativeDenseConductivity(BrokenBase):
     def coefficients(self, phi, theta):
         k = super().coefficients(phi, theta)
         k["kappa"] = np.where(np.asarray(phi) > 0.5, -k["kappa"], k["kappa"])
         return k
 
 
-class NaNWhenDilute(JenkinsRichman):
+class NaNWhenDilute(BrokenBase):
     def coefficients(self, phi, theta):
         k = super().coefficients(phi, theta)
         k["eta"] = np.where(np.asarray(phi) < 1e-3, np.nan, k["eta"])
         return k
 
 
-class DissipatesWhenElastic(JenkinsRichman):
+class DissipatesWhenElastic(BrokenBase):
     def coefficients(self, phi, theta):
         k = super().coefficients(phi, theta)
         k["zeta0"] = k["zeta0"] + 1e-3 * np.sqrt(theta) * np.asarray(phi)
         return k
 
 
-class LyingZeroTerms(JenkinsRichman):
+class LyingZeroTerms(BrokenBase):
     zero_terms = frozenset({"mu_phi", "zeta_U", "zeta0"})
 
 
-class MisspelledZeroTerm(JenkinsRichman):
+class MisspelledZeroTerm(BrokenBase):
     zero_terms = frozenset({"mu"})
 
 
-class NoValidation(JenkinsRichman):
+class NoValidation(BrokenBase):
     def __init__(self, restitution, diameter, particle_density, g0="carnahan_starling_torquato"):
         super().__init__(min(abs(restitution), 1.0), abs(diameter), abs(particle_density), g0)
 
 
-class ConstructorFails(JenkinsRichman):
+class ConstructorFails(BrokenBase):
     def __init__(self, restitution, diameter, particle_density, g0="carnahan_starling_torquato"):
         if restitution < 0.4:
             raise ParameterError("restitution", "too inelastic for me")

@@ -78,3 +78,25 @@ def test_jacobian_equals_column_differences():
     assert np.abs(dense - columns).max() < 1e-5 * np.abs(columns).max()
     assert np.array_equal(dense != 0, np.abs(columns) > 0) or np.all(
         np.abs(dense[(dense != 0) != (np.abs(columns) > 0)]) < 1e-6 * np.abs(columns).max())
+
+
+def test_declared_closure_derivatives_equal_differenced_ones():
+    """Jenkins–Richman's derivatives() enter the Jacobian; they agree with the core's own
+    differencing of the closure (the path a closure without derivatives() takes)."""
+    model, X = perturbed_model_state((4, 10))
+    disc = model.disc
+    P = model.grid.padded_patch(X).copy()
+    disc.fill_boundaries(P)
+    phi, theta = P[..., 0], P[..., 1]
+    K, d_phi, d_theta = disc.linearised_coefficients(phi, theta)
+    assert disc._declared_derivatives(phi, theta) is not None
+    derivatives = type(disc.closure).derivatives
+    try:
+        type(disc.closure).derivatives = None
+        K2, e_phi, e_theta = disc.linearised_coefficients(phi, theta)
+    finally:
+        type(disc.closure).derivatives = derivatives
+    np.testing.assert_array_equal(K, K2)
+    for a, b in ((d_phi, e_phi), (d_theta, e_theta)):
+        scale = np.abs(b).max(axis=(0, 1))
+        assert np.all(np.abs(a - b).max(axis=(0, 1)) <= 1e-5 * scale + 1e-300)

@@ -26,6 +26,12 @@ from granpetsc.hydro.stencil import (K_DUFOUR, K_ETA, K_KAPPA, K_LAMBDA, K_P, K_
 PHI_MAX = RANDOM_CLOSE_PACKING  # the Torquato branch of g0 diverges here
 PHI_CEILING = PHI_MAX - 1e-6  # closures are evaluated below it so coefficients stay finite
 
+#: (K column, closure key, index of its scale in RZDiscretisation._scale or None) of every
+#: coefficient a closure computes
+_COEFFICIENT_KEYS = ((K_P, "p", 0), (K_ETA, "eta", 1), (K_LAMBDA, "lambda_b", 1),
+                     (K_KAPPA, "kappa", 1), (K_ZETA0, "zeta0", 2), (K_DUFOUR, "mu_phi", 3),
+                     (K_ZETA_U, "zeta_U", None))
+
 
 class RZDiscretisation:
     """Residual and Jacobian of the r–z model; :meth:`ifunction` and :meth:`ijacobian` are the
@@ -105,15 +111,62 @@ class RZDiscretisation:
         return self.coefficient_array(phi, theta)[..., K_P]
 
     def linearised_coefficients(self, phi, theta):
-        """K = :meth:`coefficient_array` (φ, θ) with its pointwise ∂K/∂φ and ∂K/∂θ, from one
-        closure call on the stacked points (φ, θ), (φ + h, θ), (φ, θ + h): the closure is
-        pointwise, so no colouring is needed."""
+        """K = :meth:`coefficient_array` (φ, θ) with its pointwise ∂K/∂φ and ∂K/∂θ.
+
+        The closure is pointwise, so no colouring is needed: the derivatives it declares
+        (``derivatives()``, keys ``d<key>_dphi``/``d<key>_dtheta``, DESIGN §3) are used as
+        they are, the others come from one closure call on the stacked points (φ, θ),
+        (φ + h, θ), (φ, θ + h).
+        """
+        declared = self._declared_derivatives(phi, theta)
+        if declared is not None and len(declared[2]) == len(_COEFFICIENT_KEYS):
+            return declared[0], declared[1][0], declared[1][1]
         h_phi = jacobian.RELATIVE_STEP * np.maximum(np.abs(phi), 1e-2)
         h_theta = jacobian.RELATIVE_STEP * np.maximum(np.abs(theta), 1e-2)
         stacked = self.coefficient_array(np.stack((phi, phi + h_phi, phi)),
                                          np.stack((theta, theta, theta + h_theta)))
         K = stacked[0]
-        return K, (stacked[1] - K) / h_phi[..., None], (stacked[2] - K) / h_theta[..., None]
+        d_phi = (stacked[1] - K) / h_phi[..., None]
+        d_theta = (stacked[2] - K) / h_theta[..., None]
+        if declared is not None:
+            for column in declared[2]:
+                d_phi[..., column] = declared[1][0][..., column]
+                d_theta[..., column] = declared[1][1][..., column]
+        return K, d_phi, d_theta
+
+    def _declared_derivatives(self, phi, theta):
+        """(K, (∂K/∂φ, ∂K/∂θ), K columns they cover) from the closure's ``derivatives()``, in
+        scaled units with the floors' chain rule, or None if the closure declares none."""
+        derivatives = getattr(self.closure, "derivatives", None)
+        if not callable(derivatives):
+            return None
+        s = self.scales
+        phic = np.clip(phi, self.phi_floor, PHI_CEILING)
+        theta_si = np.maximum(theta, self.theta_floor) * s.theta
+        K = self._pack(phic, theta_si)
+        d = derivatives(phic, theta_si)
+        k = self.closure.coefficients(phic, theta_si) if self.has_dufour else None
+        free_phi = ((phi > self.phi_floor) & (phi < PHI_CEILING)).astype(float)
+        free_theta = (theta > self.theta_floor).astype(float)
+        d_phi, d_theta = np.zeros(K.shape), np.zeros(K.shape)
+        d_phi[..., K_PHI], d_theta[..., K_THETA] = free_phi, free_theta
+        covered = [K_PHI, K_THETA]
+        for column, key, scale in _COEFFICIENT_KEYS:
+            if column == K_DUFOUR and not self.has_dufour or (
+                    column == K_ZETA_U and not self.has_first_order_cooling):
+                covered.append(column)      # identically zero
+                continue
+            if f"d{key}_dphi" not in d or f"d{key}_dtheta" not in d:
+                continue
+            dp, dt = np.asarray(d[f"d{key}_dphi"]), np.asarray(d[f"d{key}_dtheta"])
+            if column == K_DUFOUR:          # φμ_φ: the product rule
+                dp = k["mu_phi"] + phic * dp
+                dt = phic * dt
+            unit = self._scale[scale] if scale is not None else 1.0
+            d_phi[..., column] = dp / unit * free_phi
+            d_theta[..., column] = dt * s.theta / unit * free_theta
+            covered.append(column)
+        return K, (d_phi, d_theta), covered
 
     def fill_boundaries(self, P):
         """Ghost values beyond the physical boundaries of padded patch ``P`` (in place)."""

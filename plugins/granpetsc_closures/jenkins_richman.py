@@ -68,6 +68,41 @@ class JenkinsRichman(KineticClosure):
         out["zeta_U"] = zeros
         return out
 
+    def derivatives(self, phi, theta):
+        """Exact ∂/∂φ and ∂/∂θ [SI per unit φ, per m²/s²] of p, λ_b, η, κ, ζ0 (Eq. 3.4–3.9), keys
+        ``d<key>_dphi`` and ``d<key>_dtheta``; with G = φχ, G' = χ + φ dχ/dφ. Every coefficient
+        but p is ∝ √θ (∂/∂θ = value/(2θ)); p ∝ θ."""
+        phi, theta = np.asarray(phi, dtype=float), np.asarray(theta, dtype=float)
+        if phi.shape != theta.shape:
+            phi, theta = np.broadcast_arrays(phi, theta)
+        e, d, rho_p = self.restitution, self.diameter, self.particle_density
+        k = self.coefficients(phi, theta)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            chi, dchi = (np.broadcast_to(a, phi.shape) for a in self.chi(phi))
+            G = phi * chi
+            dG = chi + phi * dchi
+            sqrt_theta = np.sqrt(theta)
+            rho = rho_p * phi
+            a_eta, a_kappa = 0.8 * (1.0 + 12.0 / math.pi), 1.2 * (1.0 + 32.0 / (9.0 * math.pi))
+            c = d * _SQRT_PI * sqrt_theta
+            # d(ρ_p d√π√θ/χ)/dφ = −ρ_p d√π√θ χ'/χ²  (the dilute terms of η and κ)
+            d_dilute = -rho_p * c * dchi / (chi * chi)
+            half_over_theta = 0.5 / theta
+            out = {
+                "dp_dphi": rho_p * theta * (1.0 + 2.0 * (1.0 + e) * G)
+                + rho * theta * 2.0 * (1.0 + e) * dG,
+                "dp_dtheta": rho * (1.0 + 2.0 * (1.0 + e) * G),
+                "dlambda_b_dphi": (8.0 * d / (3.0 * _SQRT_PI)) * sqrt_theta * (rho_p * G + rho * dG),
+                "deta_dphi": d_dilute * (5.0 / 96.0)
+                + (c / 6.0) * (rho_p * (1.0 + a_eta * G) + rho * a_eta * dG),
+                "dkappa_dphi": d_dilute * (75.0 / 384.0)
+                + (15.0 * c / 16.0) * (rho_p * (1.0 + a_kappa * G) + rho * a_kappa * dG),
+                "dzeta0_dphi": (8.0 * (1.0 - e * e) / (d * _SQRT_PI)) * dG * sqrt_theta,
+            }
+            for key in ("lambda_b", "eta", "kappa", "zeta0"):
+                out[f"d{key}_dtheta"] = k[key] * half_over_theta
+        return {key: np.array(value, dtype=float) for key, value in out.items()}
+
     def reduced(self, phi):
         """Reduced coefficients (closures.md §1 definitions, §4 reduced forms), functions of φ only.
 
