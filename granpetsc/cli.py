@@ -415,6 +415,10 @@ def _make_outdir(outdir: Path, comm) -> None:
         raise InputError(f"{problem}. Choose another directory with -o OUTDIR.")
 
 
+#: Exit code of a run that a PETSc option ended before its scene's goal (outputs written).
+EXIT_TRUNCATED = 4
+
+
 def cmd_run(args, petsc_args) -> int:
     """Validate, then run the scene's model and write scene.yaml, summary.json and run.log."""
     petsc4py, MPI = _import_parallel_stack()
@@ -464,6 +468,12 @@ def cmd_run(args, petsc_args) -> int:
         if comm.rank == 0:
             _write_json(outdir / "summary.json", summary)
         log.info("done in %.1f s (status %s); wrote %s", wall, summary.get("status", "?"), outdir)
+        if summary.get("status") == "truncated":
+            log.warning("the run stopped at t = %.6g s, before its goal t = %.6g s (a PETSc option "
+                        "such as -ts_max_steps or -ts_max_time ended it; PETSc times are in units "
+                        "of sqrt(d/g)): exit code %d", summary.get("truncated_at_s", float("nan")),
+                        summary.get("goal_s", float("nan")), EXIT_TRUNCATED)
+            return EXIT_TRUNCATED
         return 0
     finally:
         _teardown_logging(handlers)

@@ -135,3 +135,25 @@ def test_petsc_options_cannot_change_the_grid(tmp_path, option):
     finally:
         opts.delValue(option[0])
     assert info.value.key == "numerics.grid" and "-da_grid_x" in str(info.value)
+
+
+@pytest.mark.serial_only
+@pytest.mark.parametrize("option", [["-ts_max_steps", "1"], ["-ts_max_time", "0.01"]])
+def test_run_cut_short_by_petsc_is_truncated(tmp_path, option):
+    """A PETSc option that ends the run before its goal: status "truncated", exit code 4,
+    outputs written."""
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from conftest import ROOT, mpi_env
+
+    exe = str(Path(sys.executable).with_name("granpetsc"))
+    proc = subprocess.run([exe, "run", str(ROOT / "configs" / "smoke.yaml"), "-o",
+                           str(tmp_path / "out"), *option], capture_output=True, text=True,
+                          env=mpi_env(), cwd=ROOT, timeout=600)
+    assert proc.returncode == 4, proc.stderr[-2000:]
+    assert "before its goal" in proc.stderr + proc.stdout
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["status"] == "truncated" and summary["truncated_at_s"] < summary["goal_s"]

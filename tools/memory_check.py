@@ -164,7 +164,7 @@ def main(argv=None) -> int:
     peaks = [r["peak_rss_gb"] for r in ranks]
     total = sum(peaks) if all(math.isfinite(p) for p in peaks) else math.nan
     s = res.summary or {}
-    ok_run = res.returncode == 0
+    ok_run = res.returncode in (0, 4)   # 4: -ts_max_steps ended the run, as asked
     met = ok_run and math.isfinite(total) and total < args.target_gb
     verdict = ("met" if met else "not met") if ok_run and math.isfinite(total) else "no verdict (run failed)"
     rows = [(r["rank"], fmt(r.get("time_v_maxrss_kb")), fmt(r.get("ru_maxrss_kb")),

@@ -41,6 +41,7 @@ except ImportError:  # pragma: no cover
     from tools.work_precision import parse_log_view
 
 DEFAULT_GRIDS = ["32x128", "64x256", "128x512"]
+TRUNCATED = 4   # granpetsc's exit code for a run that -ts_max_steps ended, as here on purpose
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -75,7 +76,7 @@ def one_run(args, grid, ranks, out):
     record = {"grid": list(grid), "ranks": ranks, "returncode": res.returncode,
               "s_per_step": math.nan, "steps": None, "peak_rss_gb": math.nan, "solver": None,
               "error": None}
-    if res.returncode != 0:
+    if res.returncode not in (0, TRUNCATED):
         record["error"] = error_paragraph(res.stderr) or res.stderr[-500:]
         return record
     text = log_view.read_text(errors="replace") if log_view.exists() else ""
@@ -116,7 +117,7 @@ def main(argv=None) -> int:
     print(text)
     (out / "scaling.md").write_text(text + "\n")
     write_json(out / "scaling.json", {"scene": str(args.scene), "steps": args.steps, "runs": runs})
-    return 0 if all(r["returncode"] == 0 for r in runs) else 3
+    return 0 if all(r["returncode"] in (0, TRUNCATED) for r in runs) else 3
 
 
 if __name__ == "__main__":

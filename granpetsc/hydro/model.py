@@ -292,6 +292,7 @@ class KineticRZModel:
             t_end = 10.0 * num.cycles * STEADY_WINDOW
         tracker = self.tracker = CycleTracker(self, t_end)
         steady = None
+        truncated = False
         try:
             if self.period is None and num.end_time is None and num.steady_solver == "newton":
                 steady = self.solve_steady(X, tracker)
@@ -299,6 +300,7 @@ class KineticRZModel:
             else:
                 ts = self.integrate(X, t_end, tracker=tracker)
                 steps, t_final = ts.getStepNumber(), ts.getTime()
+                truncated = not tracker.periodic and t_final < t_end * (1.0 - 1e-12)
         except SolverError:
             write_outputs(self, outdir, tracker, *gathered_states(self, tracker, X), failed=True)
             raise
@@ -309,6 +311,10 @@ class KineticRZModel:
             summary["steady_residual"] = steady.history[-1][2]
             summary["steady_residual_initial"] = steady.history[0][2]
             summary["newton_iterations"] = steady.newton_iterations
+        if truncated:   # a PETSc option (-ts_max_steps, -ts_max_time) ended the run early
+            summary["status"] = "truncated"
+            summary["truncated_at_s"] = t_final * self.scales.time
+            summary["goal_s"] = t_end * self.scales.time
         summary["jacobian_evaluations"] = int(self.disc.jacobian_evaluations)
         summary["linear_solver"] = self.linear_solver
         if self.accelerator is not None:
