@@ -15,7 +15,8 @@ Arrays: a *padded patch* ``P`` (NY, NX, 4) = owned block plus one neighbour laye
 already filled (:mod:`granpetsc.hydro.boundaries`); closure coefficients ``K`` (NY, NX, NCOEF) on the
 same cells (indices ``K_*``); owned terms ``T`` (NTERMS, ny, nx) (indices ``T_*``). Padded cell (J, I)
 is owned cell (J − 1, I − 1); a face quantity sits at the face stored with its cell (u east, v north).
-Geometry ``geo`` = (r_centre, r_east) of the padded columns, with ``dr``, ``dz``.
+Geometry ``geo`` = (r_centre, r_east, 1/r_centre, 1/r_east, 1/Δr, 1/Δz) of the padded columns
+(products by inverses: divisions are the slow part of a stencil).
 
 The discrete energy budget is consistent by construction: the MAC gradient is the negative
 adjoint of the divergence (pressure work), the corner shear heating is shared with the annulus
@@ -49,16 +50,14 @@ NSTRAIN = 10
 
 
 @njit(cache=True)
-def strain_rates(P, K, rc, dr, dz, axis, S):
+def strain_rates(P, K, geo, axis, S):
     """Cell-centred strain rates and normal stresses, and corner shear stress τ_rz = η_k γ_k.
 
     Centres (J, I ≥ 1): ∂u/∂r, u/r, ∂v/∂z, ∇·u, τ_rr = 2η∂_r u + (λ_b − ⅔η)∇·u, τ_θθ, τ_zz.
     Corners (r_east[I], z_north[J]), J ≤ NY−2, I ≤ NX−2: γ = ∂_z u + ∂_r v (0 on the axis),
     η_k the mean of the four surrounding cells.
     """
-    idr = 1.0 / dr
-    idz = 1.0 / dz
-    irc = 1.0 / rc
+    rc, re, irc, ire, idr, idz = geo
     NY, NX = P.shape[0], P.shape[1]
     S[:] = 0.0
     for J in range(1, NY):
@@ -89,8 +88,9 @@ def strain_rates(P, K, rc, dr, dz, axis, S):
 
 
 @njit(cache=True)
-def mass_fluxes(P, re, rflux, zflux):
+def mass_fluxes(P, geo, rflux, zflux):
     """Face mass fluxes with central face values: r_e φ_e u (east faces), φ_n v (north faces)."""
+    rc, re, irc, ire, idr, idz = geo
     NY, NX = P.shape[0], P.shape[1]
     for J in range(NY):
         for I in range(NX - 1):
@@ -101,26 +101,30 @@ def mass_fluxes(P, re, rflux, zflux):
 
 
 @njit(cache=True)
-def mass_balance(rflux, zflux, rc, dr, dz, T):
-    """∇·(φu) = (1/r)∂(rφu)/∂r + ∂(φv)/∂z in conservative form on annulus volumes (Eq. 3.1)."""
-    idr = 1.0 / dr
-    idz = 1.0 / dz
-    irc = 1.0 / rc
-    ny, nx = T.shape[1], T.shape[2]
+def cylindrical_divergence(r_flux, z_flux, row, col, geo, out):
+    """Owned (1/r)∂(r f_r)/∂r + ∂f_z/∂z on annulus volumes from r-weighted radial face fluxes
+    ``r_flux`` (east face of cell (j, i) at [j + row[0], i + col[0]]) and axial face fluxes
+    ``z_flux`` (north face at [j + row[1], i + col[1]])."""
+    rc, re, irc, ire, idr, idz = geo
+    ny, nx = out.shape
     for j in range(ny):
         for i in range(nx):
-            J, I = j + 1, i + 1
-            T[T_MASS, j, i] = ((rflux[J, I] - rflux[J, I - 1]) * (irc[I] * idr)
-                               + (zflux[J, I] - zflux[J - 1, I]) * idz)
+            jr, ir, jz, iz = j + row[0], i + col[0], j + row[1], i + col[1]
+            out[j, i] = ((r_flux[jr, ir] - r_flux[jr, ir - 1]) * (irc[i + 1] * idr)
+                         + (z_flux[jz, iz] - z_flux[jz - 1, iz]) * idz)
 
 
 @njit(cache=True)
-def radial_momentum(P, K, S, rc, re, dr, dz, phi_floor, T):
+def mass_balance(rflux, zflux, geo, T):
+    """∇·(φu) = (1/r)∂(rφu)/∂r + ∂(φv)/∂z in conservative form on annulus volumes (Eq. 3.1)."""
+    cylindrical_divergence(rflux, zflux, (1, 1), (1, 1), geo, T[T_MASS])
+
+
+@njit(cache=True)
+def radial_momentum(P, K, S, geo, phi_floor, T):
     """Radial momentum on east faces (Eq. 3.2, r): inertia coefficient φ_e, advection u·∇u and
     ∂p/∂r − (1/r)∂(rτ_rr)/∂r − ∂τ_rz/∂z + τ_θθ/r."""
-    idr = 1.0 / dr
-    idz = 1.0 / dz
-    ire = 1.0 / re
+    rc, re, irc, ire, idr, idz = geo
     ny, nx = T.shape[1], T.shape[2]
     for j in range(ny):
         for i in range(nx):
@@ -139,12 +143,10 @@ def radial_momentum(P, K, S, rc, re, dr, dz, phi_floor, T):
 
 
 @njit(cache=True)
-def axial_momentum(P, K, S, rc, re, dr, dz, phi_floor, frame_acceleration, T):
+def axial_momentum(P, K, S, geo, phi_floor, frame_acceleration, T):
     """Axial momentum on north faces (Eq. 3.2, z): inertia coefficient φ_n, advection u·∇v,
     ∂p/∂z − (1/r)∂(rτ_rz)/∂r − ∂τ_zz/∂z and the shaking-frame weight φ_n(1 + z_b''/g)."""
-    idr = 1.0 / dr
-    idz = 1.0 / dz
-    irc = 1.0 / rc
+    rc, re, irc, ire, idr, idz = geo
     ny, nx = T.shape[1], T.shape[2]
     for j in range(ny):
         for i in range(nx):
@@ -163,68 +165,56 @@ def axial_momentum(P, K, S, rc, re, dr, dz, phi_floor, frame_acceleration, T):
 
 
 @njit(cache=True)
-def conduction_fluxes(P, K, dr, dz, qr, qz):
-    """Fourier heat flux q = −κ∇θ (Eq. 3.3/3.8) on the faces of the owned cells.
+def add_gradient_flux(coefficient, field, geo, qr, qz):
+    """qr, qz −= c_face ∇f on the faces of the owned cells (c_face the mean of the two cells).
 
-    qr (ny, nx+1): radial faces of owned rows; qz (ny+1, nx): axial faces of owned columns.
+    qr (ny, nx+1): radial faces of owned rows; qz (ny+1, nx): axial faces of owned columns;
+    ``coefficient`` and ``field`` on the padded cells.
     """
-    idr = 1.0 / dr
-    idz = 1.0 / dz
+    rc, re, irc, ire, idr, idz = geo
     ny, nxf = qr.shape
     for j in range(ny):
         for f in range(nxf):
-            J = j + 1
-            kap = 0.5 * (K[J, f, K_KAPPA] + K[J, f + 1, K_KAPPA])
-            qr[j, f] = -kap * (P[J, f + 1, THETA] - P[J, f, THETA]) * idr
+            c = 0.5 * (coefficient[j + 1, f] + coefficient[j + 1, f + 1])
+            qr[j, f] -= c * (field[j + 1, f + 1] - field[j + 1, f]) * idr
     nyf, nx = qz.shape
     for f in range(nyf):
         for i in range(nx):
-            I = i + 1
-            kap = 0.5 * (K[f, I, K_KAPPA] + K[f + 1, I, K_KAPPA])
-            qz[f, i] = -kap * (P[f + 1, I, THETA] - P[f, I, THETA]) * idz
+            c = 0.5 * (coefficient[f, i + 1] + coefficient[f + 1, i + 1])
+            qz[f, i] -= c * (field[f + 1, i + 1] - field[f, i + 1]) * idz
 
 
 @njit(cache=True)
-def dufour_fluxes(K, dr, dz, qr, qz):
+def conduction_fluxes(P, K, geo, qr, qz):
+    """Fourier heat flux q = −κ∇θ (Eq. 3.3/3.8) on the faces of the owned cells (sets qr, qz)."""
+    qr[:] = 0.0
+    qz[:] = 0.0
+    add_gradient_flux(K[:, :, K_KAPPA], P[:, :, THETA], geo, qr, qz)
+
+
+@njit(cache=True)
+def dufour_fluxes(K, geo, qr, qz):
     """Dufour-like flux −μ_φ∇φ written as −(φμ_φ)∇ln φ (closures.md §2), added to qr, qz:
     φμ_φ = θκ0μ* stays finite as φ → 0."""
-    idr = 1.0 / dr
-    idz = 1.0 / dz
-    ny, nxf = qr.shape
-    for j in range(ny):
-        for f in range(nxf):
-            J = j + 1
-            duf = 0.5 * (K[J, f, K_DUFOUR] + K[J, f + 1, K_DUFOUR])
-            qr[j, f] -= duf * (np.log(K[J, f + 1, K_PHI]) - np.log(K[J, f, K_PHI])) * idr
-    nyf, nx = qz.shape
-    for f in range(nyf):
-        for i in range(nx):
-            I = i + 1
-            duf = 0.5 * (K[f, I, K_DUFOUR] + K[f + 1, I, K_DUFOUR])
-            qz[f, i] -= duf * (np.log(K[f + 1, I, K_PHI]) - np.log(K[f, I, K_PHI])) * idz
+    add_gradient_flux(K[:, :, K_DUFOUR], np.log(K[:, :, K_PHI]), geo, qr, qz)
 
 
 @njit(cache=True)
-def heat_conduction(qr, qz, rc, re, dr, dz, T):
-    """∇·q = (1/r)∂(r q_r)/∂r + ∂q_z/∂z on annulus volumes (wall faces carry the wall fluxes)."""
-    idr = 1.0 / dr
-    idz = 1.0 / dz
-    irc = 1.0 / rc
-    ny, nx = T.shape[1], T.shape[2]
-    for j in range(ny):
-        for i in range(nx):
-            I = i + 1
-            T[T_HEAT_CONDUCTION, j, i] = ((re[I] * qr[j, i + 1] - re[I - 1] * qr[j, i]) * (irc[I] * idr)
-                                          + (qz[j + 1, i] - qz[j, i]) * idz)
+def heat_conduction(qr, qz, geo, T):
+    """∇·q = (1/r)∂(r q_r)/∂r + ∂q_z/∂z on annulus volumes (wall faces carry the wall fluxes);
+    ``qr`` is weighted by r in place."""
+    rc, re, irc, ire, idr, idz = geo
+    for j in range(qr.shape[0]):
+        for f in range(qr.shape[1]):
+            qr[j, f] *= re[f]
+    cylindrical_divergence(qr, qz, (0, 1), (1, 0), geo, T[T_HEAT_CONDUCTION])
 
 
 @njit(cache=True)
-def energy_advection(P, rflux, zflux, rc, dr, dz, T):
+def energy_advection(P, rflux, zflux, geo, T):
     """(3/2)φu·∇θ in flux form with the mass fluxes: Σ(3/2)θ∂φ/∂t + this term telescopes, so
     advection neither creates nor destroys internal energy."""
-    idr = 1.0 / dr
-    idz = 1.0 / dz
-    irc = 1.0 / rc
+    rc, re, irc, ire, idr, idz = geo
     ny, nx = T.shape[1], T.shape[2]
     for j in range(ny):
         for i in range(nx):
@@ -238,11 +228,11 @@ def energy_advection(P, rflux, zflux, rc, dr, dz, T):
 
 
 @njit(cache=True)
-def viscous_heating(K, S, rc, re, T):
+def viscous_heating(K, S, geo, T):
     """Φ_v = 2η[(∂_r u)² + (u/r)² + (∂_z v)² − ⅓(∇·u)²] + λ_b(∇·u)² + corner shear heating
     η_kγ_k², each corner's share weighted by its annulus radius so that ΣΦ_v dV is the discrete
     viscous work exactly (closures.md §2)."""
-    irc = 1.0 / rc
+    rc, re, irc, ire, idr, idz = geo
     ny, nx = T.shape[1], T.shape[2]
     for j in range(ny):
         for i in range(nx):
@@ -294,28 +284,29 @@ def all_terms(P, K, rc, re, dr, dz, axis, phi_floor, frame_acceleration, dufour,
     wall heat fluxes into the gas (``*_flux``) replace the conduction flux on the wall faces."""
     NY, NX = P.shape[0], P.shape[1]
     ny, nx = NY - 2, NX - 2
+    geo = (rc, re, 1.0 / rc, 1.0 / re, 1.0 / dr, 1.0 / dz)
     S = np.empty((NSTRAIN, NY, NX))
-    strain_rates(P, K, rc, dr, dz, axis, S)
+    strain_rates(P, K, geo, axis, S)
     rflux = np.empty((NY, NX - 1))
     zflux = np.empty((NY - 1, NX))
-    mass_fluxes(P, re, rflux, zflux)
-    mass_balance(rflux, zflux, rc, dr, dz, T)
-    radial_momentum(P, K, S, rc, re, dr, dz, phi_floor, T)
-    axial_momentum(P, K, S, rc, re, dr, dz, phi_floor, frame_acceleration, T)
+    mass_fluxes(P, geo, rflux, zflux)
+    mass_balance(rflux, zflux, geo, T)
+    radial_momentum(P, K, S, geo, phi_floor, T)
+    axial_momentum(P, K, S, geo, phi_floor, frame_acceleration, T)
     qr = np.empty((ny, nx + 1))
     qz = np.empty((ny + 1, nx))
-    conduction_fluxes(P, K, dr, dz, qr, qz)
+    conduction_fluxes(P, K, geo, qr, qz)
     if dufour:
-        dufour_fluxes(K, dr, dz, qr, qz)
+        dufour_fluxes(K, geo, qr, qz)
     if owns[0]:
         qz[0, :] = base_flux          # q_z = +J on the base (J into the gas, +z inward)
     if owns[1]:
         qz[ny, :] = -lid_flux
     if owns[2]:
         qr[:, nx] = -side_flux
-    heat_conduction(qr, qz, rc, re, dr, dz, T)
-    energy_advection(P, rflux, zflux, rc, dr, dz, T)
-    viscous_heating(K, S, rc, re, T)
+    heat_conduction(qr, qz, geo, T)
+    energy_advection(P, rflux, zflux, geo, T)
+    viscous_heating(K, S, geo, T)
     collisional_cooling(K, S, first_order, T)
     pressure_work(P, K, S, phi_floor, T)
 
