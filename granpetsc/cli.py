@@ -247,6 +247,8 @@ def _params(spec) -> str:
 
 def format_summary(scene) -> str:
     """A few lines describing a validated scene (SI, lengths also in grain diameters d)."""
+    if scene.column is not None:
+        return _column_summary(scene)
     g, c, n = scene.grains, scene.cell, scene.numerics
     d = g.diameter
     lines = [
@@ -266,6 +268,21 @@ def format_summary(scene) -> str:
         f"  output    {scene.output.path}" + (" (every phase)" if scene.output.every_phase else ""),
     ]
     return "\n".join(lines)
+
+
+def _column_summary(scene) -> str:
+    """:func:`format_summary` of a ``scaled_column`` scene (thesis ch. 7, scaled variables)."""
+    c = scene.column
+    nodes = "automatic" if c.nodes is None else str(c.nodes)
+    return "\n".join([
+        f"scene OK: {scene.source_path or '<dict>'}",
+        f"  model     {scene.model_name}",
+        f"  column    N* = {c.N_star:g}, Fr = {c.Fr:g}, e = {c.restitution:g}, a = {c.a:g} ({c.a_source})",
+        f"  variants  gravity {c.gravity}, collisional conductivity {c.collisional_conductivity}",
+        f"  numerics  Chebyshev nodes {nodes}, Newton tolerance {c.tolerance:g}; profile of "
+        f"{c.profile_points} heights up to {c.profile_mass_fraction:g} of the grains above",
+        f"  output    {scene.output.path}",
+    ])
 
 
 # ----------------------------------------------------------------------------- dem-restitution
@@ -458,7 +475,7 @@ def cmd_run(args, petsc_args) -> int:
         wall = time.perf_counter() - start
         summary = dict(summary or {})
         summary.setdefault("model", scene.model_name)
-        summary.setdefault("closure", scene.closure.name)
+        summary.setdefault("closure", scene.closure.name if scene.closure is not None else None)
         summary.setdefault("ranks", comm.size)
         summary.setdefault("wall_time_s", wall)
         if comm.rank == 0:

@@ -6,16 +6,19 @@
 
 from .build import build_closure, build_forcing, build_wall, build_walls
 from .scene import (
-    MAX_PACKING, WALL_NAMES, Cell, Contact, Dem, Grains, Numerics, Output, PluginSpec, Scene,
+    COLUMN_A_FITS, MAX_PACKING, WALL_NAMES, Cell, Column, Contact, Dem, Grains, Numerics, Output,
+    PluginSpec, Scene, column_a,
 )
 from .units import parse_length
 from .validate import apply_overrides, load_scene, scene_from_dict, validate_plugins
 from .yamlio import dump_yaml, load_yaml
 
 __all__ = [
+    "COLUMN_A_FITS",
     "MAX_PACKING",
     "WALL_NAMES",
     "Cell",
+    "Column",
     "Contact",
     "Dem",
     "Grains",
@@ -28,6 +31,7 @@ __all__ = [
     "build_forcing",
     "build_wall",
     "build_walls",
+    "column_a",
     "dump_yaml",
     "load_scene",
     "load_yaml",

@@ -205,9 +205,77 @@ class Dem:
         return out
 
 
+#: The thesis's fits of a in C_φ = 1 + aηχ (§7.8, Figs. 7.16–7.18), by restitution e.
+COLUMN_A_FITS = {0.70: 4.14, 0.85: 5.31, 0.98: 5.97}
+
+
+def column_a(restitution: float):
+    """a of C_φ for ``restitution``: the thesis's fit at e = 0.70, 0.85, 0.98, piecewise-linear
+    between them; None outside [0.70, 0.98]."""
+    es = sorted(COLUMN_A_FITS)
+    if not es[0] <= restitution <= es[-1]:
+        return None
+    for lo, hi in zip(es, es[1:]):
+        if restitution <= hi:
+            t = (restitution - lo) / (hi - lo)
+            return COLUMN_A_FITS[lo] + t * (COLUMN_A_FITS[hi] - COLUMN_A_FITS[lo])
+    return COLUMN_A_FITS[es[-1]]
+
+
+@dataclass(frozen=True)
+class Column:
+    """The chapter-7 scaled column (section ``column``, read by the ``scaled_column`` model).
+
+    ``N_star`` = N d² √(1−e²) (N grains per unit base area), ``Fr`` = ⟨V²⟩/(gd), ``restitution``
+    e (enters only through ``a``), ``a`` of C_φ = 1 + aη0χ(η0) (Eq. 7.16; default
+    :func:`column_a`), ``gravity`` 'physical' (Eq. 7.12 with the π/6 restored) or 'literal',
+    ``collisional_conductivity`` 'printed' (72/π^{3/2}, Eq. 7.7) or 'enskog' (24/π^{3/2});
+    numerics: ``nodes`` Chebyshev nodes in the mass coordinate (None: chosen automatically until
+    the series has converged), Newton ``tolerance`` on ln T*; output: ``profile_points`` heights from
+    the base to where only ``profile_mass_fraction`` of the grains lie above.
+    """
+
+    N_star: float = 1.0
+    Fr: float = 4.0
+    restitution: float = 0.85
+    a: float = 5.31
+    gravity: str = "physical"
+    collisional_conductivity: str = "printed"
+    nodes: int | None = None
+    tolerance: float = 1.0e-11
+    profile_points: int = 201
+    profile_mass_fraction: float = 1.0e-4
+
+    GRAVITY = ("physical", "literal")
+    CONDUCTIVITY = ("printed", "enskog")
+
+    @property
+    def a_source(self) -> str:
+        """Where ``a`` comes from: the thesis's fit, an interpolation between fits, or the scene."""
+        fit = column_a(self.restitution)
+        if fit is not None and math.isclose(self.a, fit, rel_tol=0.0, abs_tol=1e-12):
+            if self.restitution in COLUMN_A_FITS:
+                return f"thesis fit at e = {self.restitution:g} (§7.8)"
+            return ("interpolated linearly between the thesis fits at e = 0.70, 0.85, 0.98 "
+                    "(§7.8): not a fit of its own")
+        return "scene"
+
+    def to_dict(self) -> dict:
+        """Plain dict."""
+        return {"N_star": self.N_star, "Fr": self.Fr, "restitution": self.restitution, "a": self.a,
+                "gravity": self.gravity, "collisional_conductivity": self.collisional_conductivity,
+                "nodes": self.nodes, "tolerance": self.tolerance,
+                "profile_points": self.profile_points,
+                "profile_mass_fraction": self.profile_mass_fraction}
+
+
 @dataclass(frozen=True)
 class Scene:
-    """A validated scene; ``source_path`` (the YAML file, or None) does not take part in equality."""
+    """A validated scene; ``source_path`` (the YAML file, or None) does not take part in equality.
+
+    A ``scaled_column`` scene has ``column`` and no cell: ``grains``, ``cell``, ``forcing`` and
+    ``closure`` are None and ``walls`` is empty.
+    """
 
     model: object
     grains: Grains
@@ -218,6 +286,7 @@ class Scene:
     numerics: Numerics = field(default_factory=Numerics)
     output: Output = field(default_factory=Output)
     dem: Dem | None = None
+    column: Column | None = None
     source_path: Path | None = field(default=None, compare=False)
 
     @property
@@ -236,16 +305,21 @@ class Scene:
         """The fully resolved scene as plain data (defaults filled, SI floats); YAML round-trips."""
         out = {
             "model": self.model_name,
-            "grains": self.grains.to_dict(),
-            "cell": self.cell.to_dict(),
+            "grains": self.grains.to_dict() if self.grains is not None else None,
+            "cell": self.cell.to_dict() if self.cell is not None else None,
             "walls": {name: spec.to_dict() for name, spec in self.walls.items()},
-            "forcing": self.forcing.to_dict(),
-            "closure": self.closure.to_dict(),
+            "forcing": self.forcing.to_dict() if self.forcing is not None else None,
+            "closure": self.closure.to_dict() if self.closure is not None else None,
             "numerics": self.numerics.to_dict(),
             "output": self.output.to_dict(),
         }
         if self.dem is not None:
             out["dem"] = self.dem.to_dict()
+        if self.column is not None:
+            out["column"] = self.column.to_dict()
+            if self.numerics == Numerics():  # the r–z numerics mean nothing to the column
+                del out["numerics"]
+            out = {k: v for k, v in out.items() if v not in (None, {})}
         return out
 
     def to_yaml(self) -> str:

@@ -17,18 +17,23 @@ from granpetsc.errors import InputError
 
 from . import build
 from .scene import (
-    MAX_PACKING, WALL_NAMES, Cell, Contact, Dem, Grains, Numerics, Output, PluginSpec, Scene,
+    MAX_PACKING, WALL_NAMES, Cell, Column, Contact, Dem, Grains, Numerics, Output, PluginSpec, Scene,
+    column_a,
 )
 from .units import _show, parse_length
 from .yamlio import load_yaml, parse_value
 
-TOP_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output", "dem")
+TOP_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output", "dem",
+            "column")
 GRAINS_KEYS = ("count", "diameter", "mass", "density", "restitution")
 CELL_KEYS = ("radius", "height")
 NUMERICS_KEYS = tuple(Numerics().to_dict())
 OUTPUT_KEYS = ("path", "every_phase")
 DEM_KEYS = tuple(Dem().to_dict())
 CONTACT_KEYS = ("k", "gamma")
+COLUMN_KEYS = tuple(Column().to_dict())
+#: The model that reads the ``column`` section (a scene with it has no cell).
+COLUMN_MODEL = "scaled_column"
 
 DEFAULT_MODEL = "kinetic_rz"
 DEFAULT_CLOSURE = {"model": "jenkins_richman"}
@@ -380,6 +385,73 @@ def _dem(raw, grains: Grains):
     )
 
 
+def _column(raw) -> Column:
+    """The ``column`` section of a ``scaled_column`` scene (thesis ch. 7)."""
+    d = _mapping(raw if raw is not None else {}, "column", "scaled-column settings (thesis ch. 7)")
+    _check_keys(d, "column", COLUMN_KEYS)
+    k = "column."
+    base = Column().to_dict()
+    base.update(d)
+    e = _number(base["restitution"], k + "restitution",
+                "grain restitution e, 0 < e < 1 (the scaling divides by 1 - e^2)", minimum=0.0)
+    if e >= 1.0:
+        raise InputError(f"must satisfy 0 < e < 1 (the scaled variables of Eq. 7.10-7.11 divide by "
+                         f"sqrt(1 - e^2)), got {e!r}.", key=k + "restitution")
+    if "a" in d:
+        a = _number(d["a"], k + "a", "coefficient a of C_phi = 1 + a eta0 chi(eta0), Eq. 7.16",
+                    minimum=0.0, exclusive=False)
+    else:
+        a = column_a(e)
+        if a is None:
+            raise InputError(
+                f"no default for a at e = {e:g}: the thesis fits a = 4.14, 5.31, 5.97 only at e = "
+                "0.70, 0.85, 0.98 (interpolated between them); give column.a explicitly for e "
+                "outside [0.70, 0.98].", key=k + "a")
+    choices = {"gravity": Column.GRAVITY, "collisional_conductivity": Column.CONDUCTIVITY}
+    for name, allowed in choices.items():
+        if base[name] not in allowed:
+            raise InputError(f"must be one of {', '.join(allowed)}, got {_show(base[name])}.",
+                             key=k + name)
+    nodes = base["nodes"]
+    if nodes is not None:
+        nodes = _integer(nodes, k + "nodes", "Chebyshev nodes in the mass coordinate, or null",
+                         minimum=8)
+    fraction = _number(base["profile_mass_fraction"], k + "profile_mass_fraction",
+                       "fraction of the grains above the top of the output profile", minimum=0.0)
+    if fraction >= 1.0:
+        raise InputError(f"must be < 1 (fraction of the grains above the profile's top), got "
+                         f"{fraction!r}.", key=k + "profile_mass_fraction")
+    return Column(
+        N_star=_number(base["N_star"], k + "N_star", "scaled loading N d^2 sqrt(1 - e^2)", minimum=0.0),
+        Fr=_number(base["Fr"], k + "Fr", "Froude number <V^2>/(g d)", minimum=0.0),
+        restitution=e, a=a, gravity=base["gravity"],
+        collisional_conductivity=base["collisional_conductivity"], nodes=nodes,
+        tolerance=_number(base["tolerance"], k + "tolerance", "Newton tolerance on ln T*",
+                          minimum=0.0, maximum=1e-3),
+        profile_points=_integer(base["profile_points"], k + "profile_points",
+                                "heights in the output profile", minimum=2),
+        profile_mass_fraction=fraction,
+    )
+
+
+def _column_scene(d, model, source_path) -> Scene:
+    """A ``scaled_column`` scene: model, column, numerics and output; no cell."""
+    if isinstance(model, str) and ":" not in model and model != COLUMN_MODEL:
+        raise InputError(f"the 'column' section is read only by model {COLUMN_MODEL!r}; this scene's "
+                         f"model is {model!r}. Remove 'column' or set model: {COLUMN_MODEL}.",
+                         key="column")
+    for name in ("grains", "cell", "walls", "forcing", "closure", "dem"):
+        if name in d:
+            raise InputError(
+                f"model {COLUMN_MODEL} is the scaled semi-infinite column of thesis ch. 7: it has no "
+                f"'{name}' section (loading, drive and restitution are column.N_star, column.Fr and "
+                "column.restitution). Remove it.", key=name)
+    return Scene(model=model, grains=None, cell=None, walls={}, forcing=None, closure=None,
+                 numerics=_numerics(d.get("numerics")), output=_output(d.get("output")),
+                 column=_column(d.get("column")),
+                 source_path=Path(source_path) if source_path is not None else None)
+
+
 def _model(raw):
     if raw is None:
         raw = DEFAULT_MODEL
@@ -410,8 +482,11 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
     the model builds them, so that their parameter errors are reported here.
     """
     d = _mapping(d, "", "sections (model, grains, cell, walls, forcing, closure, numerics, output, dem)")
-    _check_keys(d, "", TOP_KEYS, required=("grains", "cell", "walls", "forcing"))
+    _check_keys(d, "", TOP_KEYS)
     model = _model(d.get("model"))
+    if "column" in d or model == COLUMN_MODEL:
+        return _column_scene(d, model, source_path)
+    _check_keys(d, "", TOP_KEYS, required=("grains", "cell", "walls", "forcing"))
     grains = _grains(d["grains"])
     cell = _cell(d["cell"], grains)
     forcing = _plugin_spec(d["forcing"], "forcing", "granpetsc.forcing", grains)

@@ -93,12 +93,13 @@ def _get_attrs(obj):
 
 
 def write_result(path, r_centres, z_centres, groups, attrs=None, series=None, *, r_edges=None,
-                 z_edges=None):
+                 z_edges=None, length_units="m"):
     """Write the result file atomically (see module docstring for the layout).
 
     ``groups``: {group name: {field name: (nz, nr) array, optional "_attrs": {...}}};
     ``attrs``: root attributes; ``series``: {name: 1-D array}.  ``r_edges``/``z_edges`` default to
-    :func:`edges_from_centres`.  Returns ``path``.
+    :func:`edges_from_centres`.  ``length_units``: the ``units`` of the grid datasets (a model in
+    scaled lengths says so, e.g. "1" for z*).  Returns ``path``.
     """
     import h5py
 
@@ -131,7 +132,7 @@ def write_result(path, r_centres, z_centres, groups, attrs=None, series=None, *,
             grid = f.create_group("grid")
             for name, arr in (("r", r), ("z", z), ("r_edges", re), ("z_edges", ze)):
                 ds = grid.create_dataset(name, data=arr)
-                ds.attrs["units"] = "m"
+                ds.attrs["units"] = length_units
             for gname, fields in groups.items():
                 g = f.create_group(gname)
                 for fname, data in fields.items():
