@@ -41,7 +41,7 @@ _cs_scalar = njit(cache=True)(_cs)
 TERMS = ("chi", "dchi", "pz", "dpz", "kappa", "dkappa", "s", "ds")
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _terms(eta, K, dilute):
     """(χ, χ', ηZ, (ηZ)', κ_c, κ_c', γ_c/η, (γ_c/η)') at one η."""
     if dilute:
@@ -62,7 +62,7 @@ def _terms(eta, K, dilute):
     return chi, dchi, pz, dpz, kap, dkap, s, ds
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _invert(P, K, dilute):
     """η ≥ 0 with ηZ(η) = P: safeguarded Newton on ln(ηZ) − ln P in the bracket [0, 1)."""
     if P <= 0.0:
@@ -71,6 +71,7 @@ def _invert(P, K, dilute):
         return P
     lo, hi = 0.0, 1.0
     x = P / (1.0 + 4.0 * P) if P < 0.5 else 1.0 - (2.0 / (P + 2.0)) ** (1.0 / 3.0)
+    x = min(x, 1.0 - 1e-15)
     lp = math.log(P)
     for _ in range(200):
         t = _terms(x, K, dilute)
@@ -90,7 +91,7 @@ def _invert(P, K, dilute):
     return x
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def closure_terms(eta, K, dilute):
     """The :data:`TERMS` rows at every η (shape (8, n))."""
     out = np.empty((8, eta.size))
@@ -101,7 +102,7 @@ def closure_terms(eta, K, dilute):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def invert(P, K, dilute):
     """:func:`_invert` at every P."""
     out = np.empty(P.size)
@@ -110,14 +111,14 @@ def invert(P, K, dilute):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def node_state(m, y, alpha, K, dilute):
     """Per node, for the momentum integral ηZ(η) T = α m and T = e^y: rows
     (T, η, ∂η/∂y, κ_c, κ_c', χ, χ', Q = κ_c η T^{3/2}, ∂Q/∂y, S = (γ_c/η) T^{3/2}, ∂S/∂y)."""
     n = m.size
     out = np.empty((11, n))
     for i in range(n):
-        T = math.exp(y[i])
+        T = math.exp(max(y[i], -700.0))      # a wild Newton trial must not divide by zero
         eta = _invert(alpha * m[i] / T, K, dilute)
         chi, dchi, pz, dpz, kap, dkap, s, ds = _terms(eta, K, dilute)
         eta_y = -pz / dpz if eta > 0.0 else 0.0

@@ -34,7 +34,7 @@ an analytic Jacobian and a backtracking line search, started from the dilute clo
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.special import ive
@@ -384,35 +384,78 @@ def _newton_on(problem, grid, start, tol):
     return ColumnSolution(problem, grid, y, st, it)
 
 
+def _continuation(problem, n, tol, name, factor, steps=12):
+    """Walk to ``problem`` along ``name`` (``Fr`` or ``N_star``): find problem.name·factor^k that
+    converges from the dilute closed form, then step back, each start the previous solution
+    (T* scaled by the ratio of Fr, or stretched over the new mass M)."""
+    value = getattr(problem, name)
+    for k in range(1, steps + 1):
+        easy = replace(problem, **{name: value * factor**k})
+        try:
+            sol = _newton_on(easy, Chebyshev(n, easy.mass), lambda m: dilute_temperature(easy, m), tol)
+        except ColumnSolveError:
+            continue
+        for j in range(k - 1, -1, -1):
+            target = replace(problem, **{name: value * factor**j})
+            fr, stretch = target.Fr / sol.problem.Fr, sol.problem.mass / target.mass
+            start = (lambda f, fr, st: (lambda m: fr * f(np.asarray(m) * st)))(sol.temperature, fr, stretch)
+            sol = _newton_on(target, Chebyshev(n, target.mass), start, tol)
+        return sol
+    raise ColumnSolveError(f"no converging {name} found for the continuation")
+
+
+def _coarse(problem, start, n, tol):
+    """Unmapped solve on ``n`` nodes from ``start``; if Newton fails, continuation in Fr (from
+    larger Fr, a hotter bed) and then in N* (from a lighter bed)."""
+    try:
+        return _newton_on(problem, Chebyshev(n, problem.mass), start, tol)
+    except ColumnSolveError as exc:
+        first = exc
+    for name, factor in (("Fr", 4.0), ("N_star", 0.7)):
+        try:
+            return _continuation(problem, n, tol, name, factor)
+        except ColumnSolveError:
+            continue
+    raise first
+
+
 def solve(problem: ColumnProblem, nodes=None, tol=1e-11, initial=None):
     """Solve the column (Newton on mapped Chebyshev collocation, see the module docstring).
 
-    ``nodes`` fixed (then the map is set from a first solve), or None: refine through
-    :data:`AUTO_NODES` until the spectral tail of ln T* is below :data:`AUTO_RESOLUTION`.
-    ``initial``: a :class:`ColumnSolution` to start from (e.g. a neighbour in a sweep), else the
-    dilute closed form.  Returns the :class:`ColumnSolution` (``iterations`` summed over stages).
+    Stages: an unmapped coarse solve (48 nodes; continuation in Fr if Newton fails) from
+    ``initial`` (a :class:`ColumnSolution`, e.g.
+    a sweep neighbour; its T*(m/M) is rescaled to this M) or the dilute closed form; then the
+    map is chosen between β = 0 and the top-layer β of :func:`map_parameter` by the smaller
+    spectral tail on 73 nodes; then ``nodes`` if fixed, else :data:`AUTO_NODES` in turn until the tail of
+    ln T* is below :data:`AUTO_RESOLUTION`.  Returns the :class:`ColumnSolution`
+    (``iterations`` summed over the stages); :class:`ColumnSolveError` if Newton fails.
     """
-    start = initial.temperature if initial is not None else (lambda m: dilute_temperature(problem, m))
-    if initial is not None and initial.problem.mass != problem.mass:
+    if initial is not None:
         scale = initial.problem.mass / problem.mass
         start = (lambda f: (lambda m: f(np.asarray(m) * scale)))(initial.temperature)
+    else:
+        start = lambda m: dilute_temperature(problem, m)  # noqa: E731
     sizes = [int(nodes)] if nodes else list(AUTO_NODES)
-    # stage 1: unmapped coarse solve for the top temperature, which sets the map
-    total = 0
-    coarse = _newton_on(problem, Chebyshev(min(sizes[0], 48), problem.mass), start, max(tol, 1e-8))
-    total += coarse.iterations
-    beta = map_parameter(problem, coarse.T_inf)
-    sol = coarse
-    for n in sizes:
-        grid = Chebyshev(n, problem.mass, beta)
-        sol = _newton_on(problem, grid, sol.temperature, tol)
+    coarse = _coarse(problem, start, min(sizes[0], 48), max(tol, 1e-8))
+    total = coarse.iterations
+    best = None
+    if not nodes:                      # compare the maps where the tail is a fair measure
+        sizes = [n for n in sizes if n >= 72]
+    for beta in sorted({0.0, map_parameter(problem, coarse.T_inf)}):
+        try:
+            sol = _newton_on(problem, Chebyshev(sizes[0], problem.mass, beta), coarse.temperature, tol)
+        except ColumnSolveError:
+            continue
         total += sol.iterations
-        new_beta = map_parameter(problem, sol.T_inf)
-        if abs(new_beta - beta) > 0.5:            # the coarse T∞ was off: remap and redo this n
-            beta = new_beta
-            sol = _newton_on(problem, Chebyshev(n, problem.mass, beta), sol.temperature, tol)
-            total += sol.iterations
-        if nodes or sol.resolution() < AUTO_RESOLUTION:
+        if best is None or sol.resolution() < best.resolution():
+            best = sol
+    if best is None:
+        raise ColumnSolveError(f"Newton failed on {sizes[0] + 1} nodes from the coarse solution")
+    sol = best
+    for n in sizes[1:]:
+        if sol.resolution() < AUTO_RESOLUTION:
             break
+        sol = _newton_on(problem, Chebyshev(n, problem.mass, sol.grid.beta), sol.temperature, tol)
+        total += sol.iterations
     sol.iterations = total
     return sol
