@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 
 from granpetsc_closures.jenkins_richman import JenkinsRichman
 from granpetsc_column.closures import KAPPA_C0, PI32, ColumnClosure
-from granpetsc_column.model import figures
+from granpetsc_column.scaling import LIMITS, fit_limit
 from granpetsc_column.solver import ColumnProblem, dilute_closed_form, dilute_temperature, solve
 
 DILUTE = ColumnClosure(dilute=True)
@@ -212,55 +212,16 @@ def test_solve_is_milliseconds():
 # ----------------------------------------------------------------------------- Table 7-1
 
 
-def _exponent(x, y):
-    return float(np.polyfit(np.log(x), np.log(y), 1)[0])
-
-
-def _sweep(pairs, key):
-    return np.array([figures(solve(ColumnProblem(n, fr, 5.31)))[key] for n, fr in pairs])
-
-
-def test_table_7_1_small_loading():
-    """N* << 1: T*' (base gradient) ∝ N*² and independent of Fr; T0* ∝ Fr/N* (§7.9a: T0 ∝
-    V²/(N*(1−e²)) in physical units); T0/T∞ → 1."""
-    N = np.geomspace(0.003, 0.03, 5)
-    pairs = [(n, 4.0) for n in N]
-    assert _exponent(N, _sweep(pairs, "base_gradient_star")) == pytest.approx(2.0, abs=0.02)
-    assert _exponent(N, _sweep(pairs, "T0_star")) == pytest.approx(-1.0, abs=0.02)
-    Fr = np.geomspace(1.0, 100.0, 5)
-    pairs = [(0.01, f) for f in Fr]
-    assert abs(_exponent(Fr, _sweep(pairs, "base_gradient_star"))) < 0.02
-    assert _exponent(Fr, _sweep(pairs, "T0_star")) == pytest.approx(1.0, abs=0.02)
-    assert np.all(np.abs(_sweep(pairs, "T0_over_Tinf") - 1.0) < 0.01)
-
-
-def test_table_7_1_large_loading():
-    """N* >> 1 with N*/Fr → 0 (a dilute, hot base): η0 ∝ N*/Fr, T*' ∝ N*, T0* ∝ Fr,
-    z*_max ∝ Fr/N*: exponents fitted over N* = 10–20 at N*/Fr = 1e-3 and over Fr at N* = 10."""
-    ratio = 1e-3
-    N = np.geomspace(10.0, 20.0, 4)
-    at_ratio = [(n, n / ratio) for n in N]
-    assert abs(_exponent(N, _sweep(at_ratio, "phi0"))) < 0.05           # a function of N*/Fr
-    assert _exponent(N, _sweep(at_ratio, "base_gradient_star")) == pytest.approx(1.0, abs=0.05)
-    assert abs(_exponent(N, _sweep(at_ratio, "z_star_max"))) < 0.05     # a function of Fr/N*
-    Fr = np.geomspace(1e4, 2e4, 4)
-    at_n = [(10.0, f) for f in Fr]
-    assert _exponent(Fr, _sweep(at_n, "phi0")) == pytest.approx(-1.0, abs=0.05)
-    assert _exponent(Fr, _sweep(at_n, "T0_star")) == pytest.approx(1.0, abs=0.05)
-    assert _exponent(Fr, _sweep(at_n, "z_star_max")) == pytest.approx(1.0, abs=0.15)
-    assert abs(_exponent(Fr, _sweep(at_n, "base_gradient_star"))) < 0.05
-
-
-def test_table_7_1_peak_packing_is_not_n_over_fr_in_this_model():
-    """Where the model departs from Table 7-1 (reported, not hidden): for N* >> 1 the top of the
-    bed cools by a factor growing exponentially with N* (T0/T∞ ~ I0(λM)² in the dilute limit, not
-    ∝ N*) and packs to a Carnahan–Starling block, so η_max barely moves with Fr; for N* << 1 the
-    maximum is on the base and η_max = η0 ∝ N*²/Fr."""
-    Fr = np.geomspace(1e4, 2e4, 4)
-    big = _sweep([(10.0, f) for f in Fr], "phi_max")
-    assert np.all(big > 0.6) and abs(_exponent(Fr, big)) < 0.1
-    N = np.geomspace(0.003, 0.03, 4)
-    small = _sweep([(n, 4.0) for n in N], "phi_max")
-    assert _exponent(N, small) == pytest.approx(2.0, abs=0.02)
-    N = np.array([10.0, 14.0])
-    assert _exponent(N, _sweep([(n, 1e4) for n in N], "T0_over_Tinf")) > 3.0   # not ∝ N*
+@pytest.mark.parametrize("row", LIMITS, ids=lambda r: f"{r['quantity']}-vs-{r['vary']}-{r['regime']}")
+def test_table_7_1_limits(row):
+    """Exponents fitted over a sweep deep in each limit of Table 7-1 (granpetsc_column.scaling).
+    Where the model departs from the table (``model_agrees`` False) the departure is asserted, so
+    that a change in it is noticed: η_max saturates in a Carnahan–Starling block instead of
+    ∝ N*/Fr, and T0/T∞ grows exponentially with N* instead of ∝ N*."""
+    fit = fit_limit(row)
+    if row["model_agrees"]:
+        assert fit["within_tolerance"], fit
+    elif row["quantity"] == "phi_max":
+        assert abs(fit["exponent"]) < 0.1, fit
+    else:
+        assert fit["exponent"] > 3.0, fit

@@ -422,20 +422,29 @@ def _coarse(problem, start, n, tol):
 def solve(problem: ColumnProblem, nodes=None, tol=1e-11, initial=None):
     """Solve the column (Newton on mapped Chebyshev collocation, see the module docstring).
 
-    Stages: an unmapped coarse solve (48 nodes; continuation in Fr if Newton fails) from
+    With ``initial`` and automatic nodes, first Newton on the neighbour's grid and map: done if
+    that converges and resolves.  Otherwise, stages: an unmapped coarse solve (48 nodes; continuation in Fr if Newton fails) from
     ``initial`` (a :class:`ColumnSolution`, e.g.
-    a sweep neighbour; its T*(m/M) is rescaled to this M) or the dilute closed form; then the
+    a sweep neighbour; its T*(m/M) stretched to this M and scaled by the ratio of Fr) or the dilute closed form; then the
     map is chosen between β = 0 and the top-layer β of :func:`map_parameter` by the smaller
     spectral tail on 73 nodes; then ``nodes`` if fixed, else :data:`AUTO_NODES` in turn until the tail of
     ln T* is below :data:`AUTO_RESOLUTION`.  Returns the :class:`ColumnSolution`
     (``iterations`` summed over the stages); :class:`ColumnSolveError` if Newton fails.
     """
-    if initial is not None:
-        scale = initial.problem.mass / problem.mass
-        start = (lambda f: (lambda m: f(np.asarray(m) * scale)))(initial.temperature)
+    if initial is not None:                     # stretched over M, scaled as T* ~ Fr (Table 7-1)
+        scale, fr = initial.problem.mass / problem.mass, problem.Fr / initial.problem.Fr
+        start = (lambda f: (lambda m: fr * f(np.asarray(m) * scale)))(initial.temperature)
     else:
         start = lambda m: dilute_temperature(problem, m)  # noqa: E731
     sizes = [int(nodes)] if nodes else list(AUTO_NODES)
+    if initial is not None and not nodes:      # a neighbour's grid and map usually fit as they are
+        try:
+            sol = _newton_on(problem, Chebyshev(initial.grid.n, problem.mass, initial.grid.beta),
+                             start, tol)
+        except ColumnSolveError:
+            sol = None
+        if sol is not None and sol.resolution() < AUTO_RESOLUTION:
+            return sol
     coarse = _coarse(problem, start, min(sizes[0], 48), max(tol, 1e-8))
     total = coarse.iterations
     best = None
