@@ -77,5 +77,7 @@ def test_cphi_tool_with_short_dem_runs(tmp_path):
     assert len(res["points"]) == 2
     for p in res["points"]:
         assert p["J_W_m2"] > 0 and 0 < p["eta0"] < 0.64 and p["C_phi"] > 0
+        assert 0 < p["eta0_hydrostatic"] < 0.64
         assert p["Fr"] == pytest.approx(0.5**2 / 2 / (9.81 * 2.3e-3))
-    assert math.isfinite(res["fits"]["0.85"]["a"])
+    assert math.isfinite(res["fits"]["0.85"]["extrapolated"]["a"])
+    assert math.isfinite(res["fits"]["0.85"]["weight"]["a"])

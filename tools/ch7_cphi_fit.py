@@ -165,27 +165,36 @@ def measure_run(run_dir, e=None):
     e = e if e is not None else summary.get("cphi_run", {}).get("e_target", g.restitution)
     cphi = J * g.diameter**3 / (g.mass * eta0 * V2 * math.sqrt(theta0))
     chi = float(carnahan_starling(eta0)[0])
+    # the base packing the column model would assign: η0 Z(η0) θ0 ρ_p = N m g/A (weight of the bed)
+    from granpetsc_column.closures import ColumnClosure
+
+    weight = g.count * g.mass * grav / (math.pi * scene.cell.radius**2)
+    eta_h = float(ColumnClosure().packing(weight / (g.density * theta0)))
     # Richman's elastic base, J = (2/π)^½ p 2V²/√(θ+V²), p = ρ_p η θ (1 + 2(1+e) η χ)
     richman = (RICHMAN_DILUTE * (1.0 + 2.0 * (1.0 + e) * eta0 * chi)
                * math.sqrt(theta0 / (theta0 + V2)))
     return {"run": str(d), "e": float(e), "grains": g.count, "eta0": eta0, "chi0": chi,
             "theta0_m2_s2": theta0, "J_W_m2": J, "V2_m2_s2": V2, "Fr": V2 / (grav * g.diameter),
             "J_b_star": J * g.diameter**2 / (g.mass * grav * math.sqrt(theta0)),
-            "C_phi": cphi, "C_phi_richman": richman}
+            "C_phi": cphi, "C_phi_richman": richman, "eta0_hydrostatic": eta_h,
+            "chi0_hydrostatic": float(carnahan_starling(eta_h)[0]),
+            "C_phi_hydrostatic": J * g.diameter**3 / (g.mass * eta_h * V2 * math.sqrt(theta0))}
 
 
-def fit(points):
-    """a of C_φ = 1 + a x with its standard error, and the free line c0 + b x (x = η0 χ)."""
+def fit(points, suffix=""):
+    """a of C_φ = 1 + a x with its standard error, and the free line c0 + b x (x = η0 χ);
+    ``suffix`` "_hydrostatic" fits the η0 from the bed's weight instead of the extrapolated one."""
     import numpy as np
 
-    x = np.array([p["eta0"] * p["chi0"] for p in points])
-    y = np.array([p["C_phi"] for p in points])
+    x = np.array([p["eta0" + suffix] * p["chi0" + suffix] for p in points])
+    y = np.array([p["C_phi" + suffix] for p in points])
     a = float(np.sum(x * (y - 1.0)) / np.sum(x * x))
     res = y - 1.0 - a * x
     n = x.size
     sigma_a = float(math.sqrt(np.sum(res**2) / max(n - 1, 1) / np.sum(x * x))) if n > 1 else math.nan
     out = {"n": n, "a": a, "sigma_a": sigma_a, "rms_residual": float(np.sqrt(np.mean(res**2))),
-           "eta0_range": [float(min(p["eta0"] for p in points)), float(max(p["eta0"] for p in points))]}
+           "eta0_range": [float(min(p["eta0" + suffix] for p in points)),
+                          float(max(p["eta0" + suffix] for p in points))]}
     if n >= 3:
         (b, c0), cov = np.polyfit(x, y, 1, cov=True)
         out.update(free_intercept=float(c0), free_slope=float(b),
@@ -201,17 +210,23 @@ THESIS_A = {0.70: 4.14, 0.85: 5.31, 0.98: 5.97}
 def report(points, fits):
     fmt = _simrun.fmt
     lines = ["# C_φ fit (thesis Eq. 7.16, Figs. 7.16–7.18)\n",
-             "C_φ = J d³/(m η0 ⟨V²⟩ √θ0) per run; thesis form C_φ = 1 + a η0 χ(η0).\n"]
-    header = ["e", "runs", "η0 range", "a (intercept 1)", "± σ", "thesis a", "free c0", "free b",
-              "b/c0"]
-    rows = [[fmt(e), f["n"], f"{f['eta0_range'][0]:.3f}–{f['eta0_range'][1]:.3f}", fmt(f["a"], ".3f"),
-             fmt(f["sigma_a"], ".3f"), fmt(THESIS_A.get(round(e, 2))), fmt(f.get("free_intercept"), ".3f"),
-             fmt(f.get("free_slope"), ".3f"), fmt(f.get("free_a"), ".3f")] for e, f in fits.items()]
+             "C_φ = J d³/(m η0 ⟨V²⟩ √θ0) per run; thesis form C_φ = 1 + a η0 χ(η0). η0 extrapolated "
+             "from the first three bins (the thesis's way), or from the bed's weight through the "
+             "equation of state (η0 Z(η0) ρ_p θ0 = N m g/A, what the column model imposes).\n"]
+    header = ["e", "η0 from", "runs", "η0 range", "a (intercept 1)", "± σ", "thesis a", "free c0",
+              "free b", "b/c0"]
+    rows = [[fmt(e), how, f["n"], f"{f['eta0_range'][0]:.3f}–{f['eta0_range'][1]:.3f}",
+             fmt(f["a"], ".3f"), fmt(f["sigma_a"], ".3f"), fmt(THESIS_A.get(round(e, 2))),
+             fmt(f.get("free_intercept"), ".3f"), fmt(f.get("free_slope"), ".3f"),
+             fmt(f.get("free_a"), ".3f")]
+            for e, both in fits.items() for how, f in both.items()]
     lines += [_simrun.markdown_table(header, rows), "", "## Runs\n"]
-    header = ["e", "grains", "η0", "θ0 (m²/s²)", "J (W/m²)", "Fr", "J_b*", "C_φ", "C_φ Richman"]
-    rows = [[fmt(p["e"]), p["grains"], fmt(p["eta0"], ".4f"), fmt(p["theta0_m2_s2"], ".4g"),
-             fmt(p["J_W_m2"], ".4g"), fmt(p["Fr"], ".3g"), fmt(p["J_b_star"], ".4g"),
-             fmt(p["C_phi"], ".3f"), fmt(p["C_phi_richman"], ".3f")] for p in points]
+    header = ["e", "grains", "η0", "η0 weight", "θ0 (m²/s²)", "J (W/m²)", "Fr", "J_b*", "C_φ",
+              "C_φ weight", "C_φ Richman"]
+    rows = [[fmt(p["e"]), p["grains"], fmt(p["eta0"], ".4f"), fmt(p["eta0_hydrostatic"], ".4f"),
+             fmt(p["theta0_m2_s2"], ".4g"), fmt(p["J_W_m2"], ".4g"), fmt(p["Fr"], ".3g"),
+             fmt(p["J_b_star"], ".4g"), fmt(p["C_phi"], ".3f"), fmt(p["C_phi_hydrostatic"], ".3f"),
+             fmt(p["C_phi_richman"], ".3f")] for p in points]
     lines += [_simrun.markdown_table(header, rows), ""]
     return "\n".join(lines) + "\n"
 
@@ -221,7 +236,8 @@ def plot(points, fits, out):
 
     plt = _simrun.pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    for e, f in fits.items():
+    for e, both in fits.items():
+        f = both["extrapolated"]
         pts = [p for p in points if p["e"] == e]
         x = np.array([p["eta0"] for p in pts])
         line = ax.plot(x, [p["C_phi"] for p in pts], "o", label=f"DEM e = {e:g}")[0]
@@ -250,7 +266,9 @@ def main(argv=None) -> int:
     if not runs:
         raise SystemExit("error: give run directories or --run")
     points = [measure_run(r) for r in runs]
-    fits = {e: fit([p for p in points if p["e"] == e]) for e in sorted({p["e"] for p in points})}
+    fits = {e: {"extrapolated": fit([p for p in points if p["e"] == e]),
+                "weight": fit([p for p in points if p["e"] == e], "_hydrostatic")}
+            for e in sorted({p["e"] for p in points})}
     _simrun.write_json(out / "cphi_fit.json", {"points": points, "fits": {str(k): v for k, v in fits.items()},
                                                "richman_dilute_C_phi": RICHMAN_DILUTE})
     text = report(points, fits)
