@@ -27,8 +27,19 @@ z(m) = ∫_m^M dm'/η(m') (logarithmic at m → 0: the column is semi-infinite; 
 Dilute limit (χ = 1, Z = 1, κ_c = κ_c0): (1/m)(m u')' = λ² u for u = √T, so √T = A I0(λm) with
 λ² = 36/(π^{3/2} κ_c0) for either gravity (α cancels), see :func:`dilute_closed_form`.
 
-Discretisation: Chebyshev–Gauss–Lobatto collocation in m (spectral: T is smooth in m), Newton with
-an analytic Jacobian and a backtracking line search, started from the dilute closed form.
+The variants map onto each other exactly: with T_lit = α T_phys the literal problem at Fr is the
+physical one at Fr/α (η(z) unchanged), so ``literal`` is the physical column with gravity × π/6.
+
+Richman's elastic flat base (thesis Eq. 3.34) in these variables gives exactly the form of Eq. 7.15,
+the √T* of the scaled flux q* = κ_c √T* dT*/dz* cancelling against Richman's p/√θ, with
+C_φ = (12√2/π^{3/2}) Z(η0) √(θ0/(θ0 + ⟨V²⟩)) → 3.05 as η0 → 0: the thesis's C_φ → 1 is a fit
+(§7.8), not this limit; the model uses the thesis's form as printed.
+
+Discretisation: Chebyshev–Gauss–Lobatto collocation in m (spectral: T is smooth in m) under the
+map m = M sinh(βξ)/sinh β, which gives a cold dense top its thin dilute layer (width ~ T∞/α in m)
+when β > 0 (chosen by :func:`solve` from the spectral tail); Newton with an analytic Jacobian and a
+backtracking line search from the dilute closed form or a sweep neighbour, continuation in Fr and
+N* when that fails.
 """
 
 from __future__ import annotations
