@@ -383,8 +383,8 @@ def map_parameter(problem: ColumnProblem, T_inf: float, layer_share: float = 0.0
     return min(beta, 40.0)
 
 
-#: Node counts tried by :func:`solve` when ``nodes`` is not fixed.
-AUTO_NODES = (32, 48, 72, 108, 162, 243, 364, 546)
+#: Node counts tried by :func:`solve` when ``nodes`` is not fixed (after a 32-interval start).
+AUTO_NODES = (48, 72, 108, 162, 243, 364, 546)
 #: Spectral tail of ln T* (see :meth:`ColumnSolution.resolution`) accepted by :func:`solve`.
 AUTO_RESOLUTION = 1e-11
 
@@ -456,7 +456,10 @@ def solve(problem: ColumnProblem, nodes=None, tol=1e-11, initial=None):
             sol = None
         if sol is not None and sol.resolution() < AUTO_RESOLUTION:
             return sol
-    coarse = _coarse(problem, start, min(sizes[0], 48), max(tol, 1e-8))
+    coarse = _coarse(problem, start, min(sizes[0], 32), tol)
+    if (not nodes and coarse.resolution() < AUTO_RESOLUTION
+            and map_parameter(problem, coarse.T_inf) == 0.0):
+        return coarse                          # resolved on 33 nodes and no thin top layer
     total = coarse.iterations
     best = None
     if not nodes:                      # compare the maps where the tail is a fair measure
