@@ -430,6 +430,24 @@ def _coarse(problem, start, n, tol):
     raise first
 
 
+def _coarsen(problem, sol, tol):
+    """The smallest node count of 32 and :data:`AUTO_NODES` below ``sol``'s that its own Chebyshev
+    series says would resolve (coefficients from 3n/4 on below the tail tolerance), re-solved
+    there from ``sol``; ``sol`` itself if none (a sweep must not keep a neighbour's large grid)."""
+    a = np.abs(sol._y_coeffs) / max(np.max(np.abs(sol.y)), 1.0)
+    for n in (32, *AUTO_NODES):
+        if n >= sol.grid.n:
+            break
+        if a[(3 * n) // 4:].max() < AUTO_RESOLUTION:
+            try:
+                small = _newton_on(problem, Chebyshev(n, problem.mass, sol.grid.beta),
+                                   sol.temperature, tol)
+            except ColumnSolveError:
+                return sol
+            return small if small.resolution() < AUTO_RESOLUTION else sol
+    return sol
+
+
 def solve(problem: ColumnProblem, nodes=None, tol=1e-11, initial=None):
     """Solve the column (Newton on mapped Chebyshev collocation, see the module docstring).
 
@@ -455,7 +473,7 @@ def solve(problem: ColumnProblem, nodes=None, tol=1e-11, initial=None):
         except ColumnSolveError:
             sol = None
         if sol is not None and sol.resolution() < AUTO_RESOLUTION:
-            return sol
+            return _coarsen(problem, sol, tol)
     coarse = _coarse(problem, start, min(sizes[0], 32), tol)
     if (not nodes and coarse.resolution() < AUTO_RESOLUTION
             and map_parameter(problem, coarse.T_inf) == 0.0):
