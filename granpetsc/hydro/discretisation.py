@@ -110,16 +110,16 @@ class RZDiscretisation:
         """Scaled pressure p/(ρ_p g d) of scaled φ, θ."""
         return self.coefficient_array(phi, theta)[..., K_P]
 
-    def linearised_coefficients(self, phi, theta):
+    def linearised_coefficients(self, phi, theta, K=None):
         """K = :meth:`coefficient_array` (φ, θ) with its pointwise ∂K/∂φ and ∂K/∂θ.
 
         The closure is pointwise, so no colouring is needed: the derivatives it declares
         (``derivatives()``, keys ``d<key>_dphi``/``d<key>_dtheta``, DESIGN §3) are used as
         they are, the others come from one closure call on the stacked points (φ, θ),
-        (φ + h, θ), (φ, θ + h).
+        (φ + h, θ), (φ, θ + h). ``K`` of (φ, θ), when the caller has it, saves a closure call.
         """
-        declared = self._declared_derivatives(phi, theta)
-        if declared is not None and len(declared[2]) == len(_COEFFICIENT_KEYS):
+        declared = self._declared_derivatives(phi, theta, K)
+        if declared is not None and len(set(declared[2])) == NCOEF:
             return declared[0], declared[1][0], declared[1][1]
         h_phi = jacobian.RELATIVE_STEP * np.maximum(np.abs(phi), 1e-2)
         h_theta = jacobian.RELATIVE_STEP * np.maximum(np.abs(theta), 1e-2)
@@ -134,23 +134,24 @@ class RZDiscretisation:
                 d_theta[..., column] = declared[1][1][..., column]
         return K, d_phi, d_theta
 
-    def _declared_derivatives(self, phi, theta):
+    def _declared_derivatives(self, phi, theta, K=None):
         """(K, (∂K/∂φ, ∂K/∂θ), K columns they cover) from the closure's ``derivatives()``, in
-        scaled units with the floors' chain rule, or None if the closure declares none."""
+        scaled units with the floors' chain rule, or None if the closure declares none. ``K``
+        of (φ, θ), when the caller has it, saves a closure call."""
         derivatives = getattr(self.closure, "derivatives", None)
         if not callable(derivatives):
             return None
         s = self.scales
         phic = np.clip(phi, self.phi_floor, PHI_CEILING)
         theta_si = np.maximum(theta, self.theta_floor) * s.theta
-        K = self._pack(phic, theta_si)
+        K = self._pack(phic, theta_si) if K is None else K
         d = derivatives(phic, theta_si)
-        k = self.closure.coefficients(phic, theta_si) if self.has_dufour else None
-        free_phi = ((phi > self.phi_floor) & (phi < PHI_CEILING)).astype(float)
-        free_theta = (theta > self.theta_floor).astype(float)
+        free_phi = (phi > self.phi_floor) & (phi < PHI_CEILING)
+        free_theta = theta > self.theta_floor
         d_phi, d_theta = np.zeros(K.shape), np.zeros(K.shape)
         d_phi[..., K_PHI], d_theta[..., K_THETA] = free_phi, free_theta
         covered = [K_PHI, K_THETA]
+        mu_phi = K[..., K_DUFOUR] / K[..., K_PHI] if self.has_dufour else None
         for column, key, scale in _COEFFICIENT_KEYS:
             if column == K_DUFOUR and not self.has_dufour or (
                     column == K_ZETA_U and not self.has_first_order_cooling):
@@ -160,11 +161,11 @@ class RZDiscretisation:
                 continue
             dp, dt = np.asarray(d[f"d{key}_dphi"]), np.asarray(d[f"d{key}_dtheta"])
             if column == K_DUFOUR:          # φμ_φ: the product rule
-                dp = k["mu_phi"] + phic * dp
+                dp = mu_phi + phic * dp
                 dt = phic * dt
             unit = self._scale[scale] if scale is not None else 1.0
-            d_phi[..., column] = dp / unit * free_phi
-            d_theta[..., column] = dt * s.theta / unit * free_theta
+            np.multiply(dp, free_phi / unit, out=d_phi[..., column])
+            np.multiply(dt, free_theta * (s.theta / unit), out=d_theta[..., column])
             covered.append(column)
         return K, (d_phi, d_theta), covered
 
@@ -301,7 +302,9 @@ class RZDiscretisation:
         P = P0.copy()
         self.fill_boundaries(P)
         phi, theta = P[..., PHI], P[..., THETA]
-        K, dK_dphi, dK_dtheta = self.linearised_coefficients(phi, theta)
+        cached = self._last_terms   # SNES evaluates F at the state it then wants J of
+        K = cached[2][1] if cached is not None and np.array_equal(cached[1], P0) else None
+        K, dK_dphi, dK_dtheta = self.linearised_coefficients(phi, theta, K)
         walls = np.zeros((3, 7, max(self.grid.nx, self.grid.ny)))
         for wall in b.owned_walls:
             lin = wall.linearisation(wall.values(P, K), t)

@@ -76,7 +76,6 @@ class JenkinsRichman(KineticClosure):
         if phi.shape != theta.shape:
             phi, theta = np.broadcast_arrays(phi, theta)
         e, d, rho_p = self.restitution, self.diameter, self.particle_density
-        k = self.coefficients(phi, theta)
         with np.errstate(divide="ignore", invalid="ignore"):
             chi, dchi = (np.broadcast_to(a, phi.shape) for a in self.chi(phi))
             G = phi * chi
@@ -85,23 +84,31 @@ class JenkinsRichman(KineticClosure):
             rho = rho_p * phi
             a_eta, a_kappa = 0.8 * (1.0 + 12.0 / math.pi), 1.2 * (1.0 + 32.0 / (9.0 * math.pi))
             c = d * _SQRT_PI * sqrt_theta
-            # d(ρ_p d√π√θ/χ)/dφ = −ρ_p d√π√θ χ'/χ²  (the dilute terms of η and κ)
-            d_dilute = -rho_p * c * dchi / (chi * chi)
+            dilute = rho_p * c / chi               # ρ_p d√π√θ/χ: the dilute terms of η and κ
+            d_dilute = -dilute * dchi / chi
+            c_lambda = (8.0 * d / (3.0 * _SQRT_PI)) * sqrt_theta
+            c_zeta = (8.0 * (1.0 - e * e) / (d * _SQRT_PI)) * sqrt_theta
+            eta_dense, kappa_dense = 1.0 + a_eta * G, 1.0 + a_kappa * G
             half_over_theta = 0.5 / theta
+            pressure_factor = 1.0 + 2.0 * (1.0 + e) * G
             out = {
-                "dp_dphi": rho_p * theta * (1.0 + 2.0 * (1.0 + e) * G)
-                + rho * theta * 2.0 * (1.0 + e) * dG,
-                "dp_dtheta": rho * (1.0 + 2.0 * (1.0 + e) * G),
-                "dlambda_b_dphi": (8.0 * d / (3.0 * _SQRT_PI)) * sqrt_theta * (rho_p * G + rho * dG),
+                "dp_dphi": rho_p * theta * pressure_factor + rho * theta * 2.0 * (1.0 + e) * dG,
+                "dp_dtheta": rho * pressure_factor,
+                "dlambda_b_dphi": c_lambda * (rho_p * G + rho * dG),
+                "dlambda_b_dtheta": c_lambda * rho * G * half_over_theta,
                 "deta_dphi": d_dilute * (5.0 / 96.0)
-                + (c / 6.0) * (rho_p * (1.0 + a_eta * G) + rho * a_eta * dG),
+                + (c / 6.0) * (rho_p * eta_dense + rho * a_eta * dG),
+                "deta_dtheta": (dilute * (5.0 / 96.0) + (c / 6.0) * rho * eta_dense) * half_over_theta,
                 "dkappa_dphi": d_dilute * (75.0 / 384.0)
-                + (15.0 * c / 16.0) * (rho_p * (1.0 + a_kappa * G) + rho * a_kappa * dG),
-                "dzeta0_dphi": (8.0 * (1.0 - e * e) / (d * _SQRT_PI)) * dG * sqrt_theta,
+                + (15.0 * c / 16.0) * (rho_p * kappa_dense + rho * a_kappa * dG),
+                "dkappa_dtheta": (dilute * (75.0 / 384.0) + (15.0 * c / 16.0) * rho * kappa_dense)
+                * half_over_theta,
+                "dzeta0_dphi": c_zeta * dG,
+                "dzeta0_dtheta": c_zeta * G * half_over_theta,
             }
-            for key in ("lambda_b", "eta", "kappa", "zeta0"):
-                out[f"d{key}_dtheta"] = k[key] * half_over_theta
-        return {key: np.array(value, dtype=float) for key, value in out.items()}
+        if phi.ndim == 0:
+            out = {key: np.array(value, dtype=float) for key, value in out.items()}
+        return out
 
     def reduced(self, phi):
         """Reduced coefficients (closures.md §1 definitions, §4 reduced forms), functions of φ only.
