@@ -157,3 +157,23 @@ def test_run_cut_short_by_petsc_is_truncated(tmp_path, option):
     assert "before its goal" in proc.stderr + proc.stdout
     summary = json.loads((tmp_path / "out" / "summary.json").read_text())
     assert summary["status"] == "truncated" and summary["truncated_at_s"] < summary["goal_s"]
+
+
+def test_under_resolved_bed_warns_and_wall_values_stay_positive(tmp_path):
+    """Issue 9: a 200 d lid on the 4 × 16 smoke grid (Δz* = 12.5, the bed in one cell) once gave
+    base T* = −9.9 with exit 0. The limited wall extrapolation keeps the wall values positive and
+    the summary (and console) warn about the under-resolved bed and the open energy budget."""
+    d = copy.deepcopy(SCENE_38HZ)
+    d["cell"]["height"] = "200d"
+    d["numerics"].update(cycles=1, min_cycles=1)
+    _, summary = run(d, tmp_path, "tall")
+    assert summary["base"]["T_star"] > 0 and summary["base"]["phi"] > 0
+    text = " ".join(summary["warnings"])
+    assert "under-resolved" in text and "energy budget" in text
+
+
+def test_resolved_scene_has_no_warnings(tmp_path):
+    d = copy.deepcopy(SCENE_38HZ)
+    d["numerics"].update(grid=[4, 16], cycles=3, min_cycles=3)
+    _, summary = run(d, tmp_path, "plain")
+    assert summary["warnings"] == []

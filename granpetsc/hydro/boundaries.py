@@ -10,6 +10,12 @@ exactly the rules the residual applies.
 Ghost rules: axis r = 0: φ, θ, v even, u = 0 (symmetry; the thesis's ∂u/∂r = 0, Eq. 3.32, is wrong
 for u). Walls: φ, θ extrapolated linearly through the wall, the normal velocity zero on the wall,
 the tangential velocity reflected: odd (no-slip, u_t = 0 on the wall) or even (slip, zero shear).
+
+Extrapolations through a wall are limited so that they stay positive: the second cell's value f_2
+enters as min(f_2, 2f_1), so the ghost 2f_1 − f_2 ≥ 0 and the wall value (3/2)f_1 − (1/2)f_2 ≥ f_1/2.
+Where the field is resolved (f_2 ≈ f_1) the limiter is inactive and the rules stay 2nd order; on
+a grid too coarse for the bed (a steep rise away from the wall) it keeps φ, θ and p at the wall
+from going negative.
 """
 
 import numpy as np
@@ -20,6 +26,12 @@ from granpetsc.hydro.stencil import K_P, PHI, THETA, U, V
 
 
 # ------------------------------------------------------------------- compiled ghost rules
+@njit(cache=True)
+def limited(second, first):
+    """The second cell's value as the extrapolations use it: min(f_2, 2 f_1)."""
+    return min(second, 2.0 * first)
+
+
 @njit(cache=True)
 def fill_axis(P):
     """Axis ghost column: even φ, θ, v; u = 0 on the axis face."""
@@ -37,8 +49,8 @@ def fill_side(P, reflection):
     for J in range(P.shape[0]):
         P[J, NX - 2, U] = 0.0
         P[J, NX - 1, U] = 0.0
-        P[J, NX - 1, PHI] = 2.0 * P[J, NX - 2, PHI] - P[J, NX - 3, PHI]
-        P[J, NX - 1, THETA] = 2.0 * P[J, NX - 2, THETA] - P[J, NX - 3, THETA]
+        P[J, NX - 1, PHI] = 2.0 * P[J, NX - 2, PHI] - limited(P[J, NX - 3, PHI], P[J, NX - 2, PHI])
+        P[J, NX - 1, THETA] = 2.0 * P[J, NX - 2, THETA] - limited(P[J, NX - 3, THETA], P[J, NX - 2, THETA])
         P[J, NX - 1, V] = reflection * P[J, NX - 2, V]
 
 
@@ -47,8 +59,8 @@ def fill_base(P, reflection):
     """Base ghost row: v = 0 on the base face, φ, θ extrapolated, u reflected."""
     for I in range(P.shape[1]):
         P[0, I, V] = 0.0
-        P[0, I, PHI] = 2.0 * P[1, I, PHI] - P[2, I, PHI]
-        P[0, I, THETA] = 2.0 * P[1, I, THETA] - P[2, I, THETA]
+        P[0, I, PHI] = 2.0 * P[1, I, PHI] - limited(P[2, I, PHI], P[1, I, PHI])
+        P[0, I, THETA] = 2.0 * P[1, I, THETA] - limited(P[2, I, THETA], P[1, I, THETA])
         P[0, I, U] = reflection * P[1, I, U]
 
 
@@ -59,8 +71,8 @@ def fill_lid(P, reflection):
     for I in range(P.shape[1]):
         P[NY - 2, I, V] = 0.0
         P[NY - 1, I, V] = 0.0
-        P[NY - 1, I, PHI] = 2.0 * P[NY - 2, I, PHI] - P[NY - 3, I, PHI]
-        P[NY - 1, I, THETA] = 2.0 * P[NY - 2, I, THETA] - P[NY - 3, I, THETA]
+        P[NY - 1, I, PHI] = 2.0 * P[NY - 2, I, PHI] - limited(P[NY - 3, I, PHI], P[NY - 2, I, PHI])
+        P[NY - 1, I, THETA] = 2.0 * P[NY - 2, I, THETA] - limited(P[NY - 3, I, THETA], P[NY - 2, I, THETA])
         P[NY - 1, I, U] = reflection * P[NY - 2, I, U]
 
 
@@ -86,21 +98,21 @@ WALL_BASE, WALL_LID, WALL_SIDE = 0, 1, 2
 @njit(cache=True)
 def wall_values(P, K, wall, out):
     """2nd-order extrapolated wall values (φ, θ, p) → ``out`` (3, n) on wall ``wall`` (WALL_*):
-    f_wall = (3/2)f_1 − (1/2)f_2 from the two cells next to the wall."""
+    f_wall = (3/2)f_1 − (1/2)min(f_2, 2f_1) from the two cells next to the wall."""
     NY, NX = P.shape[0], P.shape[1]
     if wall == WALL_SIDE:
         for j in range(NY - 2):
             J = j + 1
-            out[0, j] = 1.5 * P[J, NX - 2, PHI] - 0.5 * P[J, NX - 3, PHI]
-            out[1, j] = 1.5 * P[J, NX - 2, THETA] - 0.5 * P[J, NX - 3, THETA]
-            out[2, j] = 1.5 * K[J, NX - 2, K_P] - 0.5 * K[J, NX - 3, K_P]
+            out[0, j] = 1.5 * P[J, NX - 2, PHI] - 0.5 * limited(P[J, NX - 3, PHI], P[J, NX - 2, PHI])
+            out[1, j] = 1.5 * P[J, NX - 2, THETA] - 0.5 * limited(P[J, NX - 3, THETA], P[J, NX - 2, THETA])
+            out[2, j] = 1.5 * K[J, NX - 2, K_P] - 0.5 * limited(K[J, NX - 3, K_P], K[J, NX - 2, K_P])
     else:
         first, second = (1, 2) if wall == WALL_BASE else (NY - 2, NY - 3)
         for i in range(NX - 2):
             I = i + 1
-            out[0, i] = 1.5 * P[first, I, PHI] - 0.5 * P[second, I, PHI]
-            out[1, i] = 1.5 * P[first, I, THETA] - 0.5 * P[second, I, THETA]
-            out[2, i] = 1.5 * K[first, I, K_P] - 0.5 * K[second, I, K_P]
+            out[0, i] = 1.5 * P[first, I, PHI] - 0.5 * limited(P[second, I, PHI], P[first, I, PHI])
+            out[1, i] = 1.5 * P[first, I, THETA] - 0.5 * limited(P[second, I, THETA], P[first, I, THETA])
+            out[2, i] = 1.5 * K[first, I, K_P] - 0.5 * limited(K[second, I, K_P], K[first, I, K_P])
 
 
 @njit(cache=True)

@@ -118,14 +118,14 @@ class KineticRZModel:
 
         Time stepping: BDF2 with error-based step adaptivity, Δt ≤ shortest drive period/40.
         Newton: the error of an inexact Newton solve is about |F|/shift with shift ≈ 1.5/Δt, so
-        a relative residual drop of ts_rtol leaves a solution error near 1 % of the step's
-        error tolerance (measured on the 38.2 Hz scene: the cycle-averaged T* profile changes
-        by 2e-5 relative against snes_rtol 1e-10, with 28 % fewer residuals and 36 % fewer
-        Jacobians); hence ``snes_rtol`` = ``ts_rtol``. The Jacobian is reused for 4 Newton
-        iterations, across steps (``snes_lag_jacobian_persists``): a fresh one costs about as
-        much as four residuals plus its LU. Linear solves: direct LU of the 4×4-block matrix
-        (MUMPS in parallel) in natural ordering, which is banded for the tall narrow grids of
-        the thesis's cells (nested dissection above NATURAL_ORDERING_MAX_NR radial cells); from
+        a relative residual drop of 10·ts_rtol leaves a solution error near 10 % of the step's
+        error tolerance, the fraction CVODE uses (measured on the 38.2 Hz scene over 2 cycles:
+        the cycle-averaged T* profile moves by 6e-5 relative against snes_rtol 1e-10, with 38 %
+        fewer residuals and 47 % fewer Jacobians); hence ``snes_rtol`` = 10·``ts_rtol``. The
+        Jacobian is reused for 4 Newton iterations, across steps
+        (``snes_lag_jacobian_persists``): a fresh one costs several residuals plus its LU.
+        Linear solves: direct LU of the 4×4-block matrix (MUMPS in parallel) in natural
+        ordering, which is banded for the tall narrow grids of the thesis's cells (nested dissection above NATURAL_ORDERING_MAX_NR radial cells); from
         ITERATIVE_MIN_CELLS cells GMRES with block ILU(1), whose memory grows linearly with the
         grid where LU's fill does not. Every choice is a default: -ksp_type, -pc_type ... win.
         """
@@ -137,7 +137,7 @@ class KineticRZModel:
             "ts_adapt_dt_max": dt_max, "ts_rtol": DEFAULT_TS_RTOL, "ts_atol": 1e-6,
             "ts_max_snes_failures": -1, "ts_max_reject": 100,
             "snes_type": "newtonls", "snes_linesearch_type": "bt",
-            "snes_rtol": ts_rtol, "snes_atol": 1e-9, "snes_stol": 1e-14, "snes_max_it": 25,
+            "snes_rtol": min(10.0 * ts_rtol, 1e-2), "snes_atol": 1e-9, "snes_stol": 1e-14, "snes_max_it": 25,
             "snes_lag_jacobian": 4, "snes_lag_jacobian_persists": True,
             "snes_force_iteration": True,
             "ksp_type": "preonly", "pc_type": "lu",
@@ -322,6 +322,9 @@ class KineticRZModel:
                                                 "depth": self.accelerator.depth,
                                                 "updates": self.accelerator.updates,
                                                 "fallbacks": self.accelerator.fallbacks}
+        if self.rank == 0:
+            for warning in summary["warnings"]:
+                log.warning("%s", warning)
         summary["wall_time_s"] = time.perf_counter() - wall_start
         write_outputs(self, outdir, tracker, final, average, failed=False)
         return summary

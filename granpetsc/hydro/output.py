@@ -76,6 +76,7 @@ def build_summary(model, tracker, steps, t_end, final, average):
             "sound_speed_star_mean": float(np.mean(c_dilute[continuum])),
             "sound_speed_general_star_mean": float(np.mean(c_general[continuum])),
             "continuum_limit_z_star": z_cont,
+            "warnings": state_warnings(state, final, r, z, phi_prof),
         }
     out = comm.bcast(out, root=0)
     base_area = math.pi * grid.radius ** 2
@@ -122,7 +123,40 @@ def build_summary(model, tracker, steps, t_end, final, average):
                   / s.gravity},
     }
     summary.update(out)
+    if energy_budget is not None and energy_budget["imbalance_rel"] > IMBALANCE_WARNING:
+        summary["warnings"].append(
+            f"the energy budget does not close: imbalance {100 * energy_budget['imbalance_rel']:.3g} % "
+            f"of the input over the last cycle (> {100 * IMBALANCE_WARNING:g} %): refine "
+            f"numerics.grid or tighten -ts_rtol")
     return summary
+
+
+#: Relative energy imbalance above which a run's summary warns.
+IMBALANCE_WARNING = 0.01
+#: Fewest cells that should hold the bed (90 % of its grains) vertically.
+BED_CELLS_WARNING = 4
+
+
+def state_warnings(state, final, r, z, phi_profile):
+    """Warnings about a result a user should not trust as it is: negative φ or θ anywhere in the
+    reported or the final state (natural-order arrays), a bed resolved by too few cells."""
+    warnings = []
+    for name, fields in (("reported", state), ("final", final)):
+        for comp, symbol in ((PHI, "φ"), (THETA, "T*")):
+            f = fields[..., comp]
+            j, i = np.unravel_index(int(np.argmin(f)), f.shape)
+            if f[j, i] < 0.0:
+                warnings.append(f"negative {symbol} = {f[j, i]:.3g} in the {name} state at "
+                                f"r* = {r[i]:.3g}, z* = {z[j]:.3g}: the grid does not resolve "
+                                f"the bed there; refine numerics.grid")
+    held = np.cumsum(np.clip(phi_profile, 0.0, None))
+    if held[-1] > 0.0:
+        cells = int(np.searchsorted(held, 0.9 * held[-1])) + 1
+        if cells < BED_CELLS_WARNING:
+            warnings.append(f"90 % of the grains sit in the lowest {cells} cell(s) (Δz* = "
+                            f"{z[1] - z[0] if len(z) > 1 else float('nan'):.3g}): the bed is "
+                            f"under-resolved; use more cells in z (numerics.grid) or a lower lid")
+    return warnings
 
 
 def write_outputs(model, outdir, tracker, final, average, failed):
