@@ -177,3 +177,27 @@ def test_resolved_scene_has_no_warnings(tmp_path):
     d["numerics"].update(grid=[4, 16], cycles=3, min_cycles=3)
     _, summary = run(d, tmp_path, "plain")
     assert summary["warnings"] == []
+
+
+def test_small_problem_solves_on_one_rank_and_shares_the_outcome(tmp_path):
+    """granpetsc.ranks.run_model: an 4 × 16 grid launched on N ranks solves on one (the others
+    sleep) and every rank gets the same summary; an error on the working rank is raised on all."""
+    from mpi4py import MPI
+
+    from granpetsc.ranks import run_model
+
+    comm = MPI.COMM_WORLD
+    scene = scene_from_dict(copy.deepcopy(SCENE_38HZ))
+    summary = run_model(KineticRZModel, scene, comm, _shared_dir(tmp_path, "small"))
+    assert summary["ranks"] == comm.size
+    assert summary.get("solved_on_ranks", 1) == 1
+    assert comm.allgather(summary["base"]["T_star"]) == [summary["base"]["T_star"]] * comm.size
+    from petsc4py import PETSc
+
+    PETSc.Options().setValue("snes_max_it", "1")
+    try:
+        with pytest.raises(SolverError):
+            run_model(KineticRZModel, scene_from_dict(copy.deepcopy(STEADY_COLUMN)), comm,
+                      _shared_dir(tmp_path, "failing"))
+    finally:
+        PETSc.Options().delValue("snes_max_it")
