@@ -201,3 +201,36 @@ def test_small_problem_solves_on_one_rank_and_shares_the_outcome(tmp_path):
                       _shared_dir(tmp_path, "failing"))
     finally:
         PETSc.Options().delValue("snes_max_it")
+
+
+def test_one_and_all_ranks_agree_with_a_fixed_step(tmp_path):
+    """The decomposed run (every rank of COMM_WORLD) equals the one-rank run to 1e-10 relative
+    with a fixed time step (no step-size feedback from round-off)."""
+    from mpi4py import MPI
+    from petsc4py import PETSc
+
+    from granpetsc.hydro.output import gather_owned
+
+    d = copy.deepcopy(SCENE_38HZ)
+    d["numerics"].update(cycles=1, min_cycles=1)
+    fixed = (("ts_adapt_type", "none"), ("ts_dt", "0.01"))
+    opts = PETSc.Options()
+    for key, value in fixed:
+        opts.setValue(key, value)
+    comm = MPI.COMM_WORLD
+    try:
+        model = KineticRZModel(scene_from_dict(d), comm=PETSc.COMM_WORLD)
+        model.run(_shared_dir(tmp_path, "all"))
+        everyone = gather_owned(model, model.tracker.last_cycle["average"])
+        alone = None
+        if comm.rank == 0:
+            single = KineticRZModel(scene_from_dict(d), comm=PETSc.COMM_SELF)
+            (tmp_path / "one").mkdir()
+            single.run(str(tmp_path / "one"))
+            alone = gather_owned(single, single.tracker.last_cycle["average"])
+        comm.barrier()
+    finally:
+        for key, _ in fixed:
+            opts.delValue(key)
+    if comm.rank == 0:
+        assert np.max(np.abs(everyone - alone)) <= 1e-10 * np.max(np.abs(alone))
