@@ -6,7 +6,7 @@
 
 from .build import build_closure, build_forcing, build_wall, build_walls
 from .scene import (
-    MAX_PACKING, WALL_NAMES, Cell, Contact, Dem, Grains, Numerics, Output, PluginSpec, Scene,
+    MAX_PACKING, WALL_NAMES, Cell, Contact, Dem, Edmd, Grains, Numerics, Output, PluginSpec, Scene,
 )
 from .units import parse_length
 from .validate import apply_overrides, load_scene, scene_from_dict, validate_plugins
@@ -18,6 +18,7 @@ __all__ = [
     "Cell",
     "Contact",
     "Dem",
+    "Edmd",
     "Grains",
     "Numerics",
     "Output",

@@ -17,17 +17,19 @@ from granpetsc.errors import InputError
 
 from . import build
 from .scene import (
-    MAX_PACKING, WALL_NAMES, Cell, Contact, Dem, Grains, Numerics, Output, PluginSpec, Scene,
+    MAX_PACKING, WALL_NAMES, Cell, Contact, Dem, Edmd, Grains, Numerics, Output, PluginSpec, Scene,
 )
 from .units import _show, parse_length
 from .yamlio import load_yaml, parse_value
 
-TOP_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output", "dem")
+TOP_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output", "dem",
+            "edmd")
 GRAINS_KEYS = ("count", "diameter", "mass", "density", "restitution")
 CELL_KEYS = ("radius", "height")
 NUMERICS_KEYS = tuple(Numerics().to_dict())
 OUTPUT_KEYS = ("path", "every_phase")
 DEM_KEYS = tuple(Dem().to_dict())
+EDMD_KEYS = tuple(Edmd().to_dict())
 CONTACT_KEYS = ("k", "gamma")
 
 DEFAULT_MODEL = "kinetic_rz"
@@ -400,6 +402,38 @@ def _model(raw):
     return name
 
 
+def _edmd(raw):
+    """The optional ``edmd`` section (event-driven hard-sphere MD); None when absent."""
+    if raw is None:
+        return None
+    d = _mapping(raw, "edmd", "event-driven MD settings")
+    _check_keys(d, "edmd", EDMD_KEYS)
+    k = "edmd."
+    v = {**Edmd().to_dict(), **d}
+    realisations = v["realisations"]
+    if realisations is not None:
+        realisations = _integer(realisations, k + "realisations", "independent realisations")
+    restart = v["restart"]
+    if restart is not None:
+        restart = _string(restart, k + "restart", "output directory of the run to continue")
+    return Edmd(
+        warmup_collisions=_integer(v["warmup_collisions"], k + "warmup_collisions",
+                                   "collisions before sampling", minimum=0),
+        collisions=_integer(v["collisions"], k + "collisions", "collisions sampled"),
+        seed=_integer(v["seed"], k + "seed", "random seed of the initial state", minimum=0),
+        tc=_number(v["tc"], k + "tc", "TC-model threshold in s, 0 disables", minimum=0.0,
+                   exclusive=False),
+        sample_interval=_number(v["sample_interval"], k + "sample_interval", "s between samples",
+                                minimum=0.0),
+        initial_speed=_number(v["initial_speed"], k + "initial_speed",
+                              "initial velocity sigma in m/s", minimum=0.0, exclusive=False),
+        lid=_bool(v["lid"], k + "lid", "a lid at cell.height"),
+        realisations=realisations,
+        debug=_bool(v["debug"], k + "debug", "check overlaps at every event"),
+        restart=restart,
+    )
+
+
 # ----------------------------------------------------------------------------- public API
 
 
@@ -409,7 +443,7 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
     With ``check_plugins`` (the default) the forcing, walls and closure are built once, exactly as
     the model builds them, so that their parameter errors are reported here.
     """
-    d = _mapping(d, "", "sections (model, grains, cell, walls, forcing, closure, numerics, output, dem)")
+    d = _mapping(d, "", "sections (model, grains, cell, walls, forcing, closure, numerics, output, dem, edmd)")
     _check_keys(d, "", TOP_KEYS, required=("grains", "cell", "walls", "forcing"))
     model = _model(d.get("model"))
     grains = _grains(d["grains"])
@@ -429,6 +463,7 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
         numerics=_numerics(d.get("numerics")),
         output=_output(d.get("output")),
         dem=_dem(d.get("dem"), grains),
+        edmd=_edmd(d.get("edmd")),
         source_path=Path(source_path) if source_path is not None else None,
     )
     if check_plugins:

@@ -1,0 +1,916 @@
+"""Compiled event loop of the event-driven hard-sphere MD (numba, ``@njit(cache=True)``).
+
+Grains fly on parabolas under gravity between instantaneous binary collisions (thesis §2.2):
+grain–grain by Eq. 2.10 with restitution e, grain–wall (base, cylinder side, lid) by Eq. 2.9 with
+the wall's e_w, the base and the lid moving with the drive z_b(t).  Each grain keeps its own clock:
+``pos[i]``, ``vel[i]`` are valid at ``tl[i]`` and a grain is moved only when it takes part in an
+event (lazy update, no O(N) work per event).
+
+Event calendar: a binary min-heap of (time, i, j, count_i, count_j).  Every grain has exactly one
+*own* entry (``hi == i``) carrying its collision counter ``cnt[i]`` at prediction time; the entry is
+stale when ``cnt[i]`` changed since (discarded on pop), and when only its partner's counter changed
+the grain is re-predicted (lazy invalidation, Lubachevsky / Rapaport).  ``j`` codes: ≥ 0 a grain,
+:data:`BASE`, :data:`SIDE`, :data:`LID`, :data:`CROSS0` − face (cell crossing through face 0..5:
+−x, +x, −y, +y, −z, +z) and :data:`NONE` (re-predict).  Cell lists: a uniform grid of cells at
+least one diameter wide, doubly linked lists per cell, a crossing event when a grain leaves its
+cell, so a pair is searched only over the 27 neighbouring cells.
+
+Exact event times: pairs from the quadratic |r + v τ| = d (gravity is common, so the relative
+motion is straight); side wall |x_⊥ + v_⊥ τ| = R − d/2; the base from the first root of
+h(t) = z(t) − d/2 − z_b(t), bracketed by the times the parabola enters the band
+[min z_b, max z_b] + d/2 and leaves it below, then a safeguarded Newton iteration from the left:
+with h'' ≥ −M (M = g + max|z_b''|) the curve h(t) + h'(t)s − M s²/2 bounds h from below, so
+stepping to its first zero never passes a root of h (no early root is missed, grazing included)
+and converges quadratically onto a crossing; the lid likewise with h = z_b + H − d/2 − z.
+
+Inelastic collapse: the TC model (Luding & McNamara 1998): a collision whose grain(s) collided
+less than t_c before uses restitution 1; the number of such collisions is counted.
+
+Geometry ``P[GEOM]``: 0 the vibrated cylinder cell (base, side wall, optional lid, gravity −g ẑ),
+1 a periodic cube of side L (no walls; for the equation of state and homogeneous cooling).
+Forcing ``P[FKIND]``: 0 static base z_b = 0, 1 z_b = a0 cos(ωt) (granpetsc_forcing.sine).
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from granpetsc_dem.kernels import phase_index, sample
+
+PARAM_NAMES = (
+    "diameter", "mass", "gravity", "cell_radius", "lid_height", "e", "e_base", "e_side", "e_lid",
+    "tc", "fkind", "amplitude", "omega", "geom", "box", "lid", "ncx", "ncy", "ncz", "x0", "y0",
+    "z0", "cwx", "cwy", "cwz", "sample_interval", "period", "nphase", "debug",
+)
+IDX = {name: i for i, name in enumerate(PARAM_NAMES)}
+DIAM, MASS, GRAV, RCELL, HLID, E_PP, E_BASE, E_SIDE, E_LID, TC = range(10)
+FKIND, AMP, OMEGA, GEOM, BOX, HASLID, NCX, NCY, NCZ, X0, Y0, Z0, CWX, CWY, CWZ = range(10, 25)
+DTS, PERIOD, NPHASE, DEBUG = range(25, 29)
+
+# integer state ``ist``
+HSIZE, EVENTS, NPAIR, NBASE, NSIDE, NLID, NCROSS, NTC, SAMPLE_K, NSAMP, STALE, OVERLAPS, NLOG, \
+    REPREDICT, COMPACT, SAMPLE_K0 = range(16)
+NIST = 16
+# float state ``fst``
+T_NOW = 0
+NFST = 1
+# accumulators ``acc``
+BASE_IN, LID_IN, VIRIAL, DISSIPATED, SIDE_IN, MAX_OVERLAP = range(6)
+NACC = 6
+# log columns
+LOG_COLS = 8  # t, i, j, e used, v_n before, v_n after, v_z(i) after, z(i)
+
+BASE, SIDE, LID, CROSS0, NONE = -1, -2, -3, -4, -10
+INF = 1.0e300
+# return codes of :func:`advance`
+DONE_COLLISIONS, DONE_TIME, KE_FULL, LOG_FULL, HEAP_FULL = range(5)
+
+
+# ----------------------------------------------------------------------------- base motion
+
+
+@njit(cache=True)
+def base_motion(P, t):
+    """(z_b, z_b', z_b'') at time t [m, m/s, m/s²]."""
+    if P[FKIND] == 1.0:
+        a, w = P[AMP], P[OMEGA]
+        c = math.cos(w * t)
+        s = math.sin(w * t)
+        return a * c, -a * w * s, -a * w * w * c
+    return 0.0, 0.0, 0.0
+
+
+@njit(cache=True)
+def _zb_bound(P):
+    """max |z_b| [m] and max |z_b''| [m/s²]."""
+    if P[FKIND] == 1.0:
+        return P[AMP], P[AMP] * P[OMEGA] * P[OMEGA]
+    return 0.0, 0.0
+
+
+# ----------------------------------------------------------------------------- flight
+
+
+@njit(cache=True)
+def at_time(pos, vel, tl, i, t, g, out):
+    """Position and velocity of grain i at time t (parabola) into ``out`` (6,)."""
+    tau = t - tl[i]
+    out[0] = pos[i, 0] + vel[i, 0] * tau
+    out[1] = pos[i, 1] + vel[i, 1] * tau
+    out[2] = pos[i, 2] + vel[i, 2] * tau - 0.5 * g * tau * tau
+    out[3] = vel[i, 0]
+    out[4] = vel[i, 1]
+    out[5] = vel[i, 2] - g * tau
+
+
+@njit(cache=True)
+def move(pos, vel, tl, i, t, g):
+    """Advance grain i's stored state to time t."""
+    tau = t - tl[i]
+    if tau != 0.0:
+        pos[i, 0] += vel[i, 0] * tau
+        pos[i, 1] += vel[i, 1] * tau
+        pos[i, 2] += vel[i, 2] * tau - 0.5 * g * tau * tau
+        vel[i, 2] -= g * tau
+        tl[i] = t
+
+
+@njit(cache=True)
+def _descend_to(z0, w, g, level):
+    """First τ ≥ 0 at which z0 + wτ − gτ²/2 falls to ``level`` (z0 ≥ level); INF if never."""
+    delta = z0 - level
+    if delta <= 0.0:
+        return 0.0
+    if g > 0.0:
+        s = math.sqrt(w * w + 2.0 * g * delta)
+        if w >= 0.0:
+            return (w + s) / g
+        return 2.0 * delta / (s - w)
+    if w < 0.0:
+        return delta / (-w)
+    return INF
+
+
+@njit(cache=True)
+def _rise_to(z0, w, g, level):
+    """First τ ≥ 0 at which z0 + wτ − gτ²/2 rises to ``level``; 0 if already there and rising,
+    INF if never (or already there but not rising)."""
+    delta = level - z0
+    if w <= 0.0:
+        return INF
+    if delta <= 0.0:
+        return 0.0
+    if g > 0.0:
+        disc = w * w - 2.0 * g * delta
+        if disc < 0.0:
+            return INF
+        return 2.0 * delta / (w + math.sqrt(disc))
+    return delta / w
+
+
+@njit(cache=True)
+def _fall_to(z0, w, g, level):
+    """First τ ≥ 0 at which z0 + wτ − gτ²/2 comes down to ``level`` moving down, also from
+    (round-off) below it: a grain there and rising comes back after its apex."""
+    if z0 > level:
+        return _descend_to(z0, w, g, level)
+    if w <= 0.0:
+        return 0.0
+    if g > 0.0:
+        return (w + math.sqrt(max(w * w + 2.0 * g * (z0 - level), 0.0))) / g
+    return INF
+
+
+@njit(cache=True)
+def _first_root(P, t0, z0, w, g, sign, offset, tstart, tend, tol):
+    """First root in [tstart, tend] (absolute times) of h(t) = sign·(z(t) − z_b(t)) − offset,
+    z(t) = z0 + w(t − t0) − g(t − t0)²/2, h(tstart) ≥ 0.  Safeguarded Newton from the left (see
+    the module docstring): each step goes to the first zero of the lower bound
+    h + h's − Ms²/2, so no root is passed.  Returns INF when none before ``tend``.
+    """
+    _, zb2max = _zb_bound(P)
+    if sign > 0.0:
+        M = g + zb2max      # h'' = −g − z_b'' ≥ −(g + max|z_b''|)
+    else:
+        M = zb2max - g      # h'' = z_b'' + g ≥ −(max|z_b''| − g)
+    t = tstart
+    for _ in range(100000):
+        tau = t - t0
+        zb, vb, _ab = base_motion(P, t)
+        h = sign * (z0 + w * tau - 0.5 * g * tau * tau - zb) - offset
+        hp = sign * (w - g * tau - vb)
+        if h <= tol and hp < 0.0:
+            return t
+        hh = h if h > 0.0 else 0.0
+        if M > 0.0:
+            s = (hp + math.sqrt(hp * hp + 2.0 * M * hh)) / M
+        elif hp < 0.0:
+            s = hh / (-hp)
+        else:
+            return INF
+        if s < 1e-15 * (1.0 + abs(t)):
+            s = 1e-15 * (1.0 + abs(t))
+        t = t + s
+        if t > tend:
+            return INF
+    return INF
+
+
+@njit(cache=True)
+def base_time(P, s6, t, limit):
+    """Time of the next base collision of a grain with state ``s6`` at t; INF if after ``limit``."""
+    g, rad = P[GRAV], 0.5 * P[DIAM]
+    zbmax, _ = _zb_bound(P)
+    z, w = s6[2], s6[5]
+    if zbmax == 0.0:  # static base: the parabola's root
+        tau = _fall_to(z, w, g, rad)
+        return t + tau if t + tau <= limit else INF
+    ta = t + _descend_to(z, w, g, zbmax + rad)
+    if ta > limit:
+        return INF
+    tb = t + _descend_to(z, w, g, -zbmax + rad)
+    tol = 1e-12 * P[DIAM]
+    return _first_root(P, t, z, w, g, 1.0, rad, ta, min(tb, limit), tol)
+
+
+@njit(cache=True)
+def lid_time(P, s6, t, limit):
+    """Time of the next lid collision (lid at z_b(t) + H) of a grain with state ``s6`` at t."""
+    g, rad, H = P[GRAV], 0.5 * P[DIAM], P[HLID]
+    zbmax, _ = _zb_bound(P)
+    z, w = s6[2], s6[5]
+    if zbmax == 0.0:
+        tau = _rise_to(z, w, g, H - rad)
+        return t + tau if t + tau <= limit else INF
+    low = H - zbmax - rad  # the lowest lid position, less a radius
+    ta = t if z >= low else t + _rise_to(z, w, g, low)
+    if ta > limit:
+        return INF
+    # the window closes when the grain falls back below the lowest lid position
+    if g > 0.0:
+        tapex = t + max(w / g, 0.0)
+        zapex = z + 0.5 * max(w, 0.0) * max(w / g, 0.0)
+        tend = tapex + _descend_to(zapex, 0.0, g, H - zbmax - rad)
+    else:
+        tend = limit
+    tol = 1e-12 * P[DIAM]
+    return _first_root(P, t, z, w, g, -1.0, rad - H, ta, min(tend, limit), tol)
+
+
+@njit(cache=True)
+def side_time(P, s6, t):
+    """Time of the next side-wall collision (|x_⊥| = R − d/2, moving outward); INF if none."""
+    x, y, vx, vy = s6[0], s6[1], s6[3], s6[4]
+    a = vx * vx + vy * vy
+    if a == 0.0:
+        return INF
+    b = x * vx + y * vy
+    rr = P[RCELL] - 0.5 * P[DIAM]
+    c = x * x + y * y - rr * rr
+    if c >= 0.0 and b > 0.0:
+        return t
+    sq = math.sqrt(max(b * b - a * c, 0.0))
+    if b > 0.0:
+        tau = -c / (b + sq)
+    else:
+        tau = (sq - b) / a
+    return t + tau
+
+
+@njit(cache=True)
+def pair_time(P, si, sj, t):
+    """Time of the next contact |r_i − r_j| = d of two grains with states at t; INF if none."""
+    L = P[BOX]
+    rx, ry, rz = si[0] - sj[0], si[1] - sj[1], si[2] - sj[2]
+    if P[GEOM] == 1.0:
+        rx -= L * math.floor(rx / L + 0.5)
+        ry -= L * math.floor(ry / L + 0.5)
+        rz -= L * math.floor(rz / L + 0.5)
+    vx, vy, vz = si[3] - sj[3], si[4] - sj[4], si[5] - sj[5]
+    b = rx * vx + ry * vy + rz * vz
+    if b >= 0.0:
+        return INF
+    d = P[DIAM]
+    c = rx * rx + ry * ry + rz * rz - d * d
+    if c <= 0.0:
+        return t
+    a = vx * vx + vy * vy + vz * vz
+    disc = b * b - a * c
+    if disc <= 0.0:
+        return INF
+    return t + c / (-b + math.sqrt(disc))
+
+
+# ----------------------------------------------------------------------------- cells
+
+
+@njit(cache=True)
+def cell_coords(P, c):
+    ncx, ncy = int(P[NCX]), int(P[NCY])
+    cx = c % ncx
+    cy = (c // ncx) % ncy
+    cz = c // (ncx * ncy)
+    return cx, cy, cz
+
+
+@njit(cache=True)
+def cell_of(P, x, y, z):
+    """Cell index of a point (clamped to the grid; periodic coordinates are assumed wrapped)."""
+    ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
+    cx = min(max(int(math.floor((x - P[X0]) / P[CWX])), 0), ncx - 1)
+    cy = min(max(int(math.floor((y - P[Y0]) / P[CWY])), 0), ncy - 1)
+    cz = min(max(int(math.floor((z - P[Z0]) / P[CWZ])), 0), ncz - 1)
+    return cx + ncx * (cy + ncy * cz)
+
+
+@njit(cache=True)
+def cell_insert(head, nxt, prv, cell, i, c):
+    cell[i] = c
+    prv[i] = -1
+    nxt[i] = head[c]
+    if head[c] >= 0:
+        prv[head[c]] = i
+    head[c] = i
+
+
+@njit(cache=True)
+def cell_remove(head, nxt, prv, cell, i):
+    c = cell[i]
+    if prv[i] >= 0:
+        nxt[prv[i]] = nxt[i]
+    else:
+        head[c] = nxt[i]
+    if nxt[i] >= 0:
+        prv[nxt[i]] = prv[i]
+    nxt[i] = -1
+    prv[i] = -1
+
+
+@njit(cache=True)
+def build_cells(P, pos, head, nxt, prv, cell):
+    """(Re)build the cell lists from the stored positions (grains in increasing index)."""
+    head[:] = -1
+    for i in range(pos.shape[0] - 1, -1, -1):
+        cell_insert(head, nxt, prv, cell, i, cell_of(P, pos[i, 0], pos[i, 1], pos[i, 2]))
+
+
+@njit(cache=True)
+def cross_time(P, s6, c, t):
+    """(time, face) at which a grain with state ``s6`` at t leaves cell c."""
+    cx, cy, cz = cell_coords(P, c)
+    ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
+    per = P[GEOM] == 1.0
+    g = P[GRAV]
+    best, face = INF, -1
+    for ax in range(3):
+        if ax == 0:
+            ci, n, lo, w, q, v = cx, ncx, P[X0] + cx * P[CWX], P[CWX], s6[0], s6[3]
+        elif ax == 1:
+            ci, n, lo, w, q, v = cy, ncy, P[Y0] + cy * P[CWY], P[CWY], s6[1], s6[4]
+        else:
+            ci, n, lo, w, q, v = cz, ncz, P[Z0] + cz * P[CWZ], P[CWZ], s6[2], s6[5]
+        hi = lo + w
+        if ax < 2 or g == 0.0:
+            if v > 0.0 and (per or ci < n - 1):
+                tau = max(hi - q, 0.0) / v
+                if tau < best:
+                    best, face = tau, 2 * ax + 1
+            elif v < 0.0 and (per or ci > 0):
+                tau = max(q - lo, 0.0) / (-v)
+                if tau < best:
+                    best, face = tau, 2 * ax
+        else:
+            if ci < n - 1:
+                tau = _rise_to(q, v, g, hi)
+                if tau < best:
+                    best, face = tau, 5
+            if ci > 0:
+                tau = _fall_to(q, v, g, lo)
+                if tau < best:
+                    best, face = tau, 4
+    return t + best, face
+
+
+@njit(cache=True)
+def neighbour_cell(P, c, face):
+    """(cell across ``face`` of c, periodic shift [m] of the coordinate crossing it)."""
+    cx, cy, cz = cell_coords(P, c)
+    ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
+    ax, up = face // 2, face % 2
+    L = P[BOX]
+    shift = 0.0
+    d = 1 if up == 1 else -1
+    if ax == 0:
+        cx += d
+        if cx < 0:
+            cx, shift = ncx - 1, L
+        elif cx >= ncx:
+            cx, shift = 0, -L
+    elif ax == 1:
+        cy += d
+        if cy < 0:
+            cy, shift = ncy - 1, L
+        elif cy >= ncy:
+            cy, shift = 0, -L
+    else:
+        cz += d
+        if cz < 0:
+            cz, shift = ncz - 1, L
+        elif cz >= ncz:
+            cz, shift = 0, -L
+    return cx + ncx * (cy + ncy * cz), shift
+
+
+# ----------------------------------------------------------------------------- heap
+
+
+@njit(cache=True)
+def heap_push(ht, hi, hj, hci, hcj, ist, t, i, j, ci, cj):
+    k = ist[HSIZE]
+    ist[HSIZE] = k + 1
+    while k > 0:
+        p = (k - 1) >> 1
+        if ht[p] <= t:
+            break
+        ht[k], hi[k], hj[k], hci[k], hcj[k] = ht[p], hi[p], hj[p], hci[p], hcj[p]
+        k = p
+    ht[k], hi[k], hj[k], hci[k], hcj[k] = t, i, j, ci, cj
+
+
+@njit(cache=True)
+def _sift_down(ht, hi, hj, hci, hcj, n, k):
+    t, i, j, ci, cj = ht[k], hi[k], hj[k], hci[k], hcj[k]
+    while True:
+        c = 2 * k + 1
+        if c >= n:
+            break
+        if c + 1 < n and ht[c + 1] < ht[c]:
+            c += 1
+        if ht[c] >= t:
+            break
+        ht[k], hi[k], hj[k], hci[k], hcj[k] = ht[c], hi[c], hj[c], hci[c], hcj[c]
+        k = c
+    ht[k], hi[k], hj[k], hci[k], hcj[k] = t, i, j, ci, cj
+
+
+@njit(cache=True)
+def heap_pop(ht, hi, hj, hci, hcj, ist):
+    n = ist[HSIZE] - 1
+    ist[HSIZE] = n
+    if n > 0:
+        ht[0], hi[0], hj[0], hci[0], hcj[0] = ht[n], hi[n], hj[n], hci[n], hcj[n]
+        _sift_down(ht, hi, hj, hci, hcj, n, 0)
+
+
+@njit(cache=True)
+def heap_compact(ht, hi, hj, hci, hcj, ist, cnt):
+    """Drop the entries whose own grain collided since they were predicted, then re-heapify."""
+    n = ist[HSIZE]
+    k = 0
+    for q in range(n):
+        if hci[q] == cnt[hi[q]]:
+            ht[k], hi[k], hj[k], hci[k], hcj[k] = ht[q], hi[q], hj[q], hci[q], hcj[q]
+            k += 1
+    ist[HSIZE] = k
+    for q in range(k // 2 - 1, -1, -1):
+        _sift_down(ht, hi, hj, hci, hcj, k, q)
+    ist[COMPACT] += 1
+
+
+# ----------------------------------------------------------------------------- prediction
+
+
+@njit(cache=True)
+def _scan_cell(P, pos, vel, tl, head, nxt, i, t, c, si, sj, best, partner):
+    """Earliest pair event of grain i (state ``si`` at t) with the grains of cell c."""
+    g = P[GRAV]
+    k = head[c]
+    while k >= 0:
+        if k != i:
+            at_time(pos, vel, tl, k, t, g, sj)
+            tk = pair_time(P, si, sj, t)
+            if tk < best:
+                best, partner = tk, k
+        k = nxt[k]
+    return best, partner
+
+
+@njit(cache=True)
+def _wrap(q, n, per):
+    """Cell coordinate q on an axis of n cells: wrapped (periodic) or −1 when outside."""
+    if per:
+        return q % n
+    return q if 0 <= q < n else -1
+
+
+@njit(cache=True)
+def _push_best(P, cnt, cell, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t, si, best, partner):
+    """Remember grain i's earliest non-crossing event, add its cell crossing, push the earlier."""
+    bt[i] = best
+    bp[i] = partner
+    tcross, face = cross_time(P, si, cell[i], t)
+    if tcross < best:
+        best, partner = tcross, CROSS0 - face
+    if best >= INF:
+        best, partner = t + 1.0, NONE
+    cj = cnt[partner] if partner >= 0 else 0
+    heap_push(ht, hi, hj, hci, hcj, ist, best, i, partner, cnt[i], cj)
+
+
+@njit(cache=True)
+def predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t,
+            si, sj):
+    """Push grain i's earliest event after time t (its own calendar entry): pairs over the 27
+    cells around it, the walls, its cell crossing."""
+    at_time(pos, vel, tl, i, t, P[GRAV], si)
+    best, partner = INF, NONE
+    cx, cy, cz = cell_coords(P, cell[i])
+    ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
+    per = P[GEOM] == 1.0
+    for dz in range(-1, 2):
+        z = _wrap(cz + dz, ncz, per)
+        if z < 0:
+            continue
+        for dy in range(-1, 2):
+            y = _wrap(cy + dy, ncy, per)
+            if y < 0:
+                continue
+            for dx in range(-1, 2):
+                x = _wrap(cx + dx, ncx, per)
+                if x < 0:
+                    continue
+                best, partner = _scan_cell(P, pos, vel, tl, head, nxt, i, t,
+                                           x + ncx * (y + ncy * z), si, sj, best, partner)
+    if P[GEOM] == 0.0:
+        ts = side_time(P, si, t)
+        if ts < best:
+            best, partner = ts, SIDE
+        tb = base_time(P, si, t, best)
+        if tb < best:
+            best, partner = tb, BASE
+        if P[HASLID] != 0.0:
+            tlid = lid_time(P, si, t, best)
+            if tlid < best:
+                best, partner = tlid, LID
+    _push_best(P, cnt, cell, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t, si, best, partner)
+
+
+@njit(cache=True)
+def predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt,
+                           bp, bc, i, t, face, si, sj):
+    """Re-predict grain i after it crossed ``face`` into its current cell: its trajectory is
+    unchanged, so its remembered non-crossing event still holds and only the 9 cells that have
+    just come into range (the slab beyond the new cell) are searched."""
+    if bp[i] >= 0 and bc[i] != cnt[bp[i]]:  # the remembered partner has collided since
+        predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t,
+                si, sj)
+        return
+    at_time(pos, vel, tl, i, t, P[GRAV], si)
+    best, partner = bt[i], bp[i]
+    cx, cy, cz = cell_coords(P, cell[i])
+    ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
+    per = P[GEOM] == 1.0
+    ax = face // 2
+    step = 1 if face % 2 == 1 else -1
+    for d1 in range(-1, 2):
+        for d2 in range(-1, 2):
+            if ax == 0:
+                x, y, z = cx + step, cy + d1, cz + d2
+            elif ax == 1:
+                x, y, z = cx + d1, cy + step, cz + d2
+            else:
+                x, y, z = cx + d1, cy + d2, cz + step
+            x = _wrap(x, ncx, per)
+            y = _wrap(y, ncy, per)
+            z = _wrap(z, ncz, per)
+            if x < 0 or y < 0 or z < 0:
+                continue
+            best, partner = _scan_cell(P, pos, vel, tl, head, nxt, i, t, x + ncx * (y + ncy * z),
+                                       si, sj, best, partner)
+    _push_best(P, cnt, cell, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t, si, best, partner)
+
+
+# ----------------------------------------------------------------------------- collisions
+
+
+@njit(cache=True)
+def _log(log, ist, t, i, j, e, vn0, vn1, vz, z):
+    k = ist[NLOG]
+    if k < log.shape[0]:
+        log[k, 0], log[k, 1], log[k, 2], log[k, 3] = t, i, j, e
+        log[k, 4], log[k, 5], log[k, 6], log[k, 7] = vn0, vn1, vz, z
+        ist[NLOG] = k + 1
+
+
+@njit(cache=True)
+def _restitution(P, lastc, i, j, t, e):
+    """e, or 1 when a grain of the collision collided less than t_c before (TC model)."""
+    tc = P[TC]
+    if tc > 0.0:
+        if t - lastc[i] < tc:
+            return 1.0
+        if j >= 0 and t - lastc[j] < tc:
+            return 1.0
+    return e
+
+
+@njit(cache=True)
+def collide_pair(P, pos, vel, tl, lastc, i, j, t, acc, ist, log):
+    """Eq. 2.10 for grains i, j at time t."""
+    g = P[GRAV]
+    move(pos, vel, tl, i, t, g)
+    move(pos, vel, tl, j, t, g)
+    L = P[BOX]
+    rx, ry, rz = pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1], pos[i, 2] - pos[j, 2]
+    if P[GEOM] == 1.0:
+        rx -= L * math.floor(rx / L + 0.5)
+        ry -= L * math.floor(ry / L + 0.5)
+        rz -= L * math.floor(rz / L + 0.5)
+    r = math.sqrt(rx * rx + ry * ry + rz * rz)
+    nx, ny, nz = rx / r, ry / r, rz / r
+    vn = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny + (vel[i, 2] - vel[j, 2]) * nz
+    e = _restitution(P, lastc, i, j, t, P[E_PP])
+    if e != P[E_PP]:
+        ist[NTC] += 1
+    if vn < 0.0:
+        dv = 0.5 * (1.0 + e) * vn
+        vel[i, 0] -= dv * nx
+        vel[i, 1] -= dv * ny
+        vel[i, 2] -= dv * nz
+        vel[j, 0] += dv * nx
+        vel[j, 1] += dv * ny
+        vel[j, 2] += dv * nz
+        acc[VIRIAL] += -r * dv
+        acc[DISSIPATED] += 0.25 * P[MASS] * (1.0 - e * e) * vn * vn
+    lastc[i] = t
+    lastc[j] = t
+    ist[NPAIR] += 1
+    if ist[NLOG] < log.shape[0]:
+        vn1 = ((vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
+               + (vel[i, 2] - vel[j, 2]) * nz)
+        _log(log, ist, t, i, j, e, vn, vn1, vel[i, 2], pos[i, 2])
+
+
+@njit(cache=True)
+def collide_wall(P, pos, vel, tl, lastc, i, kind, t, acc, ist, log):
+    """Eq. 2.9 for grain i on the base, side wall or lid at time t (wall velocity z_b' ẑ)."""
+    g, m = P[GRAV], P[MASS]
+    move(pos, vel, tl, i, t, g)
+    if kind == SIDE:
+        rho = math.hypot(pos[i, 0], pos[i, 1])
+        nx, ny = pos[i, 0] / rho, pos[i, 1] / rho
+        vn = vel[i, 0] * nx + vel[i, 1] * ny          # outward normal speed (> 0 approaching)
+        e = _restitution(P, lastc, i, -1, t, P[E_SIDE])
+        if e != P[E_SIDE]:
+            ist[NTC] += 1
+        k0 = vel[i, 0] ** 2 + vel[i, 1] ** 2
+        if vn > 0.0:
+            vel[i, 0] -= (1.0 + e) * vn * nx
+            vel[i, 1] -= (1.0 + e) * vn * ny
+        acc[SIDE_IN] += 0.5 * m * (vel[i, 0] ** 2 + vel[i, 1] ** 2 - k0)
+        vn1 = vel[i, 0] * nx + vel[i, 1] * ny
+        ist[NSIDE] += 1
+        vn, vn1 = -vn, -vn1
+    else:
+        _, vb, _ab = base_motion(P, t)
+        w = vel[i, 2]
+        if kind == BASE:
+            e = _restitution(P, lastc, i, -1, t, P[E_BASE])
+            if e != P[E_BASE]:
+                ist[NTC] += 1
+            vn = w - vb                                # normal (+z) relative speed, < 0 approaching
+            if vn < 0.0:
+                vel[i, 2] = vb - e * vn
+            acc[BASE_IN] += 0.5 * m * (vel[i, 2] ** 2 - w * w)
+            ist[NBASE] += 1
+            vn1 = vel[i, 2] - vb
+        else:
+            e = _restitution(P, lastc, i, -1, t, P[E_LID])
+            if e != P[E_LID]:
+                ist[NTC] += 1
+            vn = vb - w                                # normal (−z) relative speed
+            if vn < 0.0:
+                vel[i, 2] = vb + e * vn
+            acc[LID_IN] += 0.5 * m * (vel[i, 2] ** 2 - w * w)
+            ist[NLID] += 1
+            vn1 = vb - vel[i, 2]
+    lastc[i] = t
+    if ist[NLOG] < log.shape[0]:
+        _log(log, ist, t, i, kind, e, vn, vn1, vel[i, 2], pos[i, 2])
+
+
+@njit(cache=True)
+def crossing(P, pos, vel, tl, cell, head, nxt, prv, i, face, t):
+    """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box)."""
+    move(pos, vel, tl, i, t, P[GRAV])
+    c, shift = neighbour_cell(P, cell[i], face)
+    if shift != 0.0:
+        pos[i, face // 2] += shift
+    cell_remove(head, nxt, prv, cell, i)
+    cell_insert(head, nxt, prv, cell, i, c)
+
+
+@njit(cache=True)
+def overlap_check(P, pos, vel, tl, i, t, acc, ist, si, sj):
+    """Debug: overlap of grain i at t with every other grain and the walls (relative to d)."""
+    g, d = P[GRAV], P[DIAM]
+    at_time(pos, vel, tl, i, t, g, si)
+    worst = 0.0
+    L = P[BOX]
+    for k in range(pos.shape[0]):
+        if k == i:
+            continue
+        at_time(pos, vel, tl, k, t, g, sj)
+        rx, ry, rz = si[0] - sj[0], si[1] - sj[1], si[2] - sj[2]
+        if P[GEOM] == 1.0:
+            rx -= L * math.floor(rx / L + 0.5)
+            ry -= L * math.floor(ry / L + 0.5)
+            rz -= L * math.floor(rz / L + 0.5)
+        ov = 1.0 - math.sqrt(rx * rx + ry * ry + rz * rz) / d
+        worst = max(worst, ov)
+    if P[GEOM] == 0.0:
+        zb, _, _ = base_motion(P, t)
+        worst = max(worst, (zb + 0.5 * d - si[2]) / d)
+        worst = max(worst, (math.hypot(si[0], si[1]) + 0.5 * d - P[RCELL]) / d)
+        if P[HASLID] != 0.0:
+            worst = max(worst, (si[2] + 0.5 * d - zb - P[HLID]) / d)
+    if worst > acc[MAX_OVERLAP]:
+        acc[MAX_OVERLAP] = worst
+    if worst > 1e-9:
+        ist[OVERLAPS] += 1
+
+
+# ----------------------------------------------------------------------------- sampling
+
+
+@njit(cache=True)
+def take_sample(P, pos, vel, tl, t, bins, k):
+    """Bin every grain at time t (base frame, :func:`granpetsc_dem.kernels.sample`); returns KE [J]."""
+    n = pos.shape[0]
+    tp = np.empty((n, 3))
+    tv = np.empty((n, 3))
+    s6 = np.empty(6)
+    for i in range(n):
+        at_time(pos, vel, tl, i, t, P[GRAV], s6)
+        tp[i, 0], tp[i, 1], tp[i, 2] = s6[0], s6[1], s6[2]
+        tv[i, 0], tv[i, 1], tv[i, 2] = s6[3], s6[4], s6[5]
+    zb, vb, _ = base_motion(P, t)
+    ph = phase_index(k, P[DTS], P[PERIOD], int(P[NPHASE]))
+    height = P[HLID] if P[GEOM] == 0.0 else P[BOX]
+    radius = P[RCELL] if P[GEOM] == 0.0 else 0.5 * P[BOX]
+    return sample(tp, tv, n, P[MASS], zb, vb, radius, height, bins, ph)
+
+
+@njit(cache=True)
+def energy(P, pos, vel, tl, t):
+    """Total energy Σ m|v|²/2 + m g z of the grains at time t [J]."""
+    s6 = np.empty(6)
+    e = 0.0
+    m, g = P[MASS], P[GRAV]
+    for i in range(pos.shape[0]):
+        at_time(pos, vel, tl, i, t, g, s6)
+        e += 0.5 * m * (s6[3] * s6[3] + s6[4] * s6[4] + s6[5] * s6[5]) + m * g * s6[2]
+    return e
+
+
+@njit(cache=True)
+def kinetic_temperature(P, pos, vel, tl, t):
+    """θ = ⟨|c − ⟨c⟩|²⟩/3 of all grains at time t [m²/s²]."""
+    s6 = np.empty(6)
+    n = pos.shape[0]
+    sx = sy = sz = s2 = 0.0
+    for i in range(n):
+        at_time(pos, vel, tl, i, t, P[GRAV], s6)
+        sx += s6[3]
+        sy += s6[4]
+        sz += s6[5]
+        s2 += s6[3] * s6[3] + s6[4] * s6[4] + s6[5] * s6[5]
+    return (s2 / n - (sx * sx + sy * sy + sz * sz) / (n * n)) / 3.0
+
+
+# ----------------------------------------------------------------------------- the loop
+
+
+@njit(cache=True)
+def initialise(P, pos, vel, tl, cnt, cell, head, nxt, prv, ht, hi, hj, hci, hcj, ist, fst, bt, bp,
+               bc):
+    """Cell lists and one calendar entry per grain at the current time."""
+    build_cells(P, pos, head, nxt, prv, cell)
+    ist[HSIZE] = 0
+    si = np.empty(6)
+    sj = np.empty(6)
+    for i in range(pos.shape[0]):
+        predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, fst[T_NOW],
+                si, sj)
+
+
+@njit(cache=True)
+def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, ht, hi, hj, hci, hcj, ist, fst,
+            bt, bp, bc, acc, bins, ke, log, stop_collisions, t_end, sampling):
+    """Process events until ``stop_collisions`` collisions in total, time ``t_end``, a full KE
+    buffer or log; returns the reason (:data:`DONE_COLLISIONS`, ...).
+
+    With ``sampling``, the grains are binned at t_k = k·``P[DTS]`` (k from ``ist[SAMPLE_K]``) into
+    ``bins`` and the kinetic energy into ``ke[ist[NSAMP]]``.  The whole state lives in the arrays,
+    so stopping and calling again continues the same trajectory bit for bit.
+    """
+    si = np.empty(6)
+    sj = np.empty(6)
+    dts = P[DTS]
+    debug = P[DEBUG] != 0.0
+    cap = ht.shape[0]
+    while True:
+        if ist[NPAIR] + ist[NBASE] + ist[NSIDE] + ist[NLID] >= stop_collisions:
+            return DONE_COLLISIONS
+        if ist[HSIZE] + 2 >= cap:
+            heap_compact(ht, hi, hj, hci, hcj, ist, cnt)
+            if ist[HSIZE] + 2 >= cap:
+                return HEAP_FULL
+        te = ht[0]
+        if sampling:
+            while ist[SAMPLE_K] * dts <= te and ist[SAMPLE_K] * dts <= t_end:
+                if ist[NSAMP] >= ke.shape[0]:
+                    return KE_FULL
+                ts = ist[SAMPLE_K] * dts
+                ke[ist[NSAMP]] = take_sample(P, pos, vel, tl, ts, bins, ist[SAMPLE_K])
+                ist[NSAMP] += 1
+                ist[SAMPLE_K] += 1
+        if te > t_end:
+            fst[T_NOW] = t_end
+            return DONE_TIME
+        if log.shape[0] > 0 and ist[NLOG] >= log.shape[0]:
+            return LOG_FULL
+        i, j, ci, cj = hi[0], hj[0], hci[0], hcj[0]
+        heap_pop(ht, hi, hj, hci, hcj, ist)
+        if ci != cnt[i]:
+            ist[STALE] += 1
+            continue
+        fst[T_NOW] = te
+        if j >= 0:
+            if cj != cnt[j]:
+                ist[REPREDICT] += 1
+                predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, te,
+                        si, sj)
+                continue
+            collide_pair(P, pos, vel, tl, lastc, i, j, te, acc, ist, log)
+            cnt[i] += 1
+            cnt[j] += 1
+            ist[EVENTS] += 1
+            if debug:
+                overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
+                overlap_check(P, pos, vel, tl, j, te, acc, ist, si, sj)
+            predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, te, si, sj)
+            predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, j, te, si, sj)
+            continue
+        if j == BASE or j == SIDE or j == LID:
+            collide_wall(P, pos, vel, tl, lastc, i, j, te, acc, ist, log)
+            cnt[i] += 1
+        elif j <= CROSS0 and j > NONE:
+            crossing(P, pos, vel, tl, cell, head, nxt, prv, i, CROSS0 - j, te)
+            ist[NCROSS] += 1
+            ist[EVENTS] += 1
+            if debug:
+                overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
+            predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj,
+                                   ist, bt, bp, bc, i, te, CROSS0 - j, si, sj)
+            continue
+        ist[EVENTS] += 1
+        if debug:
+            overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
+        predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, te, si, sj)
+
+
+# ----------------------------------------------------------------------------- insertion
+
+
+@njit(cache=True)
+def insert(P, cand, pos, nplaced, head, nxt, prv, cell):
+    """Random sequential insertion: accept candidate points (rows of ``cand``, in order) that
+    overlap no grain placed so far; returns the new count.  ``pos`` rows [0, nplaced) are placed;
+    the cell lists hold them."""
+    d2 = P[DIAM] * P[DIAM]
+    n = pos.shape[0]
+    ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
+    per = P[GEOM] == 1.0
+    L = P[BOX]
+    for q in range(cand.shape[0]):
+        if nplaced >= n:
+            break
+        x, y, z = cand[q, 0], cand[q, 1], cand[q, 2]
+        c = cell_of(P, x, y, z)
+        cx, cy, cz = cell_coords(P, c)
+        ok = True
+        for dz in range(-1, 2):
+            zz = cz + dz
+            if per:
+                zz = zz % ncz
+            elif zz < 0 or zz >= ncz:
+                continue
+            for dy in range(-1, 2):
+                yy = cy + dy
+                if per:
+                    yy = yy % ncy
+                elif yy < 0 or yy >= ncy:
+                    continue
+                for dx in range(-1, 2):
+                    xx = cx + dx
+                    if per:
+                        xx = xx % ncx
+                    elif xx < 0 or xx >= ncx:
+                        continue
+                    k = head[xx + ncx * (yy + ncy * zz)]
+                    while k >= 0 and ok:
+                        rx, ry, rz = x - pos[k, 0], y - pos[k, 1], z - pos[k, 2]
+                        if per:
+                            rx -= L * math.floor(rx / L + 0.5)
+                            ry -= L * math.floor(ry / L + 0.5)
+                            rz -= L * math.floor(rz / L + 0.5)
+                        if rx * rx + ry * ry + rz * rz < d2:
+                            ok = False
+                        k = nxt[k]
+        if ok:
+            pos[nplaced, 0], pos[nplaced, 1], pos[nplaced, 2] = x, y, z
+            cell_insert(head, nxt, prv, cell, nplaced, c)
+            nplaced += 1
+    return nplaced

@@ -1,0 +1,315 @@
+"""``edmd`` model: event-driven hard-sphere MD of the vibrated cell, the thesis's particle reference
+(§2.2; used in §4.4, §5.3–5.6, ch. 7).
+
+``EDMDModel(scene, comm).run(outdir)``: grains inserted at random without overlap, ``edmd.
+warmup_collisions`` collisions to reach the stationary state, then ``edmd.collisions`` sampled
+collisions, binned on the continuum model's r–z grid (``numerics.grid``) every ``edmd.
+sample_interval`` s, phase-resolved over ``numerics.output_phases`` phases of the drive
+(:mod:`granpetsc_dem.measure` conventions).  Restitutions: ``grains.restitution`` (Eq. 2.10) and
+``walls.{base,side,lid}.restitution`` (Eq. 2.9; a wall without one, e.g. ``adiabatic``, is
+elastic).  ``result.h5`` (+ XDMF) and ``summary.json`` as the DEM writes them, plus collision
+counts and rates, the energy over the sampled part, the virial pressure, base flux, J_b* and C_φ
+(Eq. 7.16).
+
+Ensembles: realisations k = 0 … K−1 (K = ``edmd.realisations``, default one per MPI rank), seed
+``edmd.seed`` + k, dealt round-robin to the ranks; each is serial, and rank 0 combines them in
+order of k, so the average is the same for any rank count.  Each realisation rewrites
+``checkpoint_rKKK.h5`` (every array of its state) after every tenth of each stage; ``edmd.restart``
+names a run directory to continue bit for bit.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import os
+import time
+
+import numpy as np
+
+from granpetsc.config import Edmd, build_forcing
+from granpetsc.errors import InputError
+from granpetsc_dem import measure
+
+from . import kernels as K
+from .system import GRAVITY, EDMDSystem
+
+log = logging.getLogger("granpetsc.edmd")
+
+
+def checkpoint_name(k):
+    """File name of realisation k's checkpoint."""
+    return f"checkpoint_r{k:03d}.h5"
+
+
+def wall_restitution(scene, name):
+    """Restitution e_w of wall ``name`` (Eq. 2.9): its ``restitution`` parameter, else 1."""
+    spec = scene.walls.get(name)
+    if spec is None:
+        return 1.0
+    return float(spec.params.get("restitution", 1.0))
+
+
+class EDMDModel:
+    """Event-driven hard-sphere MD of ``scene`` (section ``edmd``)."""
+
+    name = "edmd"
+
+    def __init__(self, scene, comm=None):
+        if comm is None:
+            from mpi4py import MPI
+
+            comm = MPI.COMM_WORLD
+        self.scene, self.comm = scene, comm
+        self.ed = scene.edmd or Edmd()
+        self.forcing = build_forcing(scene)
+        self.nreal = self.ed.realisations or comm.size
+        try:
+            self.make_system()
+        except ValueError as exc:
+            key = "forcing.model" if "z_b" in str(exc) or "base motion" in str(exc) else "cell.radius"
+            raise InputError(f"{exc}.", key=key) from exc
+
+    def make_system(self, **overrides):
+        """A fresh :class:`EDMDSystem` with the scene's settings (keywords override)."""
+        sc, ed = self.scene, self.ed
+        g, c, n = sc.grains, sc.cell, sc.numerics
+        nr, nz = n.grid
+        kw = dict(n=g.count, diameter=g.diameter, mass=g.mass, e=g.restitution,
+                  e_base=wall_restitution(sc, "base"), e_side=wall_restitution(sc, "side"),
+                  e_lid=wall_restitution(sc, "lid"), tc=ed.tc, forcing=self.forcing,
+                  cell_radius=c.radius, lid_height=c.height, lid=ed.lid, bins=(nz, nr),
+                  nphase=n.output_phases, sample_interval=ed.sample_interval, debug=ed.debug)
+        kw.update(overrides)
+        return EDMDSystem(**kw)
+
+    # ------------------------------------------------------------------ checkpoints
+
+    @staticmethod
+    def write_checkpoint(path, system, meta):
+        """Every array of ``system`` and the run's bookkeeping ``meta`` to ``path`` (atomically)."""
+        import h5py
+
+        from granpetsc.io.atomic import atomic_output
+
+        with atomic_output(path) as tmp:
+            with h5py.File(tmp, "w") as f:
+                for name, a in system.state().items():
+                    f.create_dataset(name, data=a)
+                f.attrs.update(meta)
+
+    def read_checkpoint(self, path, system):
+        """Restore ``system`` from ``path``; returns the bookkeeping attributes."""
+        import h5py
+
+        try:
+            with h5py.File(path, "r") as f:
+                data = {k: f[k][()] for k in f.keys()}
+                meta = dict(f.attrs)
+            system.from_state(data)
+        except (OSError, KeyError, ValueError) as exc:
+            raise InputError(f"cannot continue from the checkpoint {path!r}: {exc}.",
+                             key="edmd.restart") from exc
+        return meta
+
+    # ------------------------------------------------------------------ one realisation
+
+    def _stage(self, s, target, sampling, ck, meta, label):
+        """Run to ``target`` collisions in tenths, rewriting the checkpoint after each."""
+        start = s.collisions
+        chunk = max(1, (target - start) // 10)
+        while s.collisions < target:
+            s.run(min(target, s.collisions + chunk), sampling=sampling)
+            self.write_checkpoint(ck, s, meta)
+            log.info("realisation %d %s: %d collisions, t = %.4g s", meta["realisation"], label,
+                     s.collisions, s.time)
+
+    def run_realisation(self, k, outdir):
+        """Warm-up and sampled run of realisation k; returns its raw results (a dict)."""
+        ed = self.ed
+        s = self.make_system()
+        ck = os.path.join(outdir, checkpoint_name(k))
+        meta = {"realisation": k, "seed": ed.seed + k, "stage": "warmup", "energy_initial": 0.0,
+                "t_sample_start": 0.0, "collisions_sample_start": 0, "events_sample_start": 0}
+        if ed.restart:
+            meta.update(self.read_checkpoint(os.path.join(ed.restart, checkpoint_name(k)), s))
+            if int(meta["seed"]) != ed.seed + k:
+                raise InputError(f"the checkpoint of realisation {k} was made with seed "
+                                 f"{meta['seed']}, the scene gives {ed.seed + k}", key="edmd.seed")
+        else:
+            s.place_random(ed.seed + k, ed.initial_speed)
+        c0 = s.collisions
+        clock = time.perf_counter()
+        warm, total = ed.warmup_collisions, ed.warmup_collisions + ed.collisions
+        if meta["stage"] == "warmup":
+            self._stage(s, warm, False, ck, meta, "warm-up")
+            s.start_sampling()
+            meta.update(stage="sampling", energy_initial=s.energy(), t_sample_start=s.time,
+                        collisions_sample_start=s.collisions,
+                        events_sample_start=int(s.ist[K.EVENTS]))
+        self._stage(s, total, True, ck, meta, "sampling")
+        wall = time.perf_counter() - clock
+        self.write_checkpoint(ck, s, meta)
+        nsamp = int(s.ist[K.NSAMP])
+        return {"k": k, "seed": ed.seed + k, "bins": s.bins.copy(), "ke": s.ke[:nsamp].copy(),
+                "sample_k0": int(s.ist[K.SAMPLE_K0]), "acc": s.acc.copy(), "counts": s.counts(),
+                "t0": float(meta["t_sample_start"]), "t1": s.time,
+                "c0": int(meta["collisions_sample_start"]),
+                "e0": float(meta["energy_initial"]), "e1": s.energy(),
+                "collisions_run": s.collisions - c0, "wall": wall,
+                "events_sampled": int(s.ist[K.EVENTS]) - int(meta["events_sample_start"])}
+
+    # ------------------------------------------------------------------ run
+
+    def run(self, outdir):
+        mine = [k for k in range(self.nreal) if k % self.comm.size == self.comm.rank]
+        start = time.perf_counter()
+        results = [self.run_realisation(k, outdir) for k in mine]
+        gathered = self.comm.gather(results, root=0)
+        summary = None
+        if self.comm.rank == 0:
+            allres = sorted((r for part in gathered for r in part), key=lambda r: r["k"])
+            summary = self._outputs(outdir, allres, time.perf_counter() - start)
+        return self.comm.bcast(summary, root=0)
+
+    # ------------------------------------------------------------------ outputs
+
+    def _phases(self, r):
+        dts, period = self.ed.sample_interval, self.make_period()
+        nphase = self.scene.numerics.output_phases if period else 0
+        k = r["sample_k0"] + np.arange(r["ke"].size)
+        return np.array([K.phase_index(int(q), dts, period, nphase) for q in k], dtype=np.int64)
+
+    def make_period(self):
+        """The drive's period [s] (0 for a static base)."""
+        return float(getattr(self.forcing, "period", None) or 0.0)
+
+    def _outputs(self, outdir, res, wall):
+        from granpetsc.io.hdf5 import write_result, write_xdmf, xdmf_groups
+
+        sc, ed = self.scene, self.ed
+        g, c = sc.grains, sc.cell
+        nr, nz = sc.numerics.grid
+        d, grav, gv = g.diameter, GRAVITY, g.volume
+        r_edges, z_edges, volume = measure.bin_geometry(c.radius, c.height, nr, nz)
+        bins = sum(r["bins"] for r in res)
+        nsamp = sum(r["ke"].size for r in res)
+        period = self.make_period()
+        groups = {"cycle_average": measure.fields(bins[-1], nsamp, volume, gv, d, grav)}
+        groups["cycle_average"]["_attrs"] = {"samples": nsamp, "realisations": len(res)}
+        nphase = bins.shape[0] - 1
+        if nphase and sc.output.every_phase:
+            counts = np.zeros(nphase, np.int64)
+            for r in res:
+                counts += np.bincount(self._phases(r), minlength=nphase)[:nphase]
+            for p in range(nphase):
+                grp = measure.fields(bins[p], int(counts[p]), volume, gv, d, grav)
+                grp["_attrs"] = {"phase_rad": 2.0 * math.pi * p / nphase, "samples": int(counts[p])}
+                groups[f"phase_{p:02d}"] = grp
+        prof = measure.row_profiles(bins[-1], nsamp, volume, gv, d, grav)
+        per = [measure.row_profiles(r["bins"][-1], r["ke"].size, volume, gv, d, grav) for r in res]
+        spread = {name: np.std([p[name] for p in per], axis=0) for name in ("T_star", "phi")}
+        area = math.pi * c.radius**2
+        durations = np.array([r["t1"] - r["t0"] for r in res])
+        base_in = np.array([r["acc"][K.BASE_IN] for r in res])
+        flux_each = base_in / np.where(durations > 0, durations, np.nan) / area
+        heat_flux = float(base_in.sum() / durations.sum() / area) if durations.sum() > 0 else None
+        theta0 = float(prof["theta"][0]) if np.isfinite(prof["theta"][0]) else 0.0
+        e_b = wall_restitution(sc, "base")
+        vms = float(getattr(self.forcing, "rms_velocity", 0.0)) ** 2
+        richman = (measure.richman_flux(g.count * g.mass * grav / area, theta0, vms, e_b)
+                   if vms > 0 else None)
+        c_star = np.sqrt(5.0 * np.asarray(prof["T_star"]) / 3.0)
+        good = np.isfinite(c_star) & (prof["phi"] > 0)
+        sampled = np.array([r["counts"]["collisions"] - r["c0"] for r in res])
+        run_coll = sum(r["collisions_run"] for r in res)
+        loop_wall = sum(r["wall"] for r in res)
+        e0 = np.array([r["e0"] for r in res])
+        e1 = np.array([r["e1"] for r in res])
+        # ch. 7 (Eq. 7.16): J_b* in the units of Eq. 7.13, C_φ = J_b*/(η0 Fr)
+        e = g.restitution
+        rho_p = g.mass / gv
+        eta0 = float(prof["phi"][0])
+        jb_star = (heat_flux * (1.0 - e * e) ** 0.25 / (rho_p * (grav * d) ** 1.5)
+                   if heat_flux is not None and e < 1.0 else None)
+        fr = vms / (grav * d)
+        c_phi = jb_star / (eta0 * fr) if jb_star is not None and eta0 > 0 and fr > 0 else None
+        # collisional virial (periodic-box EOS): Z = 1 + Σ r·Δv / (3 N θ Δt)
+        freq_amp = [measure.spectrum(r["ke"], ed.sample_interval) for r in res]
+        m = min(f[0].size for f in freq_amp)
+        freq = freq_amp[0][0][:m]
+        amp = np.mean([f[1][:m] for f in freq_amp], axis=0) if m else np.zeros(0)
+        ke0 = res[0]["ke"]
+        t_series = (res[0]["sample_k0"] + np.arange(ke0.size)) * ed.sample_interval
+        tot = {key: int(sum(r["counts"][key] for r in res)) for key in res[0]["counts"]
+               if key != "max_overlap_rel"}
+        summary = {
+            "status": "end_time",
+            "model": self.name,
+            "closure": None,
+            "ranks": self.comm.size,
+            "steps": None,
+            "grains": {"initial": g.count, "final": g.count, "relative_drift": 0.0},
+            "cycles_run": float(durations.sum() / period) if period else None,
+            "periodic_state": False,
+            "cycle_change": None,
+            "profiles": {"source": "time_average",
+                         "z_star": ((z_edges[:-1] + z_edges[1:]) / 2 / d).tolist(),
+                         "T_star": prof["T_star"].tolist(), "Tz_star": prof["Tz_star"].tolist(),
+                         "phi": prof["phi"].tolist(), "v": prof["v"].tolist(),
+                         "sound_speed_star": c_star.tolist(),
+                         "T_star_spread": spread["T_star"].tolist(),
+                         "phi_spread": spread["phi"].tolist()},
+            "sound_speed_star_mean": float(np.mean(c_star[good])) if np.any(good) else None,
+            "base": {"T_star": float(prof["T_star"][0]) if np.isfinite(prof["T_star"][0]) else None,
+                     "phi": eta0, "heat_flux": heat_flux,
+                     "heat_flux_spread": float(np.nanstd(flux_each)) if len(res) > 1 else None,
+                     "heat_flux_richman": richman,
+                     "heat_flux_over_richman": heat_flux / richman if richman and heat_flux else None,
+                     "restitution_richman": e_b,
+                     "J_b_star": jb_star, "eta0": eta0, "Fr": fr, "C_phi": c_phi},
+            "energy_budget": {"base_input": float(base_in.sum() / (durations.sum() / period))
+                              if period and durations.sum() > 0 else float(base_in.sum()),
+                              "dissipation": float(sum(r["acc"][K.DISSIPATED] for r in res)
+                                                   / (durations.sum() / period))
+                              if period and durations.sum() > 0
+                              else float(sum(r["acc"][K.DISSIPATED] for r in res)),
+                              "units": "J per cycle" if period else "J"},
+            "energy": {"initial": float(e0.mean()), "final": float(e1.mean()),
+                       "relative_drift": float(np.max(np.abs(e1 - e0) / np.abs(e0))),
+                       "units": "J, mean over realisations; drift the largest over the sampled part"},
+            "collisions": int(sampled.sum()),
+            "collisions_per_second": run_coll / loop_wall if loop_wall > 0 else None,
+            "events_per_second": (sum(r["events_sampled"] for r in res) / loop_wall
+                                  if loop_wall > 0 else None),
+            "grid": [nr, nz],
+            "drive": {"period_s": period or None,
+                      "gamma": abs(float(getattr(self.forcing, "peak_acceleration", 0.0) or 0.0))
+                      / grav,
+                      "peak_velocity_m_s": float(getattr(self.forcing, "peak_velocity", 0.0) or 0.0),
+                      "rms_velocity_m_s": math.sqrt(vms)},
+            "kinetic_energy": {"mean_J": float(np.mean(np.concatenate([r["ke"] for r in res])))
+                               if nsamp else None,
+                               "sample_interval_s": ed.sample_interval,
+                               "peaks": measure.peaks(freq, amp),
+                               "drive": measure.drive_response(ke0, t_series, self.forcing)},
+            "edmd": {**ed.to_dict(), "realisations": len(res),
+                     "seeds": [r["seed"] for r in res], "counts": tot,
+                     "tc_fraction": tot["tc_collisions"] / max(tot["collisions"], 1),
+                     "max_overlap_rel": max(r["counts"]["max_overlap_rel"] for r in res),
+                     "sampled_time_s": durations.tolist(), "wall_time_s": wall,
+                     "virial_sum_m2_s": [float(r["acc"][K.VIRIAL]) for r in res]},
+        }
+        name = os.path.splitext(sc.output.path)[0]
+        h5 = os.path.join(outdir, name + ".h5")
+        series = {"t": t_series, "kinetic_energy": ke0, "fft_frequency": freq, "fft_amplitude": amp}
+        for r in res[1:]:
+            series[f"kinetic_energy_r{r['k']:03d}"] = r["ke"]
+        attrs = {"status": "complete", "model": self.name, "closure": "none",
+                 "ranks": self.comm.size, "grid": [nr, nz], "diameter_m": d,
+                 "realisations": len(res)}
+        write_result(h5, (r_edges[:-1] + r_edges[1:]) / 2, (z_edges[:-1] + z_edges[1:]) / 2,
+                     groups, attrs=attrs, series=series, r_edges=r_edges, z_edges=z_edges)
+        write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5), nr, nz,
+                   r_edges, z_edges, xdmf_groups(h5))
+        return summary

@@ -1,0 +1,254 @@
+"""The state of one event-driven realisation and the Python side of its loop.
+
+:class:`EDMDSystem` owns the arrays of :mod:`.kernels` (grains with their own clocks, cell lists,
+the event calendar, counters and sampling sums) and calls :func:`.kernels.advance` in chunks; it
+never does per-event work.  :meth:`EDMDSystem.state` / :meth:`EDMDSystem.from_state` copy every
+array verbatim, so a restored run continues bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from granpetsc_dem.kernels import NSAMP
+
+from . import kernels as K
+
+#: Standard gravity [m/s²] (the DEM's value, granpetsc_dem.system.make_params).
+GRAVITY = 9.81
+
+
+def forcing_kind(forcing):
+    """(kind, a0 [m], ω [rad/s]) of the compiled base motion for a forcing plugin.
+
+    The event loop evaluates z_b(t) in compiled code, so it accepts the static base and drives of
+    the exact form z_b = a0 cos(ωt) (``granpetsc_forcing.sine``), checked against the plugin's
+    own position, velocity and acceleration; anything else raises ValueError.
+    """
+    period = getattr(forcing, "period", None)
+    amp = float(getattr(forcing, "amplitude", 0.0) or 0.0)
+    t = np.linspace(0.0, 3.7 * (period or 1.0), 97)
+    if not period:
+        if np.all(forcing.position(t) == 0.0) and np.all(forcing.velocity(t) == 0.0):
+            return 0, 0.0, 0.0
+        raise ValueError("a base motion without a period is supported only when static")
+    w = 2.0 * math.pi / float(period)
+    ok = all(np.allclose(np.asarray(f(t), float), ref, rtol=1e-12, atol=1e-12 * scale)
+             for f, ref, scale in ((forcing.position, amp * np.cos(w * t), amp),
+                                   (forcing.velocity, -amp * w * np.sin(w * t), amp * w),
+                                   (forcing.acceleration, -amp * w * w * np.cos(w * t), amp * w * w)))
+    if not ok or amp <= 0.0:
+        raise ValueError(
+            f"the event loop needs z_b(t) = a0 cos(ωt) (forcing 'sine') or a static base; "
+            f"{type(forcing).__name__} is not of that form")
+    return 1, amp, w
+
+
+class EDMDSystem:
+    """One realisation: N hard spheres in the cylinder cell (``geometry="cylinder"``: base moving
+    with ``forcing``, side wall of radius ``cell_radius``, optional lid ``lid_height`` above the
+    base) or in a periodic cube of side ``box`` (``geometry="periodic"``, no gravity).
+
+    Restitutions ``e`` (Eq. 2.10), ``e_base``, ``e_side``, ``e_lid`` (Eq. 2.9); ``tc`` [s] the TC
+    threshold; ``bins`` (nz, nr) sampling grid over [0, R] × [0, H] in the base frame;
+    ``nphase`` phases per drive period; ``sample_interval`` [s]; ``debug`` checks overlaps at
+    every event; ``log_capacity`` rows of the per-collision log (:data:`.kernels.LOG_COLS`).
+    """
+
+    def __init__(self, *, n, diameter, mass, e=1.0, e_base=1.0, e_side=1.0, e_lid=1.0, tc=0.0,
+                 forcing=None, geometry="cylinder", cell_radius=1.0, lid_height=1.0, lid=True,
+                 box=1.0, gravity=GRAVITY, bins=(1, 1), nphase=0, sample_interval=1.0,
+                 debug=False, log_capacity=0, cell_size=None):
+        self.n = int(n)
+        cw = diameter if cell_size is None else max(float(cell_size), diameter)
+        P = np.zeros(len(K.PARAM_NAMES))
+        periodic = geometry == "periodic"
+        kind, amp, w = (0, 0.0, 0.0) if forcing is None else forcing_kind(forcing)
+        period = 2.0 * math.pi / w if kind == 1 else 0.0
+        vals = {"diameter": diameter, "mass": mass, "gravity": 0.0 if periodic else gravity,
+                "cell_radius": cell_radius, "lid_height": lid_height, "e": e, "e_base": e_base,
+                "e_side": e_side, "e_lid": e_lid, "tc": tc, "fkind": kind, "amplitude": amp,
+                "omega": w, "geom": 1.0 if periodic else 0.0, "box": box,
+                "lid": float(bool(lid)), "sample_interval": sample_interval,
+                "period": period, "nphase": nphase if period > 0 else 0,
+                "debug": float(bool(debug))}
+        if periodic:
+            nc = int(box // cw)
+            if nc < 3:
+                raise ValueError(f"the periodic box ({box:g} m) must be at least 3 diameters wide")
+            lo, ext, ncs = (0.0, 0.0, 0.0), (box, box, box), (nc, nc, nc)
+        else:
+            if cell_radius <= 0.5 * diameter:
+                raise ValueError("the cell radius must exceed the grain radius")
+            top = lid_height + amp
+            ext_z = top + amp
+            lo = (-cell_radius, -cell_radius, -amp)
+            ext = (2 * cell_radius, 2 * cell_radius, ext_z)
+            ncs = tuple(max(1, int(x // cw)) for x in ext)
+        for a, name in enumerate("xyz"):
+            vals["nc" + name] = ncs[a]
+            vals[name + "0"] = lo[a]
+            vals["cw" + name] = ext[a] / ncs[a]
+        for name, value in vals.items():
+            P[K.IDX[name]] = value
+        self.P = P
+        self.period = period
+        self.nphase = int(P[K.NPHASE])
+        ncell = int(np.prod(ncs))
+        nz, nr = bins
+        self.pos = np.zeros((self.n, 3))
+        self.vel = np.zeros((self.n, 3))
+        self.tl = np.zeros(self.n)
+        self.cnt = np.zeros(self.n, np.int64)
+        self.lastc = np.full(self.n, -1.0e300)
+        self.cell = np.zeros(self.n, np.int64)
+        self.head = np.full(ncell, -1, np.int64)
+        self.nxt = np.full(self.n, -1, np.int64)
+        self.prv = np.full(self.n, -1, np.int64)
+        self.bt = np.zeros(self.n)
+        self.bp = np.zeros(self.n, np.int64)
+        self.bc = np.zeros(self.n, np.int64)
+        self._heap(4 * self.n + 64)
+        self.ist = np.zeros(K.NIST, np.int64)
+        self.fst = np.zeros(K.NFST)
+        self.acc = np.zeros(K.NACC)
+        self.bins = np.zeros((self.nphase + 1, nz, nr, NSAMP))
+        self.ke = np.zeros(1024)
+        self.log = np.zeros((int(log_capacity), K.LOG_COLS))
+
+    def _heap(self, cap, keep=0):
+        old = getattr(self, "ht", None)
+        arrays = (np.full(cap, np.inf), np.zeros(cap, np.int64), np.zeros(cap, np.int64),
+                  np.zeros(cap, np.int64), np.zeros(cap, np.int64))
+        if old is not None and keep:
+            for new, o in zip(arrays, (self.ht, self.hi, self.hj, self.hci, self.hcj)):
+                new[:keep] = o[:keep]
+        self.ht, self.hi, self.hj, self.hci, self.hcj = arrays
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def time(self):
+        """Current time t [s]."""
+        return float(self.fst[K.T_NOW])
+
+    @property
+    def collisions(self):
+        """Collisions so far (grain–grain + base + side + lid)."""
+        i = self.ist
+        return int(i[K.NPAIR] + i[K.NBASE] + i[K.NSIDE] + i[K.NLID])
+
+    def place_random(self, seed, speed):
+        """Random sequential non-overlapping insertion (thesis §4.2) and Gaussian velocities of
+        σ = ``speed`` per component [m/s], from ``numpy.random.default_rng(seed)``."""
+        rng = np.random.default_rng(seed)
+        P, d = self.P, self.P[K.DIAM]
+        self.head[:] = -1
+        placed, tries = 0, 0
+        while placed < self.n:
+            m = 4 * (self.n - placed) + 64
+            if P[K.GEOM] == 1.0:
+                cand = rng.uniform(0.0, P[K.BOX], size=(m, 3))
+            else:
+                rr = P[K.RCELL] - 0.5 * d
+                r = rr * np.sqrt(rng.uniform(0.0, 1.0, m))
+                a = rng.uniform(0.0, 2.0 * math.pi, m)
+                zlo = P[K.AMP] + 0.5 * d
+                zhi = P[K.HLID] - P[K.AMP] - 0.5 * d
+                if zhi <= zlo:
+                    raise ValueError("the cell is lower than a grain plus the drive's stroke")
+                cand = np.column_stack([r * np.cos(a), r * np.sin(a), rng.uniform(zlo, zhi, m)])
+            placed = K.insert(P, cand, self.pos, placed, self.head, self.nxt, self.prv, self.cell)
+            tries += m
+            if tries > 2000 * self.n + 100000:
+                raise ValueError(f"random insertion placed only {placed} of {self.n} grains: "
+                                 "the cell is too full for random sequential insertion")
+        self.vel[:] = rng.normal(0.0, speed, size=(self.n, 3))
+        self.set_state(self.pos, self.vel, 0.0)
+
+    def set_state(self, pos, vel, t=0.0):
+        """All grains at time t; resets counters and the calendar."""
+        self.pos[:] = pos
+        self.vel[:] = vel
+        self.tl[:] = t
+        self.fst[K.T_NOW] = t
+        self.cnt[:] = 0
+        self.lastc[:] = -1.0e300
+        self.ist[:] = 0
+        K.initialise(self.P, self.pos, self.vel, self.tl, self.cnt, self.cell, self.head, self.nxt,
+                     self.prv, self.ht, self.hi, self.hj, self.hci, self.hcj, self.ist, self.fst, self.bt,
+                     self.bp, self.bc)
+
+    ARRAYS = ("pos", "vel", "tl", "cnt", "lastc", "cell", "head", "nxt", "prv", "ht", "hi", "hj",
+              "hci", "hcj", "ist", "fst", "bt", "bp", "bc", "acc", "bins", "ke", "P")
+
+    def state(self):
+        """Every array of the realisation (copies), for a checkpoint."""
+        return {name: getattr(self, name).copy() for name in self.ARRAYS}
+
+    def from_state(self, data):
+        """Restore :meth:`state` exactly (ValueError if the parameters differ)."""
+        if not np.array_equal(np.asarray(data["P"]), self.P):
+            diff = [K.PARAM_NAMES[q] for q in np.nonzero(np.asarray(data["P"]) != self.P)[0]]
+            raise ValueError(f"the checkpoint was made with different settings ({', '.join(diff)})")
+        if data["bins"].shape != self.bins.shape:
+            raise ValueError("the checkpoint's bins do not match numerics.grid / output_phases")
+        for name in self.ARRAYS:
+            setattr(self, name, np.array(data[name], dtype=getattr(self, name).dtype))
+
+    # ------------------------------------------------------------------ running
+
+    def start_sampling(self):
+        """Zero the sums and sample from the next multiple of the sample interval."""
+        dts = self.P[K.DTS]
+        self.ist[K.SAMPLE_K] = int(math.floor(self.time / dts)) + 1
+        self.ist[K.SAMPLE_K0] = self.ist[K.SAMPLE_K]
+        self.ist[K.NSAMP] = 0
+        self.bins[...] = 0.0
+        self.acc[:] = 0.0
+
+    def run(self, stop_collisions, t_end=math.inf, sampling=False):
+        """Advance until ``stop_collisions`` collisions in total (or time ``t_end``); returns the
+        kernel's reason code.  Grows the KE buffer and the calendar as needed."""
+        while True:
+            code = K.advance(self.P, self.pos, self.vel, self.tl, self.cnt, self.lastc, self.cell,
+                             self.head, self.nxt, self.prv, self.ht, self.hi, self.hj, self.hci,
+                             self.hcj, self.ist, self.fst, self.bt, self.bp, self.bc, self.acc, self.bins, self.ke, self.log,
+                             int(stop_collisions), float(min(t_end, 1e300)), bool(sampling))
+            if code == K.KE_FULL:
+                self.ke = np.concatenate([self.ke, np.zeros(self.ke.size)])
+            elif code == K.HEAP_FULL:
+                self._heap(2 * self.ht.size, keep=int(self.ist[K.HSIZE]))
+            else:
+                return code
+
+    # ------------------------------------------------------------------ diagnostics
+
+    def energy(self):
+        """Total energy Σ m|v|²/2 + m g z at the current time [J]."""
+        return float(K.energy(self.P, self.pos, self.vel, self.tl, self.time))
+
+    def temperature(self):
+        """Granular temperature θ of all grains at the current time [m²/s²]."""
+        return float(K.kinetic_temperature(self.P, self.pos, self.vel, self.tl, self.time))
+
+    def snapshot(self):
+        """(positions, velocities) of every grain at the current time."""
+        tau = self.time - self.tl
+        g = self.P[K.GRAV]
+        pos = self.pos + self.vel * tau[:, None]
+        pos[:, 2] -= 0.5 * g * tau**2
+        vel = self.vel.copy()
+        vel[:, 2] -= g * tau
+        return pos, vel
+
+    def counts(self):
+        """Event statistics as a dict."""
+        i = self.ist
+        return {"collisions": self.collisions, "pair": int(i[K.NPAIR]), "base": int(i[K.NBASE]),
+                "side": int(i[K.NSIDE]), "lid": int(i[K.NLID]), "cell_crossings": int(i[K.NCROSS]),
+                "events": int(i[K.EVENTS]), "tc_collisions": int(i[K.NTC]),
+                "stale_entries": int(i[K.STALE]), "repredictions": int(i[K.REPREDICT]),
+                "overlaps": int(i[K.OVERLAPS]), "max_overlap_rel": float(self.acc[K.MAX_OVERLAP])}
