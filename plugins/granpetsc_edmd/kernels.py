@@ -210,7 +210,7 @@ def base_time(P, s6, t, limit):
     if ta > limit:
         return INF
     tb = t + _descend_to(z, w, g, -zbmax + rad)
-    tol = 1e-12 * P[DIAM]
+    tol = 1e-20 * P[DIAM]
     return _first_root(P, t, z, w, g, 1.0, rad, ta, min(tb, limit), tol)
 
 
@@ -234,7 +234,7 @@ def lid_time(P, s6, t, limit):
         tend = tapex + _descend_to(zapex, 0.0, g, H - zbmax - rad)
     else:
         tend = limit
-    tol = 1e-12 * P[DIAM]
+    tol = 1e-20 * P[DIAM]
     return _first_root(P, t, z, w, g, -1.0, rad - H, ta, min(tend, limit), tol)
 
 

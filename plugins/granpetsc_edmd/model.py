@@ -214,7 +214,9 @@ class EDMDModel:
         base_in = np.array([r["acc"][K.BASE_IN] for r in res])
         flux_each = base_in / np.where(durations > 0, durations, np.nan) / area
         heat_flux = float(base_in.sum() / durations.sum() / area) if durations.sum() > 0 else None
-        theta0 = float(prof["theta"][0]) if np.isfinite(prof["theta"][0]) else 0.0
+        # the row holding the centres of grains in contact with the base (z − z_b = d/2)
+        b = min(nz - 1, int(0.5 * d / (c.height / nz)))
+        theta0 = float(prof["theta"][b]) if np.isfinite(prof["theta"][b]) else 0.0
         e_b = wall_restitution(sc, "base")
         vms = float(getattr(self.forcing, "rms_velocity", 0.0)) ** 2
         richman = (measure.richman_flux(g.count * g.mass * grav / area, theta0, vms, e_b)
@@ -229,7 +231,7 @@ class EDMDModel:
         # ch. 7 (Eq. 7.16): J_b* in the units of Eq. 7.13, C_φ = J_b*/(η0 Fr)
         e = g.restitution
         rho_p = g.mass / gv
-        eta0 = float(prof["phi"][0])
+        eta0 = float(prof["phi"][b])
         jb_star = (heat_flux * (1.0 - e * e) ** 0.25 / (rho_p * (grav * d) ** 1.5)
                    if heat_flux is not None and e < 1.0 else None)
         fr = vms / (grav * d)
@@ -261,8 +263,8 @@ class EDMDModel:
                          "T_star_spread": spread["T_star"].tolist(),
                          "phi_spread": spread["phi"].tolist()},
             "sound_speed_star_mean": float(np.mean(c_star[good])) if np.any(good) else None,
-            "base": {"T_star": float(prof["T_star"][0]) if np.isfinite(prof["T_star"][0]) else None,
-                     "phi": eta0, "heat_flux": heat_flux,
+            "base": {"T_star": float(prof["T_star"][b]) if np.isfinite(prof["T_star"][b]) else None,
+                     "phi": eta0, "row": b, "z_star": float((z_edges[b] + z_edges[b + 1]) / 2 / d), "heat_flux": heat_flux,
                      "heat_flux_spread": float(np.nanstd(flux_each)) if len(res) > 1 else None,
                      "heat_flux_richman": richman,
                      "heat_flux_over_richman": heat_flux / richman if richman and heat_flux else None,
