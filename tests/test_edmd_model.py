@@ -1,0 +1,122 @@
+"""The ``edmd`` model end to end (issue 13): scene section, CLI run and outputs, exact restart,
+clear errors for bad input."""
+
+import json
+import subprocess
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from mpi4py import MPI
+
+from granpetsc.config import load_scene, scene_from_dict
+from granpetsc.errors import InputError
+from granpetsc_edmd.model import EDMDModel, checkpoint_name
+
+from conftest import ROOT, run_granpetsc, write_scene
+
+SMOKE = ROOT / "configs" / "edmd_smoke.yaml"
+
+
+def smoke_dict(**edmd):
+    d = yaml.safe_load(SMOKE.read_text())
+    d["edmd"].update(edmd)
+    return d
+
+
+@pytest.mark.serial_only
+def test_cli_run_smoke_scene_writes_dem_style_outputs(tmp_path):
+    s = run_granpetsc(SMOKE, tmp_path)
+    assert s["model"] == "edmd" and s["status"] == "end_time"
+    assert {"result.h5", "result.xdmf", checkpoint_name(0), "scene.yaml", "summary.json"} <= {
+        p.name for p in tmp_path.iterdir()}
+    assert s["collisions"] == 50_000 and s["collisions_per_second"] > 0
+    assert set(s["energy"]) >= {"initial", "final", "relative_drift"}
+    assert s["energy"]["initial"] > 0 and np.isfinite(s["energy"]["relative_drift"])
+    assert s["base"]["heat_flux"] > 0 and s["base"]["heat_flux_richman"] > 0
+    assert s["edmd"]["counts"]["overlaps"] == 0
+    phi = np.array(s["profiles"]["phi"], dtype=float)
+    nr, nz = s["grid"]
+    assert phi.shape == (nz,) and phi.sum() > 0
+    # grains counted in the bins: Σ φ V_bin / v_grain = N on average over samples
+    d, r, h = 2.04e-3, 9.0e-3, 8 * 2.04e-3
+    assert np.sum(phi) * np.pi * r**2 * h / nz / (np.pi * d**3 / 6) == pytest.approx(110, rel=1e-9)
+    with h5py.File(tmp_path / "result.h5") as f:
+        assert {"cycle_average", "phase_00", "phase_03", "timeseries"} <= set(f)
+        assert f["cycle_average/theta"].shape == (nz, nr)
+        assert f["timeseries/kinetic_energy"].size == f["timeseries/t"].size > 10
+        counts = [f[f"phase_{p:02d}"].attrs["samples"] for p in range(4)]
+        assert sum(counts) == f["cycle_average"].attrs["samples"]
+
+
+def test_restart_continues_bit_for_bit(tmp_path):
+    """A run stopped after 20 000 sampled collisions and continued to 50 000 equals an
+    uninterrupted run of 50 000: fields, kinetic energy series, counts."""
+    comm = MPI.COMM_SELF
+    full = smoke_dict(collisions=50_000)
+    for name in "abc":
+        (tmp_path / name).mkdir()
+    a = EDMDModel(scene_from_dict(full), comm).run(str(tmp_path / "a"))
+    EDMDModel(scene_from_dict(smoke_dict(collisions=20_000)), comm).run(str(tmp_path / "b"))
+    c = EDMDModel(scene_from_dict(smoke_dict(collisions=50_000, restart=str(tmp_path / "b"))),
+                  comm).run(str(tmp_path / "c"))
+    assert c["collisions"] == a["collisions"] == 50_000
+    for key in ("T_star", "Tz_star", "phi", "v"):
+        np.testing.assert_array_equal(c["profiles"][key], a["profiles"][key])
+    assert c["base"]["heat_flux"] == a["base"]["heat_flux"]
+    assert c["energy"]["final"] == a["energy"]["final"]
+    assert c["edmd"]["counts"] == a["edmd"]["counts"]
+    with h5py.File(tmp_path / "a" / "result.h5") as fa, h5py.File(tmp_path / "c" / "result.h5") as fc:
+        np.testing.assert_array_equal(fa["timeseries/kinetic_energy"][()],
+                                      fc["timeseries/kinetic_energy"][()])
+        np.testing.assert_array_equal(fa["phase_02/theta"][()], fc["phase_02/theta"][()])
+    with h5py.File(tmp_path / "a" / checkpoint_name(0)) as fa, \
+            h5py.File(tmp_path / "c" / checkpoint_name(0)) as fc:
+        for name in ("pos", "vel", "tl", "cnt", "ht"):
+            np.testing.assert_array_equal(fa[name][()], fc[name][()])
+
+
+def test_restart_with_other_settings_is_an_input_error(tmp_path):
+    EDMDModel(scene_from_dict(smoke_dict(collisions=5_000)), MPI.COMM_SELF).run(str(tmp_path))
+    d = smoke_dict(collisions=10_000, restart=str(tmp_path))
+    d["grains"]["restitution"] = 0.7
+    with pytest.raises(InputError, match="edmd.restart"):
+        EDMDModel(scene_from_dict(d), MPI.COMM_SELF).run(str(tmp_path / "x"))
+
+
+@pytest.mark.parametrize("key, value", [("tc", -1.0), ("collisions", 0), ("seed", "one"),
+                                        ("sample_interval", 0.0), ("colisions", 5)])
+def test_bad_edmd_keys_name_the_key(key, value):
+    d = smoke_dict()
+    d["edmd"][key] = value
+    with pytest.raises(InputError) as err:
+        scene_from_dict(d)
+    assert f"edmd.{key}" in str(err.value) or (key == "colisions" and "colisions" in str(err.value))
+
+
+def test_unsupported_drive_is_an_input_error_naming_forcing():
+    d = smoke_dict()
+    d["forcing"] = {"model": "square_am", "frequency": 11110.0, "modulation_frequency": 20.0,
+                    "duty": 0.4, "velocity": 0.23}
+    with pytest.raises(InputError, match="forcing.model"):
+        EDMDModel(scene_from_dict(d), MPI.COMM_SELF)
+
+
+@pytest.mark.serial_only
+def test_cli_bad_input_exits_2_and_writes_nothing(granpetsc_exe, tmp_path):
+    path = write_scene(tmp_path, smoke_dict(tc=-1.0))
+    out = tmp_path / "out"
+    proc = subprocess.run([str(granpetsc_exe), "run", str(path), "-o", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "edmd.tc" in proc.stderr
+    assert not (out / "summary.json").exists()
+
+
+def test_scene_round_trips_with_edmd_section():
+    scene = load_scene(SMOKE)
+    assert scene.edmd.collisions == 50_000 and scene.edmd.tc == 1e-6
+    again = scene_from_dict(yaml.safe_load(scene.to_yaml()))
+    assert again == scene
+    json.dumps(scene.to_dict())
