@@ -212,7 +212,8 @@ class Edmd:
     Run lengths are counted in collisions (grain–grain and grain–wall): ``warmup_collisions``
     before sampling, ``collisions`` sampled; ``seed`` of the random insertion and initial
     velocities (realisation k uses seed + k); ``tc`` [s] the TC-model threshold (restitution 1 for
-    a collision of a grain that collided less than tc before; 0 disables it); ``sample_interval``
+    a collision of a grain that collided less than tc before; 0 disables it); ``v_min`` [m/s] the
+    normal approach speed below which a collision is elastic (0 disables it); ``sample_interval``
     [s] between samples of the fields and kinetic energy; ``initial_speed`` [m/s, Gaussian σ per
     component]; ``lid`` a lid at cell.height above the moving base; ``realisations`` independent
     realisations averaged (None: one per MPI rank); ``debug`` checks overlaps at every event;
@@ -223,6 +224,7 @@ class Edmd:
     collisions: int = 1_000_000
     seed: int = 1
     tc: float = 1.0e-6
+    v_min: float = 0.0
     sample_interval: float = 1.0e-3
     initial_speed: float = 0.3
     lid: bool = True
@@ -233,7 +235,8 @@ class Edmd:
     def to_dict(self) -> dict:
         """Plain dict of SI values."""
         return {"warmup_collisions": self.warmup_collisions, "collisions": self.collisions,
-                "seed": self.seed, "tc": self.tc, "sample_interval": self.sample_interval,
+                "seed": self.seed, "tc": self.tc, "v_min": self.v_min,
+                "sample_interval": self.sample_interval,
                 "initial_speed": self.initial_speed, "lid": self.lid,
                 "realisations": self.realisations, "debug": self.debug, "restart": self.restart}
 

@@ -423,6 +423,8 @@ def _edmd(raw):
         seed=_integer(v["seed"], k + "seed", "random seed of the initial state", minimum=0),
         tc=_number(v["tc"], k + "tc", "TC-model threshold in s, 0 disables", minimum=0.0,
                    exclusive=False),
+        v_min=_number(v["v_min"], k + "v_min", "m/s below which collisions are elastic, 0 disables",
+                      minimum=0.0, exclusive=False),
         sample_interval=_number(v["sample_interval"], k + "sample_interval", "s between samples",
                                 minimum=0.0),
         initial_speed=_number(v["initial_speed"], k + "initial_speed",

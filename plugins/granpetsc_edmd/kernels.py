@@ -24,7 +24,10 @@ stepping to its first zero never passes a root of h (no early root is missed, gr
 and converges quadratically onto a crossing; the lid likewise with h = z_b + H − d/2 − z.
 
 Inelastic collapse: the TC model (Luding & McNamara 1998): a collision whose grain(s) collided
-less than t_c before uses restitution 1; the number of such collisions is counted.
+less than t_c before uses restitution 1; and, optionally, a collision approaching slower than
+v_min is elastic (restitution → 1 at vanishing impact speed, as for real viscoelastic grains:
+this stops the collapse of a grain gliding along the concave side wall, whose chord times shrink
+with its normal speed and never fall below t_c while the sequence converges).  Both are counted.
 
 Geometry ``P[GEOM]``: 0 the vibrated cylinder cell (base, side wall, optional lid, gravity −g ẑ),
 1 a periodic cube of side L (no walls; for the equation of state and homogeneous cooling).
@@ -41,17 +44,17 @@ from granpetsc_dem.kernels import phase_index, sample
 PARAM_NAMES = (
     "diameter", "mass", "gravity", "cell_radius", "lid_height", "e", "e_base", "e_side", "e_lid",
     "tc", "fkind", "amplitude", "omega", "geom", "box", "lid", "ncx", "ncy", "ncz", "x0", "y0",
-    "z0", "cwx", "cwy", "cwz", "sample_interval", "period", "nphase", "debug",
+    "z0", "cwx", "cwy", "cwz", "sample_interval", "period", "nphase", "debug", "v_min",
 )
 IDX = {name: i for i, name in enumerate(PARAM_NAMES)}
 DIAM, MASS, GRAV, RCELL, HLID, E_PP, E_BASE, E_SIDE, E_LID, TC = range(10)
 FKIND, AMP, OMEGA, GEOM, BOX, HASLID, NCX, NCY, NCZ, X0, Y0, Z0, CWX, CWY, CWZ = range(10, 25)
-DTS, PERIOD, NPHASE, DEBUG = range(25, 29)
+DTS, PERIOD, NPHASE, DEBUG, VMIN = range(25, 30)
 
 # integer state ``ist``
 HSIZE, EVENTS, NPAIR, NBASE, NSIDE, NLID, NCROSS, NTC, SAMPLE_K, NSAMP, STALE, OVERLAPS, NLOG, \
-    REPREDICT, COMPACT, SAMPLE_K0 = range(16)
-NIST = 16
+    REPREDICT, COMPACT, SAMPLE_K0, NSLOW = range(17)
+NIST = 17
 # float state ``fst``
 T_NOW = 0
 NFST = 1
@@ -584,14 +587,17 @@ def _log(log, ist, t, i, j, e, vn0, vn1, vz, z):
 
 
 @njit(cache=True)
-def _restitution(P, lastc, i, j, t, e):
-    """e, or 1 when a grain of the collision collided less than t_c before (TC model)."""
+def _restitution(P, lastc, i, j, t, e, vn, ist):
+    """The restitution of a collision of grains i, j (j < 0: a wall) at time t, approaching at
+    normal speed |vn|: 1 when a grain collided less than t_c before (the TC model, counted in
+    ``ist[NTC]``) or when |vn| < v_min (counted in ``ist[NSLOW]``), else ``e``."""
     tc = P[TC]
-    if tc > 0.0:
-        if t - lastc[i] < tc:
-            return 1.0
-        if j >= 0 and t - lastc[j] < tc:
-            return 1.0
+    if tc > 0.0 and (t - lastc[i] < tc or (j >= 0 and t - lastc[j] < tc)):
+        ist[NTC] += 1
+        return 1.0
+    if abs(vn) < P[VMIN]:
+        ist[NSLOW] += 1
+        return 1.0
     return e
 
 
@@ -610,9 +616,7 @@ def collide_pair(P, pos, vel, tl, lastc, i, j, t, acc, ist, log):
     r = math.sqrt(rx * rx + ry * ry + rz * rz)
     nx, ny, nz = rx / r, ry / r, rz / r
     vn = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny + (vel[i, 2] - vel[j, 2]) * nz
-    e = _restitution(P, lastc, i, j, t, P[E_PP])
-    if e != P[E_PP]:
-        ist[NTC] += 1
+    e = _restitution(P, lastc, i, j, t, P[E_PP], vn, ist)
     if vn < 0.0:
         dv = 0.5 * (1.0 + e) * vn
         vel[i, 0] -= dv * nx
@@ -641,9 +645,7 @@ def collide_wall(P, pos, vel, tl, lastc, i, kind, t, acc, ist, log):
         rho = math.hypot(pos[i, 0], pos[i, 1])
         nx, ny = pos[i, 0] / rho, pos[i, 1] / rho
         vn = vel[i, 0] * nx + vel[i, 1] * ny          # outward normal speed (> 0 approaching)
-        e = _restitution(P, lastc, i, -1, t, P[E_SIDE])
-        if e != P[E_SIDE]:
-            ist[NTC] += 1
+        e = _restitution(P, lastc, i, -1, t, P[E_SIDE], vn, ist)
         k0 = vel[i, 0] ** 2 + vel[i, 1] ** 2
         if vn > 0.0:
             vel[i, 0] -= (1.0 + e) * vn * nx
@@ -656,20 +658,16 @@ def collide_wall(P, pos, vel, tl, lastc, i, kind, t, acc, ist, log):
         _, vb, _ab = base_motion(P, t)
         w = vel[i, 2]
         if kind == BASE:
-            e = _restitution(P, lastc, i, -1, t, P[E_BASE])
-            if e != P[E_BASE]:
-                ist[NTC] += 1
             vn = w - vb                                # normal (+z) relative speed, < 0 approaching
+            e = _restitution(P, lastc, i, -1, t, P[E_BASE], vn, ist)
             if vn < 0.0:
                 vel[i, 2] = vb - e * vn
             acc[BASE_IN] += 0.5 * m * (vel[i, 2] ** 2 - w * w)
             ist[NBASE] += 1
             vn1 = vel[i, 2] - vb
         else:
-            e = _restitution(P, lastc, i, -1, t, P[E_LID])
-            if e != P[E_LID]:
-                ist[NTC] += 1
             vn = vb - w                                # normal (−z) relative speed
+            e = _restitution(P, lastc, i, -1, t, P[E_LID], vn, ist)
             if vn < 0.0:
                 vel[i, 2] = vb + e * vn
             acc[LID_IN] += 0.5 * m * (vel[i, 2] ** 2 - w * w)

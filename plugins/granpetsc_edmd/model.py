@@ -77,7 +77,7 @@ class EDMDModel:
         nr, nz = n.grid
         kw = dict(n=g.count, diameter=g.diameter, mass=g.mass, e=g.restitution,
                   e_base=wall_restitution(sc, "base"), e_side=wall_restitution(sc, "side"),
-                  e_lid=wall_restitution(sc, "lid"), tc=ed.tc, forcing=self.forcing,
+                  e_lid=wall_restitution(sc, "lid"), tc=ed.tc, v_min=ed.v_min, forcing=self.forcing,
                   cell_radius=c.radius, lid_height=c.height, lid=ed.lid, bins=(nz, nr),
                   nphase=n.output_phases, sample_interval=ed.sample_interval, debug=ed.debug)
         kw.update(overrides)
@@ -298,6 +298,8 @@ class EDMDModel:
             "edmd": {**ed.to_dict(), "realisations": len(res),
                      "seeds": [r["seed"] for r in res], "counts": tot,
                      "tc_fraction": tot["tc_collisions"] / max(tot["collisions"], 1),
+                     "slow_elastic_fraction": tot["slow_elastic_collisions"]
+                     / max(tot["collisions"], 1),
                      "max_overlap_rel": max(r["counts"]["max_overlap_rel"] for r in res),
                      "sampled_time_s": durations.tolist(), "wall_time_s": wall,
                      "virial_sum_m2_s": [float(r["acc"][K.VIRIAL]) for r in res]},

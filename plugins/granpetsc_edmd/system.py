@@ -52,17 +52,17 @@ class EDMDSystem:
     base) or in a periodic cube of side ``box`` (``geometry="periodic"``, no gravity).
 
     Restitutions ``e`` (Eq. 2.10), ``e_base``, ``e_side``, ``e_lid`` (Eq. 2.9); ``tc`` [s] the TC
-    threshold; ``bins`` (nz, nr) sampling grid over [0, R] × [0, H] in the base frame;
+    threshold; ``v_min`` [m/s] the normal speed below which a collision is elastic; ``bins`` (nz, nr) sampling grid over [0, R] × [0, H] in the base frame;
     ``nphase`` phases per drive period; ``sample_interval`` [s]; ``debug`` checks overlaps at
-    every event; ``log_capacity`` rows of the per-collision log (:data:`.kernels.LOG_COLS`).
+    every event; ``log_capacity`` rows of the per-collision log (:data:`.kernels.LOG_COLS`);
+    ``cell_size`` [m] of the cell lists (None: automatic, see :meth:`_cell_width`).
     """
 
     def __init__(self, *, n, diameter, mass, e=1.0, e_base=1.0, e_side=1.0, e_lid=1.0, tc=0.0,
                  forcing=None, geometry="cylinder", cell_radius=1.0, lid_height=1.0, lid=True,
                  box=1.0, gravity=GRAVITY, bins=(1, 1), nphase=0, sample_interval=1.0,
-                 debug=False, log_capacity=0, cell_size=None):
+                 debug=False, log_capacity=0, cell_size=None, v_min=0.0):
         self.n = int(n)
-        cw = diameter if cell_size is None else max(float(cell_size), diameter)
         P = np.zeros(len(K.PARAM_NAMES))
         periodic = geometry == "periodic"
         kind, amp, w = (0, 0.0, 0.0) if forcing is None else forcing_kind(forcing)
@@ -73,8 +73,9 @@ class EDMDSystem:
                 "omega": w, "geom": 1.0 if periodic else 0.0, "box": box,
                 "lid": float(bool(lid)), "sample_interval": sample_interval,
                 "period": period, "nphase": nphase if period > 0 else 0,
-                "debug": float(bool(debug))}
+                "debug": float(bool(debug)), "v_min": v_min}
         if periodic:
+            cw = self._cell_width(cell_size, diameter, box**3)
             nc = int(box // cw)
             if nc < 3:
                 raise ValueError(f"the periodic box ({box:g} m) must be at least 3 diameters wide")
@@ -86,6 +87,7 @@ class EDMDSystem:
             ext_z = top + amp
             lo = (-cell_radius, -cell_radius, -amp)
             ext = (2 * cell_radius, 2 * cell_radius, ext_z)
+            cw = self._cell_width(cell_size, diameter, ext[0] * ext[1] * ext[2])
             ncs = tuple(max(1, int(x // cw)) for x in ext)
         for a, name in enumerate("xyz"):
             vals["nc" + name] = ncs[a]
@@ -117,6 +119,17 @@ class EDMDSystem:
         self.bins = np.zeros((self.nphase + 1, nz, nr, NSAMP))
         self.ke = np.zeros(1024)
         self.log = np.zeros((int(log_capacity), K.LOG_COLS))
+
+    #: Mean grains per cell aimed at by the automatic cell size (a dilute gas gets cells wider than
+    #: d, fewer crossing events for a few more pair tests; capped at 3 d).
+    GRAINS_PER_CELL = 0.2
+
+    def _cell_width(self, cell_size, diameter, volume):
+        """Cell width [m]: ``cell_size`` (at least d) or, if None, the automatic choice."""
+        if cell_size is not None:
+            return max(float(cell_size), diameter)
+        per_d3 = self.n * diameter**3 / volume
+        return diameter * min(3.0, max(1.0, (self.GRAINS_PER_CELL / max(per_d3, 1e-12)) ** (1 / 3)))
 
     def _heap(self, cap, keep=0):
         old = getattr(self, "ht", None)
@@ -250,5 +263,6 @@ class EDMDSystem:
         return {"collisions": self.collisions, "pair": int(i[K.NPAIR]), "base": int(i[K.NBASE]),
                 "side": int(i[K.NSIDE]), "lid": int(i[K.NLID]), "cell_crossings": int(i[K.NCROSS]),
                 "events": int(i[K.EVENTS]), "tc_collisions": int(i[K.NTC]),
+                "slow_elastic_collisions": int(i[K.NSLOW]),
                 "stale_entries": int(i[K.STALE]), "repredictions": int(i[K.REPREDICT]),
                 "overlaps": int(i[K.OVERLAPS]), "max_overlap_rel": float(self.acc[K.MAX_OVERLAP])}
