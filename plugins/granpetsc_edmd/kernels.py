@@ -262,15 +262,14 @@ def side_time(P, s6, t):
 
 
 @njit(cache=True)
-def pair_time(P, si, sj, t):
-    """Time of the next contact |r_i − r_j| = d of two grains with states at t; INF if none."""
-    L = P[BOX]
-    rx, ry, rz = si[0] - sj[0], si[1] - sj[1], si[2] - sj[2]
+def pair_time(P, rx, ry, rz, vx, vy, vz, t):
+    """Time of the next contact |r + v τ| = d of two grains whose separation r = r_i − r_j and
+    relative velocity v are given at time t; INF if none."""
     if P[GEOM] == 1.0:
+        L = P[BOX]
         rx -= L * math.floor(rx / L + 0.5)
         ry -= L * math.floor(ry / L + 0.5)
         rz -= L * math.floor(rz / L + 0.5)
-    vx, vy, vz = si[3] - sj[3], si[4] - sj[4], si[5] - sj[5]
     b = rx * vx + ry * vy + rz * vz
     if b >= 0.0:
         return INF
@@ -465,14 +464,18 @@ def heap_compact(ht, hi, hj, hci, hcj, ist, cnt):
 
 
 @njit(cache=True)
-def _scan_cell(P, pos, vel, tl, head, nxt, i, t, c, si, sj, best, partner):
+def _scan_cell(P, pos, vel, tl, head, nxt, i, t, c, si, best, partner):
     """Earliest pair event of grain i (state ``si`` at t) with the grains of cell c."""
     g = P[GRAV]
     k = head[c]
     while k >= 0:
         if k != i:
-            at_time(pos, vel, tl, k, t, g, sj)
-            tk = pair_time(P, si, sj, t)
+            tau = t - tl[k]
+            rx = si[0] - (pos[k, 0] + vel[k, 0] * tau)
+            ry = si[1] - (pos[k, 1] + vel[k, 1] * tau)
+            rz = si[2] - (pos[k, 2] + (vel[k, 2] - 0.5 * g * tau) * tau)
+            tk = pair_time(P, rx, ry, rz, si[3] - vel[k, 0], si[4] - vel[k, 1],
+                           si[5] - (vel[k, 2] - g * tau), t)
             if tk < best:
                 best, partner = tk, k
         k = nxt[k]
@@ -524,7 +527,7 @@ def predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt
                 if x < 0:
                     continue
                 best, partner = _scan_cell(P, pos, vel, tl, head, nxt, i, t,
-                                           x + ncx * (y + ncy * z), si, sj, best, partner)
+                                           x + ncx * (y + ncy * z), si, best, partner)
     if P[GEOM] == 0.0:
         ts = side_time(P, si, t)
         if ts < best:
@@ -570,7 +573,7 @@ def predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hc
             if x < 0 or y < 0 or z < 0:
                 continue
             best, partner = _scan_cell(P, pos, vel, tl, head, nxt, i, t, x + ncx * (y + ncy * z),
-                                       si, sj, best, partner)
+                                       si, best, partner)
     _push_best(P, cnt, cell, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t, si, best, partner)
 
 
