@@ -9,4 +9,5 @@ walls:
   lid: {model: adiabatic}
 forcing: {model: sine, frequency: 38.2, amplitude: 0.9e-3}
 numerics: {grid: [4, 16], output_phases: 4}
-edmd: {warmup_collisions: 20000, collisions: 50000, seed: 1, tc: 1.0e-6, sample_interval: 6.5e-4}
+edmd: {warmup_collisions: 20000, collisions: 50000, seed: 1, tc: 1.0e-6, v_min: 0.01,
+       sample_interval: 6.5e-4}

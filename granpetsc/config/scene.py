@@ -224,7 +224,7 @@ class Edmd:
     collisions: int = 1_000_000
     seed: int = 1
     tc: float = 1.0e-6
-    v_min: float = 0.0
+    v_min: float = 0.01
     sample_interval: float = 1.0e-3
     initial_speed: float = 0.3
     lid: bool = True
