@@ -396,6 +396,18 @@ def run_main(main) -> None:
         sys.exit(130)
 
 
+def run_model_in_process(model_cls, scene, prefix="granpetsc_run_"):
+    """Run ``model_cls(scene, MPI.COMM_SELF)`` in a temporary directory; (summary, wall seconds)."""
+    import tempfile
+
+    from mpi4py import MPI
+
+    with tempfile.TemporaryDirectory(prefix=prefix) as out:
+        start = time.perf_counter()
+        summary = model_cls(scene, MPI.COMM_SELF).run(out)
+        return summary, time.perf_counter() - start
+
+
 def pyplot():
     """matplotlib.pyplot on the non-interactive Agg backend (tools run headless)."""
     import matplotlib

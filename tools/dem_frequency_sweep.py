@@ -33,8 +33,6 @@ DEFAULT_FREQS_KHZ = (1.0, 2.0, 3.0, 5.0, 8.0, 11.11, 15.0, 20.0, 25.0, 30.0)
 
 
 def run_one(scene_path, freq_hz, warmup, duration, grains=None, seed=None):
-    from mpi4py import MPI
-
     from granpetsc.config import load_scene
     from granpetsc_dem.model import DEMModel
 
@@ -44,10 +42,7 @@ def run_one(scene_path, freq_hz, warmup, duration, grains=None, seed=None):
     if seed is not None:
         sets.append(f"dem.seed={seed}")
     scene = load_scene(scene_path, sets)
-    with tempfile.TemporaryDirectory(prefix="dem_sweep_") as out:
-        start = time.perf_counter()
-        summary = DEMModel(scene, MPI.COMM_SELF).run(out)
-        wall = time.perf_counter() - start
+    summary, wall = _simrun.run_model_in_process(DEMModel, scene, "dem_sweep_")
     base = summary["base"]
     return {"frequency_hz": freq_hz, "heat_flux_W_m2": base["heat_flux"],
             "base_work_W_m2": base["base_work_flux"], "richman_W_m2": base["heat_flux_richman"],

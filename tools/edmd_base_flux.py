@@ -20,8 +20,6 @@ from __future__ import annotations
 
 import argparse
 import sys
-import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -32,19 +30,13 @@ SCENE = sr.REPO / "configs" / "dem_highfreq_11khz.yaml"
 
 def run_one(scene_path, grains, freq_hz, warmup, collisions, seed):
     """One EDMD run; returns the base-flux row."""
-    from mpi4py import MPI
-
     from granpetsc.config import load_scene
     from granpetsc_edmd.model import EDMDModel
 
     sets = ["model=edmd", f"grains.count={grains}", f"forcing.frequency={freq_hz!r}",
             f"edmd.warmup_collisions={warmup}", f"edmd.collisions={collisions}",
             f"edmd.seed={seed}", "edmd.sample_interval=1e-4"]
-    scene = load_scene(scene_path, sets)
-    with tempfile.TemporaryDirectory(prefix="edmd_flux_") as out:
-        start = time.perf_counter()
-        s = EDMDModel(scene, MPI.COMM_SELF).run(out)
-        wall = time.perf_counter() - start
+    s, wall = sr.run_model_in_process(EDMDModel, load_scene(scene_path, sets), "edmd_flux_")
     b = s["base"]
     return {"grains": grains, "frequency_hz": freq_hz, "heat_flux_W_m2": b["heat_flux"],
             "richman_W_m2": b["heat_flux_richman"], "ratio": b["heat_flux_over_richman"],

@@ -375,32 +375,30 @@ def cross_time(P, s6, c, t):
 
 
 @njit(cache=True)
+def _step(q, n, d, L):
+    """Cell coordinate q + d on an axis of n cells, wrapped, and the periodic shift [m]."""
+    q += d
+    if q < 0:
+        return n - 1, L
+    if q >= n:
+        return 0, -L
+    return q, 0.0
+
+
+@njit(cache=True)
 def neighbour_cell(P, c, face):
     """(cell across ``face`` of c, periodic shift [m] of the coordinate crossing it)."""
     cx, cy, cz = cell_coords(P, c)
     ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
-    ax, up = face // 2, face % 2
-    L = P[BOX]
+    ax = face // 2
+    d = 1 if face % 2 == 1 else -1
     shift = 0.0
-    d = 1 if up == 1 else -1
     if ax == 0:
-        cx += d
-        if cx < 0:
-            cx, shift = ncx - 1, L
-        elif cx >= ncx:
-            cx, shift = 0, -L
+        cx, shift = _step(cx, ncx, d, P[BOX])
     elif ax == 1:
-        cy += d
-        if cy < 0:
-            cy, shift = ncy - 1, L
-        elif cy >= ncy:
-            cy, shift = 0, -L
+        cy, shift = _step(cy, ncy, d, P[BOX])
     else:
-        cz += d
-        if cz < 0:
-            cz, shift = ncz - 1, L
-        elif cz >= ncz:
-            cz, shift = 0, -L
+        cz, shift = _step(cz, ncz, d, P[BOX])
     return cx + ncx * (cy + ncy * cz), shift
 
 
@@ -866,50 +864,44 @@ def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, ht, hi, hj, hci, 
 
 
 @njit(cache=True)
+def _overlaps(P, pos, head, nxt, x, y, z, c):
+    """True if the point (x, y, z) is closer than d to a grain of cell c."""
+    d2 = P[DIAM] * P[DIAM]
+    L = P[BOX]
+    k = head[c]
+    while k >= 0:
+        rx, ry, rz = x - pos[k, 0], y - pos[k, 1], z - pos[k, 2]
+        if P[GEOM] == 1.0:
+            rx -= L * math.floor(rx / L + 0.5)
+            ry -= L * math.floor(ry / L + 0.5)
+            rz -= L * math.floor(rz / L + 0.5)
+        if rx * rx + ry * ry + rz * rz < d2:
+            return True
+        k = nxt[k]
+    return False
+
+
+@njit(cache=True)
 def insert(P, cand, pos, nplaced, head, nxt, prv, cell):
     """Random sequential insertion: accept candidate points (rows of ``cand``, in order) that
     overlap no grain placed so far; returns the new count.  ``pos`` rows [0, nplaced) are placed;
     the cell lists hold them."""
-    d2 = P[DIAM] * P[DIAM]
-    n = pos.shape[0]
     ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
     per = P[GEOM] == 1.0
-    L = P[BOX]
     for q in range(cand.shape[0]):
-        if nplaced >= n:
+        if nplaced >= pos.shape[0]:
             break
         x, y, z = cand[q, 0], cand[q, 1], cand[q, 2]
         c = cell_of(P, x, y, z)
         cx, cy, cz = cell_coords(P, c)
         ok = True
         for dz in range(-1, 2):
-            zz = cz + dz
-            if per:
-                zz = zz % ncz
-            elif zz < 0 or zz >= ncz:
-                continue
             for dy in range(-1, 2):
-                yy = cy + dy
-                if per:
-                    yy = yy % ncy
-                elif yy < 0 or yy >= ncy:
-                    continue
                 for dx in range(-1, 2):
-                    xx = cx + dx
-                    if per:
-                        xx = xx % ncx
-                    elif xx < 0 or xx >= ncx:
-                        continue
-                    k = head[xx + ncx * (yy + ncy * zz)]
-                    while k >= 0 and ok:
-                        rx, ry, rz = x - pos[k, 0], y - pos[k, 1], z - pos[k, 2]
-                        if per:
-                            rx -= L * math.floor(rx / L + 0.5)
-                            ry -= L * math.floor(ry / L + 0.5)
-                            rz -= L * math.floor(rz / L + 0.5)
-                        if rx * rx + ry * ry + rz * rz < d2:
-                            ok = False
-                        k = nxt[k]
+                    xx, yy = _wrap(cx + dx, ncx, per), _wrap(cy + dy, ncy, per)
+                    zz = _wrap(cz + dz, ncz, per)
+                    if ok and xx >= 0 and yy >= 0 and zz >= 0:
+                        ok = not _overlaps(P, pos, head, nxt, x, y, z, xx + ncx * (yy + ncy * zz))
         if ok:
             pos[nplaced, 0], pos[nplaced, 1], pos[nplaced, 2] = x, y, z
             cell_insert(head, nxt, prv, cell, nplaced, c)
