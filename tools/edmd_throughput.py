@@ -4,7 +4,8 @@ one core for a dilute vibrated bed of 1 000 and 20 000 grains, and the soft-sphe
 the same simulated time.
 
 The bed: ch. 5 mustard seeds (d = 2.3 mm, m = 6.47 mg; restitution 0.66 pair, 0.74 side, 0.70
-base), TC threshold 1 µs, elastic below 1 mm/s, about half a close-packed monolayer on the base (R = d √(N/2)), no lid, the ch. 5 drive
+base; TC threshold 1 µs, elastic below 1 cm/s as the scenes' edmd.v_min), about half a
+close-packed monolayer on the base (R = d √(N/2)), no lid, the ch. 5 drive
 (11.11 kHz sine, 0.74 m/s peak); random insertion below 40 d.  After
 ``--warmup`` collisions per grain, ``--collisions`` collisions per grain are timed (process CPU
 time and wall time).  The DEM (granpetsc_dem, Table 5-2 coefficients, the thesis dt = 1e-7 s) is
@@ -87,7 +88,7 @@ def main(argv=None):
     ap.add_argument("--grains", nargs="+", type=int, default=[1000, 20000])
     ap.add_argument("--warmup", type=int, default=50, help="warm-up collisions per grain")
     ap.add_argument("--collisions", type=int, default=200, help="timed collisions per grain")
-    ap.add_argument("--v-min", type=float, default=1e-3,
+    ap.add_argument("--v-min", type=float, default=1e-2,
                     help="m/s below which collisions are elastic (edmd.v_min)")
     ap.add_argument("--dem-steps", type=int, default=2000, help="timed DEM steps (0: skip)")
     ap.add_argument("--json", help="also write the results to this file")
