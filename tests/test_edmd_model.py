@@ -95,6 +95,11 @@ def test_bad_edmd_keys_name_the_key(key, value):
     assert f"edmd.{key}" in str(err.value) or (key == "colisions" and "colisions" in str(err.value))
 
 
+def test_no_collapse_rule_is_an_input_error():
+    with pytest.raises(InputError, match="edmd.tc"):
+        EDMDModel(scene_from_dict(smoke_dict(tc=0.0, v_min=0.0)), MPI.COMM_SELF)
+
+
 def test_unsupported_drive_is_an_input_error_naming_forcing():
     d = smoke_dict()
     d["forcing"] = {"model": "square_am", "frequency": 11110.0, "modulation_frequency": 20.0,

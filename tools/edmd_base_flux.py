@@ -28,21 +28,23 @@ import _simrun as sr  # noqa: E402
 SCENE = sr.REPO / "configs" / "dem_highfreq_11khz.yaml"
 
 
-def run_one(scene_path, grains, freq_hz, warmup, collisions, seed):
-    """One EDMD run; returns the base-flux row."""
+def run_one(scene_path, grains, freq_hz, warmup, collisions, seed, extra=()):
+    """One EDMD run (``extra``: more scene overrides); returns the base-flux row with the
+    radially averaged profiles."""
     from granpetsc.config import load_scene
     from granpetsc_edmd.model import EDMDModel
 
     sets = ["model=edmd", f"grains.count={grains}", f"forcing.frequency={freq_hz!r}",
             f"edmd.warmup_collisions={warmup}", f"edmd.collisions={collisions}",
-            f"edmd.seed={seed}", "edmd.sample_interval=1e-4"]
+            f"edmd.seed={seed}", "edmd.sample_interval=1e-4", *extra]
     s, wall = sr.run_model_in_process(EDMDModel, load_scene(scene_path, sets), "edmd_flux_")
     b = s["base"]
     return {"grains": grains, "frequency_hz": freq_hz, "heat_flux_W_m2": b["heat_flux"],
             "richman_W_m2": b["heat_flux_richman"], "ratio": b["heat_flux_over_richman"],
             "base_T_star": b["T_star"], "simulated_s": sum(s["edmd"]["sampled_time_s"]),
             "collisions": s["collisions"], "collisions_per_s": s["collisions_per_second"],
-            "wall_s": wall}
+            "wall_s": wall, "z_star": s["profiles"]["z_star"], "T_star": s["profiles"]["T_star"],
+            "phi": s["profiles"]["phi"], "sound_speed_star_mean": s["sound_speed_star_mean"]}
 
 
 def plot(rows, path):

@@ -197,7 +197,7 @@ def _first_root(P, t0, z0, w, g, sign, offset, tstart, tend, tol):
         t = t + s
         if t > tend:
             return INF
-    return INF
+    return t  # a grazing approach that never separates within the cap: collide there
 
 
 @njit(cache=True)

@@ -64,6 +64,14 @@ class EDMDModel:
         self.ed = scene.edmd or Edmd()
         self.forcing = build_forcing(scene)
         self.nreal = self.ed.realisations or comm.size
+        inelastic = min(scene.grains.restitution, *(wall_restitution(scene, w)
+                                                    for w in ("base", "side", "lid"))) < 1.0
+        if inelastic and self.ed.tc == 0.0 and self.ed.v_min == 0.0:
+            raise InputError(
+                "edmd.tc and edmd.v_min are both 0 with inelastic collisions: nothing stops an "
+                "inelastic collapse (infinitely many collisions in a finite time, e.g. a grain "
+                "settling on the base); give a TC threshold tc [s] or a speed v_min [m/s] below "
+                "which collisions are elastic.", key="edmd.tc")
         try:
             self.make_system()
         except ValueError as exc:
