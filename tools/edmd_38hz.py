@@ -126,7 +126,10 @@ def main(argv=None):
                 ["base φ", sr.fmt(atd["base"].get("phi")), sr.fmt(md["base"].get("phi"))],
                 ["base heat flux [W/m²]", sr.fmt(atd["base"].get("heat_flux")),
                  sr.fmt(md["base"].get("heat_flux"))]]), "",
-            "MD base values are those of the row holding the centres of grains on the base.", "",
+            "MD base values are those of the row holding the centres of grains on the base (the "
+            "rows below it hold no centre; φ is the centre density × grain volume). The ATD's base "
+            "flux is the wall flux of the shaking frame, where the drive enters as a body force: "
+            "not the same quantity as the MD's energy given by base impacts.", "",
             sr.markdown_table(["z*", "T* ATD", "T* MD", "φ ATD", "φ MD"], table)]
     result = {"md": {k: md[k] for k in ("profiles", "base", "sound_speed_star_mean", "collisions")},
               "atd": {k: atd.get(k) for k in ("profiles", "base", "sound_speed_star_mean")}}
