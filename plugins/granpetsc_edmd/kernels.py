@@ -53,8 +53,8 @@ DTS, PERIOD, NPHASE, DEBUG, VMIN = range(25, 30)
 
 # integer state ``ist``
 HSIZE, EVENTS, NPAIR, NBASE, NSIDE, NLID, NCROSS, NTC, SAMPLE_K, NSAMP, STALE, OVERLAPS, NLOG, \
-    REPREDICT, COMPACT, SAMPLE_K0, NSLOW = range(17)
-NIST = 17
+    REPREDICT, COMPACT, SAMPLE_K0, NSLOW, NROOT = range(18)
+NIST = 18
 # float state ``fst``
 T_NOW = 0
 NFST = 1
@@ -166,7 +166,7 @@ def _fall_to(z0, w, g, level):
 
 
 @njit(cache=True)
-def _first_root(P, t0, z0, w, g, sign, offset, tstart, tend, tol):
+def _first_root(P, t0, z0, w, g, sign, offset, tstart, tend, tol, ist):
     """First root in [tstart, tend] (absolute times) of h(t) = sign·(z(t) − z_b(t)) − offset,
     z(t) = z0 + w(t − t0) − g(t − t0)²/2, h(tstart) ≥ 0.  Safeguarded Newton from the left (see
     the module docstring): each step goes to the first zero of the lower bound
@@ -179,6 +179,7 @@ def _first_root(P, t0, z0, w, g, sign, offset, tstart, tend, tol):
         M = zb2max - g      # h'' = z_b'' + g ≥ −(max|z_b''| − g)
     t = tstart
     for _ in range(100000):
+        ist[NROOT] += 1
         tau = t - t0
         zb, vb, _ab = base_motion(P, t)
         h = sign * (z0 + w * tau - 0.5 * g * tau * tau - zb) - offset
@@ -201,7 +202,7 @@ def _first_root(P, t0, z0, w, g, sign, offset, tstart, tend, tol):
 
 
 @njit(cache=True)
-def base_time(P, s6, t, limit):
+def base_time(P, s6, t, limit, ist):
     """Time of the next base collision of a grain with state ``s6`` at t; INF if after ``limit``."""
     g, rad = P[GRAV], 0.5 * P[DIAM]
     zbmax, _ = _zb_bound(P)
@@ -214,11 +215,11 @@ def base_time(P, s6, t, limit):
         return INF
     tb = t + _descend_to(z, w, g, -zbmax + rad)
     tol = 1e-20 * P[DIAM]
-    return _first_root(P, t, z, w, g, 1.0, rad, ta, min(tb, limit), tol)
+    return _first_root(P, t, z, w, g, 1.0, rad, ta, min(tb, limit), tol, ist)
 
 
 @njit(cache=True)
-def lid_time(P, s6, t, limit):
+def lid_time(P, s6, t, limit, ist):
     """Time of the next lid collision (lid at z_b(t) + H) of a grain with state ``s6`` at t."""
     g, rad, H = P[GRAV], 0.5 * P[DIAM], P[HLID]
     zbmax, _ = _zb_bound(P)
@@ -238,7 +239,7 @@ def lid_time(P, s6, t, limit):
     else:
         tend = limit
     tol = 1e-20 * P[DIAM]
-    return _first_root(P, t, z, w, g, -1.0, rad - H, ta, min(tend, limit), tol)
+    return _first_root(P, t, z, w, g, -1.0, rad - H, ta, min(tend, limit), tol, ist)
 
 
 @njit(cache=True)
@@ -530,11 +531,11 @@ def predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt
         ts = side_time(P, si, t)
         if ts < best:
             best, partner = ts, SIDE
-        tb = base_time(P, si, t, best)
+        tb = base_time(P, si, t, best, ist)
         if tb < best:
             best, partner = tb, BASE
         if P[HASLID] != 0.0:
-            tlid = lid_time(P, si, t, best)
+            tlid = lid_time(P, si, t, best, ist)
             if tlid < best:
                 best, partner = tlid, LID
     _push_best(P, cnt, cell, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t, si, best, partner)

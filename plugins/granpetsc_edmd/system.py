@@ -263,6 +263,6 @@ class EDMDSystem:
         return {"collisions": self.collisions, "pair": int(i[K.NPAIR]), "base": int(i[K.NBASE]),
                 "side": int(i[K.NSIDE]), "lid": int(i[K.NLID]), "cell_crossings": int(i[K.NCROSS]),
                 "events": int(i[K.EVENTS]), "tc_collisions": int(i[K.NTC]),
-                "slow_elastic_collisions": int(i[K.NSLOW]),
+                "slow_elastic_collisions": int(i[K.NSLOW]), "root_iterations": int(i[K.NROOT]),
                 "stale_entries": int(i[K.STALE]), "repredictions": int(i[K.REPREDICT]),
                 "overlaps": int(i[K.OVERLAPS]), "max_overlap_rel": float(self.acc[K.MAX_OVERLAP])}
