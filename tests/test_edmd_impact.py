@@ -19,6 +19,8 @@ from granpetsc_edmd import kernels as K
 from granpetsc_edmd.system import GRAVITY, EDMDSystem
 from granpetsc_forcing.sine import SineForcing
 
+from conftest import ROOT
+
 D, M = 2.0e-3, 5.0e-6
 F, GAMMA, E_W, TC = 30.0, 1.6, 0.5, 2.0e-5
 IMPACTS = 1000
@@ -61,6 +63,26 @@ def reference_next(forcing, t0, z0, w0, t_last):
     vb = float(forcing.velocity(t))
     e = 1.0 if t - t_last < TC else E_W
     return t, vb - e * (w - vb), e
+
+
+@pytest.mark.parametrize("scene", ["dem_smoke.yaml", "dem_am_square_dc40.yaml",
+                                   "dem_am_sine_40hz.yaml"])
+def test_compiled_drives_and_acceleration_bound(scene):
+    """The compiled z_b of sine / square_am / sine_am equals the plugin's (forcing_params checks
+    it to 1e-12 of the peak), and the bound M of |z_b''| used by the root search holds."""
+    from granpetsc.config import build_forcing, load_scene
+    from granpetsc_edmd.system import forcing_params
+
+    forcing = build_forcing(load_scene(ROOT / "configs" / scene))
+    params = forcing_params(forcing)
+    P = np.zeros(len(K.PARAM_NAMES))
+    for key, value in params.items():
+        if key != "period":
+            P[K.IDX[key]] = value
+    t = np.linspace(0.0, 2.0 * forcing.period, 400_001)
+    zb_max, ab_max = K._zb_bound(P)
+    assert np.abs(forcing.position(t)).max() <= zb_max * (1 + 1e-12)
+    assert np.abs(forcing.acceleration(t)).max() <= ab_max * (1 + 1e-12)
 
 
 @pytest.fixture(scope="module")

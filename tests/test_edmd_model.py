@@ -13,6 +13,7 @@ from mpi4py import MPI
 from granpetsc.config import load_scene, scene_from_dict
 from granpetsc.errors import InputError
 from granpetsc_edmd.model import EDMDModel, checkpoint_name
+from granpetsc_forcing.sine import NoForcing
 
 from conftest import ROOT, run_granpetsc, write_scene
 
@@ -100,12 +101,38 @@ def test_no_collapse_rule_is_an_input_error():
         EDMDModel(scene_from_dict(smoke_dict(tc=0.0, v_min=0.0)), MPI.COMM_SELF)
 
 
+class RampForcing(NoForcing):
+    """A forcing the event loop has not compiled: z_b = c t (no period, as the static base)."""
+
+    name = "ramp"
+
+    def __init__(self, rate=1e-3):
+        self.rate = rate
+
+    def position(self, t):
+        return self.rate * np.asarray(t, dtype=float)
+
+    def velocity(self, t):
+        return np.full(np.shape(t), self.rate)
+
+
 def test_unsupported_drive_is_an_input_error_naming_forcing():
     d = smoke_dict()
-    d["forcing"] = {"model": "square_am", "frequency": 11110.0, "modulation_frequency": 20.0,
-                    "duty": 0.4, "velocity": 0.23}
+    d["forcing"] = {"model": RampForcing}
     with pytest.raises(InputError, match="forcing.model"):
-        EDMDModel(scene_from_dict(d), MPI.COMM_SELF)
+        EDMDModel(scene_from_dict(d, check_plugins=False), MPI.COMM_SELF)
+
+
+@pytest.mark.parametrize("scene", ["dem_am_square_dc40.yaml", "dem_am_sine_40hz.yaml"])
+def test_am_drives_run(scene, tmp_path):
+    """The ch. 6 AM drives run through the model (compiled z_b checked against the plugin)."""
+    d = yaml.safe_load((ROOT / "configs" / scene).read_text())
+    d.pop("dem")
+    d.update(model="edmd", edmd={"warmup_collisions": 2000, "collisions": 5000, "debug": True,
+                                 "sample_interval": 1e-3})
+    s = EDMDModel(scene_from_dict(d), MPI.COMM_SELF).run(str(tmp_path))
+    assert s["collisions"] == 5000 and s["edmd"]["counts"]["overlaps"] == 0
+    assert s["drive"]["period_s"] == pytest.approx(1.0 / d["forcing"]["modulation_frequency"])
 
 
 @pytest.mark.serial_only

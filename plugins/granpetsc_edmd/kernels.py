@@ -31,7 +31,9 @@ with its normal speed and never fall below t_c while the sequence converges).  B
 
 Geometry ``P[GEOM]``: 0 the vibrated cylinder cell (base, side wall, optional lid, gravity −g ẑ),
 1 a periodic cube of side L (no walls; for the equation of state and homogeneous cooling).
-Forcing ``P[FKIND]``: 0 static base z_b = 0, 1 z_b = a0 cos(ωt) (granpetsc_forcing.sine).
+Forcing ``P[FKIND]``: 0 static base z_b = 0, 1 z_b = a0 cos(ωt) (granpetsc_forcing.sine), 2 and 3
+the sine and square amplitude modulations of granpetsc_forcing.modulated (the same formulas,
+compiled; :func:`granpetsc_edmd.system.forcing_params` checks them against the plugin).
 """
 
 import math
@@ -45,11 +47,13 @@ PARAM_NAMES = (
     "diameter", "mass", "gravity", "cell_radius", "lid_height", "e", "e_base", "e_side", "e_lid",
     "tc", "fkind", "amplitude", "omega", "geom", "box", "lid", "ncx", "ncy", "ncz", "x0", "y0",
     "z0", "cwx", "cwy", "cwz", "sample_interval", "period", "nphase", "debug", "v_min",
+    "fm", "ratio", "duty", "width",
 )
 IDX = {name: i for i, name in enumerate(PARAM_NAMES)}
 DIAM, MASS, GRAV, RCELL, HLID, E_PP, E_BASE, E_SIDE, E_LID, TC = range(10)
 FKIND, AMP, OMEGA, GEOM, BOX, HASLID, NCX, NCY, NCZ, X0, Y0, Z0, CWX, CWY, CWZ = range(10, 25)
 DTS, PERIOD, NPHASE, DEBUG, VMIN = range(25, 30)
+FM, RATIO, DUTY, WIDTH = range(30, 34)
 
 # integer state ``ist``
 HSIZE, EVENTS, NPAIR, NBASE, NSIDE, NLID, NCROSS, NTC, SAMPLE_K, NSAMP, STALE, OVERLAPS, NLOG, \
@@ -74,22 +78,69 @@ DONE_COLLISIONS, DONE_TIME, KE_FULL, LOG_FULL, HEAP_FULL = range(5)
 
 
 @njit(cache=True)
+def _envelope_shape(P, s):
+    """Unit envelope H(s) ∈ [0, 1], dH/ds, d²H/ds² at modulation phase s of the AM drives
+    (granpetsc_forcing.modulated: kind 2 sine_am, kind 3 square_am with raised-sine ramps)."""
+    if P[FKIND] == 2.0:
+        arg = 2.0 * math.pi * s
+        return 0.5 * (1.0 + math.cos(arg)), -math.pi * math.sin(arg), \
+            -2.0 * math.pi * math.pi * math.cos(arg)
+    s = s - math.floor(s)
+    w, duty = P[WIDTH], P[DUTY]
+    up = s - math.floor(s + 0.5)
+    down = s - duty
+    if abs(up) < 0.5 * w or abs(down) < 0.5 * w:
+        sign = 1.0 if abs(up) < 0.5 * w else -1.0
+        u = (up if sign > 0.0 else down) * (math.pi / w)
+        k = math.pi / w
+        return 0.5 * (1.0 + sign * math.sin(u)), sign * 0.5 * k * math.cos(u), \
+            -sign * 0.5 * k * k * math.sin(u)
+    return (1.0 if 0.5 * w <= s <= duty - 0.5 * w else 0.0), 0.0, 0.0
+
+
+@njit(cache=True)
 def base_motion(P, t):
-    """(z_b, z_b', z_b'') at time t [m, m/s, m/s²]."""
-    if P[FKIND] == 1.0:
-        a, w = P[AMP], P[OMEGA]
-        c = math.cos(w * t)
-        s = math.sin(w * t)
+    """(z_b, z_b', z_b'') at time t [m, m/s, m/s²]: static (kind 0), a0 cos ωt (1), or
+    a_hi A(t) cos ωt with the sine (2) or square (3) envelope A = ratio + (1 − ratio) H(f_m t)."""
+    kind = P[FKIND]
+    if kind == 0.0:
+        return 0.0, 0.0, 0.0
+    a, w = P[AMP], P[OMEGA]
+    c = math.cos(w * t)
+    s = math.sin(w * t)
+    if kind == 1.0:
         return a * c, -a * w * s, -a * w * w * c
-    return 0.0, 0.0, 0.0
+    fm, span = P[FM], 1.0 - P[RATIO]
+    h, dh, d2h = _envelope_shape(P, fm * t)
+    A, dA, d2A = P[RATIO] + span * h, span * dh * fm, span * d2h * fm * fm
+    return a * A * c, a * (dA * c - A * w * s), a * ((d2A - A * w * w) * c - 2.0 * dA * w * s)
+
+
+@njit(cache=True)
+def base_motion_array(P, t):
+    """:func:`base_motion` over an array of times: (3, n)."""
+    out = np.empty((3, t.size))
+    for k in range(t.size):
+        out[0, k], out[1, k], out[2, k] = base_motion(P, t[k])
+    return out
 
 
 @njit(cache=True)
 def _zb_bound(P):
-    """max |z_b| [m] and max |z_b''| [m/s²]."""
-    if P[FKIND] == 1.0:
-        return P[AMP], P[AMP] * P[OMEGA] * P[OMEGA]
-    return 0.0, 0.0
+    """Bounds of |z_b| [m] and |z_b''| [m/s²] over all times."""
+    kind = P[FKIND]
+    if kind == 0.0:
+        return 0.0, 0.0
+    a, w = P[AMP], P[OMEGA]
+    if kind == 1.0:
+        return a, a * w * w
+    span, fm = 1.0 - P[RATIO], P[FM]
+    if kind == 2.0:
+        dh, d2h = math.pi, 2.0 * math.pi * math.pi
+    else:
+        k = math.pi / P[WIDTH]
+        dh, d2h = 0.5 * k, 0.5 * k * k
+    return a, a * (span * d2h * fm * fm + 2.0 * span * dh * fm * w + w * w)
 
 
 # ----------------------------------------------------------------------------- flight

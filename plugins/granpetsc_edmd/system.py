@@ -20,30 +20,49 @@ from . import kernels as K
 GRAVITY = 9.81
 
 
-def forcing_kind(forcing):
-    """(kind, a0 [m], ω [rad/s]) of the compiled base motion for a forcing plugin.
+#: Compiled drive kinds (granpetsc_edmd.kernels.base_motion) by forcing plugin name.
+FORCING_KINDS = {"none": 0, "sine": 1, "sine_am": 2, "square_am": 3}
 
-    The event loop evaluates z_b(t) in compiled code, so it accepts the static base and drives of
-    the exact form z_b = a0 cos(ωt) (``granpetsc_forcing.sine``), checked against the plugin's
-    own position, velocity and acceleration; anything else raises ValueError.
+
+def forcing_params(forcing):
+    """Compiled base-motion parameters {fkind, amplitude, omega, fm, ratio, duty, width, period}
+    of a forcing plugin, checked against the plugin's own z_b, z_b', z_b'' (relative 1e-12 of
+    their peak values) on a dense sample of times.
+
+    The event loop evaluates z_b(t) in compiled code, so it accepts the drives it has compiled:
+    the static base, ``sine`` and the ``sine_am`` / ``square_am`` modulations; anything else, or
+    a plugin whose motion differs from these formulas, raises ValueError.
     """
-    period = getattr(forcing, "period", None)
-    amp = float(getattr(forcing, "amplitude", 0.0) or 0.0)
-    t = np.linspace(0.0, 3.7 * (period or 1.0), 97)
-    if not period:
-        if np.all(forcing.position(t) == 0.0) and np.all(forcing.velocity(t) == 0.0):
-            return 0, 0.0, 0.0
-        raise ValueError("a base motion without a period is supported only when static")
-    w = 2.0 * math.pi / float(period)
-    ok = all(np.allclose(np.asarray(f(t), float), ref, rtol=1e-12, atol=1e-12 * scale)
-             for f, ref, scale in ((forcing.position, amp * np.cos(w * t), amp),
-                                   (forcing.velocity, -amp * w * np.sin(w * t), amp * w),
-                                   (forcing.acceleration, -amp * w * w * np.cos(w * t), amp * w * w)))
-    if not ok or amp <= 0.0:
-        raise ValueError(
-            f"the event loop needs z_b(t) = a0 cos(ωt) (forcing 'sine') or a static base; "
-            f"{type(forcing).__name__} is not of that form")
-    return 1, amp, w
+    name = getattr(forcing, "name", type(forcing).__name__)
+    if name not in FORCING_KINDS:
+        raise ValueError(f"the event loop has z_b(t) compiled for the forcings "
+                         f"{', '.join(FORCING_KINDS)}; {name!r} is not one of them")
+    kind = FORCING_KINDS[name]
+    params = {"fkind": float(kind), "amplitude": 0.0, "omega": 0.0, "fm": 0.0, "ratio": 0.0,
+              "duty": 0.0, "width": 0.0, "period": float(getattr(forcing, "period", None) or 0.0)}
+    if kind >= 1:
+        params.update(amplitude=float(forcing.amplitude), omega=float(forcing.omega))
+    if kind >= 2:
+        params.update(fm=float(forcing.modulation_frequency), ratio=float(forcing.ratio))
+    if kind == 3:
+        params.update(duty=float(forcing.duty),
+                      width=float(forcing.rise_time * forcing.modulation_frequency))
+    P = np.zeros(len(K.PARAM_NAMES))
+    for key, value in params.items():
+        if key != "period":
+            P[K.IDX[key]] = value
+    span = params["period"] or 1.0
+    t = np.concatenate([np.linspace(0.0, 2.0 * span, 20001),
+                        np.random.default_rng(0).uniform(0.0, 50.0 * span, 2000)])
+    got = K.base_motion_array(P, t)
+    for row, f in enumerate((forcing.position, forcing.velocity, forcing.acceleration)):
+        want = np.asarray(f(t), dtype=float)
+        scale = float(np.max(np.abs(want))) or 1.0
+        if not np.allclose(got[row], want, rtol=0.0, atol=1e-12 * scale):
+            raise ValueError(f"the compiled base motion of {name!r} differs from the plugin's "
+                             f"(derivative {row}) by {np.max(np.abs(got[row] - want)) / scale:.2g} "
+                             "of its peak")
+    return params
 
 
 class EDMDSystem:
@@ -65,12 +84,12 @@ class EDMDSystem:
         self.n = int(n)
         P = np.zeros(len(K.PARAM_NAMES))
         periodic = geometry == "periodic"
-        kind, amp, w = (0, 0.0, 0.0) if forcing is None else forcing_kind(forcing)
-        period = 2.0 * math.pi / w if kind == 1 else 0.0
-        vals = {"diameter": diameter, "mass": mass, "gravity": 0.0 if periodic else gravity,
+        drive = ({"fkind": 0.0, "amplitude": 0.0, "period": 0.0} if forcing is None
+                 else forcing_params(forcing))
+        period, amp = drive.pop("period"), drive["amplitude"]
+        vals = {**drive, "diameter": diameter, "mass": mass, "gravity": 0.0 if periodic else gravity,
                 "cell_radius": cell_radius, "lid_height": lid_height, "e": e, "e_base": e_base,
-                "e_side": e_side, "e_lid": e_lid, "tc": tc, "fkind": kind, "amplitude": amp,
-                "omega": w, "geom": 1.0 if periodic else 0.0, "box": box,
+                "e_side": e_side, "e_lid": e_lid, "tc": tc, "geom": 1.0 if periodic else 0.0, "box": box,
                 "lid": float(bool(lid)), "sample_interval": sample_interval,
                 "period": period, "nphase": nphase if period > 0 else 0,
                 "debug": float(bool(debug)), "v_min": v_min}
