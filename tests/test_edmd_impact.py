@@ -9,8 +9,6 @@ the bouncing-ball map does not amplify round-off.  The run includes chattering: 
 at relative speeds below 1 mm/s.
 """
 
-import math
-
 import numpy as np
 import pytest
 from scipy.optimize import brentq

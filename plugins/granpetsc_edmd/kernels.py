@@ -832,8 +832,8 @@ def initialise(P, pos, vel, tl, cnt, cell, head, nxt, prv, ht, hi, hj, hci, hcj,
     si = np.empty(6)
     sj = np.empty(6)
     for i in range(pos.shape[0]):
-        predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, fst[T_NOW],
-                si, sj)
+        predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i,
+                fst[T_NOW], si, sj)
 
 
 @njit(cache=True)
@@ -881,8 +881,8 @@ def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, ht, hi, hj, hci, 
         if j >= 0:
             if cj != cnt[j]:
                 ist[REPREDICT] += 1
-                predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, te,
-                        si, sj)
+                predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc,
+                        i, te, si, sj)
                 continue
             collide_pair(P, pos, vel, tl, lastc, i, j, te, acc, ist, log)
             cnt[i] += 1
@@ -891,8 +891,10 @@ def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, ht, hi, hj, hci, 
             if debug:
                 overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
                 overlap_check(P, pos, vel, tl, j, te, acc, ist, si, sj)
-            predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, te, si, sj)
-            predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, j, te, si, sj)
+            predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i,
+                    te, si, sj)
+            predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, j,
+                    te, si, sj)
             continue
         if j == BASE or j == SIDE or j == LID:
             collide_wall(P, pos, vel, tl, lastc, i, j, te, acc, ist, log)
@@ -909,7 +911,8 @@ def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, ht, hi, hj, hci, 
         ist[EVENTS] += 1
         if debug:
             overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
-        predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, te, si, sj)
+        predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, te,
+                si, sj)
 
 
 # ----------------------------------------------------------------------------- insertion

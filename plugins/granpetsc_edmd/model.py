@@ -9,9 +9,9 @@ sample_interval`` s, phase-resolved over ``numerics.output_phases`` phases of th
 ``walls.{base,side,lid}.restitution`` (Eq. 2.9; a wall without one, e.g. ``adiabatic``, is
 elastic).  Drives: the forcing plugins whose z_b(t) the event loop has compiled (``none``,
 ``sine``, ``sine_am``, ``square_am``; checked against the plugin at start-up), others are an input
-error naming ``forcing.model``.  ``result.h5`` (+ XDMF) and ``summary.json`` as the DEM writes them, plus collision
-counts and rates, the energy over the sampled part, the virial pressure, base flux, J_b* and C_φ
-(Eq. 7.16).
+error naming ``forcing.model``.  ``result.h5`` (+ XDMF) and ``summary.json`` as the DEM writes
+them, plus collision counts and rates, the energy over the sampled part, the collisional virial
+sums, the base heat flux, J_b* and C_φ (Eq. 7.16).
 
 Ensembles: realisations k = 0 … K−1 (K = ``edmd.realisations``, default one per MPI rank), seed
 ``edmd.seed`` + k, dealt round-robin to the ranks; each is serial, and rank 0 combines them in
@@ -274,7 +274,8 @@ class EDMDModel:
                          "phi_spread": spread["phi"].tolist()},
             "sound_speed_star_mean": float(np.mean(c_star[good])) if np.any(good) else None,
             "base": {"T_star": float(prof["T_star"][b]) if np.isfinite(prof["T_star"][b]) else None,
-                     "phi": eta0, "row": b, "z_star": float((z_edges[b] + z_edges[b + 1]) / 2 / d), "heat_flux": heat_flux,
+                     "phi": eta0, "row": b, "z_star": float((z_edges[b] + z_edges[b + 1]) / 2 / d),
+                     "heat_flux": heat_flux,
                      "heat_flux_spread": float(np.nanstd(flux_each)) if len(res) > 1 else None,
                      "heat_flux_richman": richman,
                      "heat_flux_over_richman": heat_flux / richman if richman and heat_flux else None,

@@ -71,7 +71,8 @@ class EDMDSystem:
     base) or in a periodic cube of side ``box`` (``geometry="periodic"``, no gravity).
 
     Restitutions ``e`` (Eq. 2.10), ``e_base``, ``e_side``, ``e_lid`` (Eq. 2.9); ``tc`` [s] the TC
-    threshold; ``v_min`` [m/s] the normal speed below which a collision is elastic; ``bins`` (nz, nr) sampling grid over [0, R] × [0, H] in the base frame;
+    threshold; ``v_min`` [m/s] the normal speed below which a collision is elastic; ``bins``
+    (nz, nr) sampling grid over [0, R] × [0, H] in the base frame;
     ``nphase`` phases per drive period; ``sample_interval`` [s]; ``debug`` checks overlaps at
     every event; ``log_capacity`` rows of the per-collision log (:data:`.kernels.LOG_COLS`);
     ``cell_size`` [m] of the cell lists (None: automatic, see :meth:`_cell_width`).
@@ -87,9 +88,10 @@ class EDMDSystem:
         drive = ({"fkind": 0.0, "amplitude": 0.0, "period": 0.0} if forcing is None
                  else forcing_params(forcing))
         period, amp = drive.pop("period"), drive["amplitude"]
-        vals = {**drive, "diameter": diameter, "mass": mass, "gravity": 0.0 if periodic else gravity,
-                "cell_radius": cell_radius, "lid_height": lid_height, "e": e, "e_base": e_base,
-                "e_side": e_side, "e_lid": e_lid, "tc": tc, "geom": 1.0 if periodic else 0.0, "box": box,
+        vals = {**drive, "diameter": diameter, "mass": mass,
+                "gravity": 0.0 if periodic else gravity, "cell_radius": cell_radius,
+                "lid_height": lid_height, "e": e, "e_base": e_base, "e_side": e_side,
+                "e_lid": e_lid, "tc": tc, "geom": 1.0 if periodic else 0.0, "box": box,
                 "lid": float(bool(lid)), "sample_interval": sample_interval,
                 "period": period, "nphase": nphase if period > 0 else 0,
                 "debug": float(bool(debug)), "v_min": v_min}
@@ -247,7 +249,8 @@ class EDMDSystem:
         while True:
             code = K.advance(self.P, self.pos, self.vel, self.tl, self.cnt, self.lastc, self.cell,
                              self.head, self.nxt, self.prv, self.ht, self.hi, self.hj, self.hci,
-                             self.hcj, self.ist, self.fst, self.bt, self.bp, self.bc, self.acc, self.bins, self.ke, self.log,
+                             self.hcj, self.ist, self.fst, self.bt, self.bp, self.bc, self.acc,
+                             self.bins, self.ke, self.log,
                              int(stop_collisions), float(min(t_end, 1e300)), bool(sampling))
             if code == K.KE_FULL:
                 self.ke = np.concatenate([self.ke, np.zeros(self.ke.size)])
