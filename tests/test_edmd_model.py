@@ -33,6 +33,8 @@ def test_cli_run_smoke_scene_writes_dem_style_outputs(tmp_path):
     assert {"result.h5", "result.xdmf", checkpoint_name(0), "scene.yaml", "summary.json"} <= {
         p.name for p in tmp_path.iterdir()}
     assert s["collisions"] == 50_000 and s["collisions_per_second"] > 0
+    assert s["collisions_per_cpu_second"] > 0 and s["events_per_second"] > 0
+    assert s["edmd"]["events_sampled"] >= 50_000
     assert set(s["energy"]) >= {"initial", "final", "relative_drift"}
     assert s["energy"]["initial"] > 0 and np.isfinite(s["energy"]["relative_drift"])
     assert s["base"]["heat_flux"] > 0 and s["base"]["heat_flux_richman"] > 0

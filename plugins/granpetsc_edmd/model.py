@@ -148,8 +148,8 @@ class EDMDModel:
                                  f"{meta['seed']}, the scene gives {ed.seed + k}", key="edmd.seed")
         else:
             s.place_random(ed.seed + k, ed.initial_speed)
-        c0 = s.collisions
-        clock = time.perf_counter()
+        c0, ev0 = s.collisions, int(s.ist[K.EVENTS])
+        clock, cpu = time.perf_counter(), time.process_time()
         warm, total = ed.warmup_collisions, ed.warmup_collisions + ed.collisions
         if meta["stage"] == "warmup":
             self._stage(s, warm, False, ck, meta, "warm-up")
@@ -158,7 +158,7 @@ class EDMDModel:
                         collisions_sample_start=s.collisions,
                         events_sample_start=int(s.ist[K.EVENTS]))
         self._stage(s, total, True, ck, meta, "sampling")
-        wall = time.perf_counter() - clock
+        wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
         self.write_checkpoint(ck, s, meta)
         nsamp = int(s.ist[K.NSAMP])
         return {"k": k, "seed": ed.seed + k, "bins": s.bins.copy(), "ke": s.ke[:nsamp].copy(),
@@ -166,7 +166,8 @@ class EDMDModel:
                 "t0": float(meta["t_sample_start"]), "t1": s.time,
                 "c0": int(meta["collisions_sample_start"]),
                 "e0": float(meta["energy_initial"]), "e1": s.energy(),
-                "collisions_run": s.collisions - c0, "wall": wall,
+                "collisions_run": s.collisions - c0, "events_run": int(s.ist[K.EVENTS]) - ev0,
+                "wall": wall, "cpu": cpu,
                 "events_sampled": int(s.ist[K.EVENTS]) - int(meta["events_sample_start"])}
 
     # ------------------------------------------------------------------ run
@@ -236,6 +237,7 @@ class EDMDModel:
         sampled = np.array([r["counts"]["collisions"] - r["c0"] for r in res])
         run_coll = sum(r["collisions_run"] for r in res)
         loop_wall = sum(r["wall"] for r in res)
+        loop_cpu = sum(r["cpu"] for r in res)
         e0 = np.array([r["e0"] for r in res])
         e1 = np.array([r["e1"] for r in res])
         # ch. 7 (Eq. 7.16): J_b* in the units of Eq. 7.13, C_φ = J_b*/(η0 Fr)
@@ -293,7 +295,8 @@ class EDMDModel:
                        "units": "J, mean over realisations; drift the largest over the sampled part"},
             "collisions": int(sampled.sum()),
             "collisions_per_second": run_coll / loop_wall if loop_wall > 0 else None,
-            "events_per_second": (sum(r["events_sampled"] for r in res) / loop_wall
+            "collisions_per_cpu_second": run_coll / loop_cpu if loop_cpu > 0 else None,
+            "events_per_second": (sum(r["events_run"] for r in res) / loop_wall
                                   if loop_wall > 0 else None),
             "grid": [nr, nz],
             "drive": {"period_s": period or None,
@@ -308,6 +311,7 @@ class EDMDModel:
                                "drive": measure.drive_response(ke0, t_series, self.forcing)},
             "edmd": {**ed.to_dict(), "realisations": len(res),
                      "seeds": [r["seed"] for r in res], "counts": tot,
+                     "events_sampled": sum(r["events_sampled"] for r in res),
                      "tc_fraction": tot["tc_collisions"] / max(tot["collisions"], 1),
                      "slow_elastic_fraction": tot["slow_elastic_collisions"]
                      / max(tot["collisions"], 1),
