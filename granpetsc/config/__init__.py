@@ -6,8 +6,8 @@
 
 from .build import build_closure, build_forcing, build_wall, build_walls
 from .scene import (
-    COLUMN_A_FITS, MAX_PACKING, WALL_NAMES, Cell, Column, Contact, Dem, Grains, Numerics, Output,
-    PluginSpec, Scene, column_a,
+    COLUMN_A_FITS, MAX_PACKING, WALL_NAMES, Cell, Column, Contact, Dem, Edmd, Grains, Numerics,
+    Output, PluginSpec, Scene, column_a,
 )
 from .units import parse_length
 from .validate import apply_overrides, load_scene, scene_from_dict, validate_plugins
@@ -21,6 +21,7 @@ __all__ = [
     "Column",
     "Contact",
     "Dem",
+    "Edmd",
     "Grains",
     "Numerics",
     "Output",

@@ -1,0 +1,290 @@
+"""The state of one event-driven realisation and the Python side of its loop.
+
+:class:`EDMDSystem` owns the arrays of :mod:`.kernels` (grains with their own clocks, cell lists,
+the event calendar, counters and sampling sums) and calls :func:`.kernels.advance` in chunks; it
+never does per-event work.  :meth:`EDMDSystem.state` / :meth:`EDMDSystem.from_state` copy every
+array verbatim, so a restored run continues bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from granpetsc_dem.kernels import NSAMP
+
+from . import kernels as K
+
+#: Standard gravity [m/s²] (the DEM's value, granpetsc_dem.system.make_params).
+GRAVITY = 9.81
+
+
+#: Compiled drive kinds (granpetsc_edmd.kernels.base_motion) by forcing plugin name.
+FORCING_KINDS = {"none": 0, "sine": 1, "sine_am": 2, "square_am": 3}
+
+
+def forcing_params(forcing):
+    """Compiled base-motion parameters {fkind, amplitude, omega, fm, ratio, duty, width, period}
+    of a forcing plugin, checked against the plugin's own z_b, z_b', z_b'' (relative 1e-12 of
+    their peak values) on a dense sample of times.
+
+    The event loop evaluates z_b(t) in compiled code, so it accepts the drives it has compiled:
+    the static base, ``sine`` and the ``sine_am`` / ``square_am`` modulations; anything else, or
+    a plugin whose motion differs from these formulas, raises ValueError.
+    """
+    name = getattr(forcing, "name", type(forcing).__name__)
+    if name not in FORCING_KINDS:
+        raise ValueError(f"the event loop has z_b(t) compiled for the forcings "
+                         f"{', '.join(FORCING_KINDS)}; {name!r} is not one of them")
+    kind = FORCING_KINDS[name]
+    params = {"fkind": float(kind), "amplitude": 0.0, "omega": 0.0, "fm": 0.0, "ratio": 0.0,
+              "duty": 0.0, "width": 0.0, "period": float(getattr(forcing, "period", None) or 0.0)}
+    if kind >= 1:
+        params.update(amplitude=float(forcing.amplitude), omega=float(forcing.omega))
+    if kind >= 2:
+        params.update(fm=float(forcing.modulation_frequency), ratio=float(forcing.ratio))
+    if kind == 3:
+        params.update(duty=float(forcing.duty),
+                      width=float(forcing.rise_time * forcing.modulation_frequency))
+    P = np.zeros(len(K.PARAM_NAMES))
+    for key, value in params.items():
+        if key != "period":
+            P[K.IDX[key]] = value
+    span = params["period"] or 1.0
+    t = np.concatenate([np.linspace(0.0, 2.0 * span, 20001),
+                        np.random.default_rng(0).uniform(0.0, 50.0 * span, 2000)])
+    got = K.base_motion_array(P, t)
+    for row, f in enumerate((forcing.position, forcing.velocity, forcing.acceleration)):
+        want = np.asarray(f(t), dtype=float)
+        scale = float(np.max(np.abs(want))) or 1.0
+        if not np.allclose(got[row], want, rtol=0.0, atol=1e-12 * scale):
+            raise ValueError(f"the compiled base motion of {name!r} differs from the plugin's "
+                             f"(derivative {row}) by {np.max(np.abs(got[row] - want)) / scale:.2g} "
+                             "of its peak")
+    return params
+
+
+class EDMDSystem:
+    """One realisation: N hard spheres in the cylinder cell (``geometry="cylinder"``: base moving
+    with ``forcing``, side wall of radius ``cell_radius``, optional lid ``lid_height`` above the
+    base) or in a periodic cube of side ``box`` (``geometry="periodic"``, no gravity).
+
+    Restitutions ``e`` (Eq. 2.10), ``e_base``, ``e_side``, ``e_lid`` (Eq. 2.9); ``tc`` [s] the TC
+    threshold; ``v_min`` [m/s] the normal speed below which a collision is elastic; ``bins``
+    (nz, nr) sampling grid over [0, R] × [0, H] in the base frame;
+    ``nphase`` phases per drive period; ``sample_interval`` [s]; ``debug`` checks overlaps at
+    every event; ``log_capacity`` rows of the per-collision log (:data:`.kernels.LOG_COLS`);
+    ``cell_size`` [m] of the cell lists (None: automatic, see :meth:`_cell_width`).
+    """
+
+    def __init__(self, *, n, diameter, mass, e=1.0, e_base=1.0, e_side=1.0, e_lid=1.0, tc=0.0,
+                 forcing=None, geometry="cylinder", cell_radius=1.0, lid_height=1.0, lid=True,
+                 box=1.0, gravity=GRAVITY, bins=(1, 1), nphase=0, sample_interval=1.0,
+                 debug=False, log_capacity=0, cell_size=None, v_min=0.0):
+        self.n = int(n)
+        P = np.zeros(len(K.PARAM_NAMES))
+        periodic = geometry == "periodic"
+        drive = ({"fkind": 0.0, "amplitude": 0.0, "period": 0.0} if forcing is None
+                 else forcing_params(forcing))
+        period, amp = drive.pop("period"), drive["amplitude"]
+        vals = {**drive, "diameter": diameter, "mass": mass,
+                "gravity": 0.0 if periodic else gravity, "cell_radius": cell_radius,
+                "lid_height": lid_height, "e": e, "e_base": e_base, "e_side": e_side,
+                "e_lid": e_lid, "tc": tc, "geom": 1.0 if periodic else 0.0, "box": box,
+                "lid": float(bool(lid)), "sample_interval": sample_interval,
+                "period": period, "nphase": nphase if period > 0 else 0,
+                "debug": float(bool(debug)), "v_min": v_min}
+        if periodic:
+            cw = self._cell_width(cell_size, diameter, box**3)
+            nc = int(box // cw)
+            if nc < 3:
+                raise ValueError(f"the periodic box ({box:g} m) must be at least 3 diameters wide")
+            lo, ext, ncs = (0.0, 0.0, 0.0), (box, box, box), (nc, nc, nc)
+        else:
+            if cell_radius <= 0.5 * diameter:
+                raise ValueError("the cell radius must exceed the grain radius")
+            top = lid_height + amp
+            ext_z = top + amp
+            lo = (-cell_radius, -cell_radius, -amp)
+            ext = (2 * cell_radius, 2 * cell_radius, ext_z)
+            cw = self._cell_width(cell_size, diameter, ext[0] * ext[1] * ext[2])
+            ncs = tuple(max(1, int(x // cw)) for x in ext)
+        for a, name in enumerate("xyz"):
+            vals["nc" + name] = ncs[a]
+            vals[name + "0"] = lo[a]
+            vals["cw" + name] = ext[a] / ncs[a]
+        for name, value in vals.items():
+            P[K.IDX[name]] = value
+        self.P = P
+        self.period = period
+        self.nphase = int(P[K.NPHASE])
+        ncell = int(np.prod(ncs))
+        nz, nr = bins
+        self.pos = np.zeros((self.n, 3))
+        self.vel = np.zeros((self.n, 3))
+        self.tl = np.zeros(self.n)
+        self.cnt = np.zeros(self.n, np.int64)
+        self.lastc = np.full(self.n, -1.0e300)
+        self.cell = np.zeros(self.n, np.int64)
+        self.head = np.full(ncell, -1, np.int64)
+        self.nxt = np.full(self.n, -1, np.int64)
+        self.prv = np.full(self.n, -1, np.int64)
+        self.bt = np.zeros(self.n)
+        self.bp = np.zeros(self.n, np.int64)
+        self.bc = np.zeros(self.n, np.int64)
+        self._heap(4 * self.n + 64)
+        self.ist = np.zeros(K.NIST, np.int64)
+        self.fst = np.zeros(K.NFST)
+        self.acc = np.zeros(K.NACC)
+        self.bins = np.zeros((self.nphase + 1, nz, nr, NSAMP))
+        self.ke = np.zeros(1024)
+        self.log = np.zeros((int(log_capacity), K.LOG_COLS))
+
+    #: Mean grains per cell aimed at by the automatic cell size (a dilute gas gets cells wider than
+    #: d, fewer crossing events for a few more pair tests; capped at 3 d).
+    GRAINS_PER_CELL = 0.2
+
+    def _cell_width(self, cell_size, diameter, volume):
+        """Cell width [m]: ``cell_size`` (at least d) or, if None, the automatic choice."""
+        if cell_size is not None:
+            return max(float(cell_size), diameter)
+        per_d3 = self.n * diameter**3 / volume
+        return diameter * min(3.0, max(1.0, (self.GRAINS_PER_CELL / max(per_d3, 1e-12)) ** (1 / 3)))
+
+    def _heap(self, cap, keep=0):
+        old = getattr(self, "ht", None)
+        arrays = (np.full(cap, np.inf), np.zeros(cap, np.int64), np.zeros(cap, np.int64),
+                  np.zeros(cap, np.int64), np.zeros(cap, np.int64))
+        if old is not None and keep:
+            for new, o in zip(arrays, (self.ht, self.hi, self.hj, self.hci, self.hcj)):
+                new[:keep] = o[:keep]
+        self.ht, self.hi, self.hj, self.hci, self.hcj = arrays
+
+    # ------------------------------------------------------------------ state
+
+    @property
+    def time(self):
+        """Current time t [s]."""
+        return float(self.fst[K.T_NOW])
+
+    @property
+    def collisions(self):
+        """Collisions so far (grain–grain + base + side + lid)."""
+        i = self.ist
+        return int(i[K.NPAIR] + i[K.NBASE] + i[K.NSIDE] + i[K.NLID])
+
+    def place_random(self, seed, speed):
+        """Random sequential non-overlapping insertion (thesis §4.2) and Gaussian velocities of
+        σ = ``speed`` per component [m/s], from ``numpy.random.default_rng(seed)``."""
+        rng = np.random.default_rng(seed)
+        P, d = self.P, self.P[K.DIAM]
+        self.head[:] = -1
+        placed, tries = 0, 0
+        while placed < self.n:
+            m = 4 * (self.n - placed) + 64
+            if P[K.GEOM] == 1.0:
+                cand = rng.uniform(0.0, P[K.BOX], size=(m, 3))
+            else:
+                rr = P[K.RCELL] - 0.5 * d
+                r = rr * np.sqrt(rng.uniform(0.0, 1.0, m))
+                a = rng.uniform(0.0, 2.0 * math.pi, m)
+                zlo = P[K.AMP] + 0.5 * d
+                zhi = P[K.HLID] - P[K.AMP] - 0.5 * d
+                if zhi <= zlo:
+                    raise ValueError("the cell is lower than a grain plus the drive's stroke")
+                cand = np.column_stack([r * np.cos(a), r * np.sin(a), rng.uniform(zlo, zhi, m)])
+            placed = K.insert(P, cand, self.pos, placed, self.head, self.nxt, self.prv, self.cell)
+            tries += m
+            if tries > 2000 * self.n + 100000:
+                raise ValueError(f"random insertion placed only {placed} of {self.n} grains: "
+                                 "the cell is too full for random sequential insertion")
+        self.vel[:] = rng.normal(0.0, speed, size=(self.n, 3))
+        self.set_state(self.pos, self.vel, 0.0)
+
+    def set_state(self, pos, vel, t=0.0):
+        """All grains at time t; resets counters and the calendar."""
+        self.pos[:] = pos
+        self.vel[:] = vel
+        self.tl[:] = t
+        self.fst[K.T_NOW] = t
+        self.cnt[:] = 0
+        self.lastc[:] = -1.0e300
+        self.ist[:] = 0
+        K.initialise(self.P, self.pos, self.vel, self.tl, self.cnt, self.cell, self.head, self.nxt,
+                     self.prv, self.ht, self.hi, self.hj, self.hci, self.hcj, self.ist, self.fst, self.bt,
+                     self.bp, self.bc)
+
+    ARRAYS = ("pos", "vel", "tl", "cnt", "lastc", "cell", "head", "nxt", "prv", "ht", "hi", "hj",
+              "hci", "hcj", "ist", "fst", "bt", "bp", "bc", "acc", "bins", "ke", "P")
+
+    def state(self):
+        """Every array of the realisation (copies), for a checkpoint."""
+        return {name: getattr(self, name).copy() for name in self.ARRAYS}
+
+    def from_state(self, data):
+        """Restore :meth:`state` exactly (ValueError if the parameters differ)."""
+        if not np.array_equal(np.asarray(data["P"]), self.P):
+            diff = [K.PARAM_NAMES[q] for q in np.nonzero(np.asarray(data["P"]) != self.P)[0]]
+            raise ValueError(f"the checkpoint was made with different settings ({', '.join(diff)})")
+        if data["bins"].shape != self.bins.shape:
+            raise ValueError("the checkpoint's bins do not match numerics.grid / output_phases")
+        for name in self.ARRAYS:
+            setattr(self, name, np.array(data[name], dtype=getattr(self, name).dtype))
+
+    # ------------------------------------------------------------------ running
+
+    def start_sampling(self):
+        """Zero the sums and sample from the next multiple of the sample interval."""
+        dts = self.P[K.DTS]
+        self.ist[K.SAMPLE_K] = int(math.floor(self.time / dts)) + 1
+        self.ist[K.SAMPLE_K0] = self.ist[K.SAMPLE_K]
+        self.ist[K.NSAMP] = 0
+        self.bins[...] = 0.0
+        self.acc[:] = 0.0
+
+    def run(self, stop_collisions, t_end=math.inf, sampling=False):
+        """Advance until ``stop_collisions`` collisions in total (or time ``t_end``); returns the
+        kernel's reason code.  Grows the KE buffer and the calendar as needed."""
+        while True:
+            code = K.advance(self.P, self.pos, self.vel, self.tl, self.cnt, self.lastc, self.cell,
+                             self.head, self.nxt, self.prv, self.ht, self.hi, self.hj, self.hci,
+                             self.hcj, self.ist, self.fst, self.bt, self.bp, self.bc, self.acc,
+                             self.bins, self.ke, self.log,
+                             int(stop_collisions), float(min(t_end, 1e300)), bool(sampling))
+            if code == K.KE_FULL:
+                self.ke = np.concatenate([self.ke, np.zeros(self.ke.size)])
+            elif code == K.HEAP_FULL:
+                self._heap(2 * self.ht.size, keep=int(self.ist[K.HSIZE]))
+            else:
+                return code
+
+    # ------------------------------------------------------------------ diagnostics
+
+    def energy(self):
+        """Total energy Σ m|v|²/2 + m g z at the current time [J]."""
+        return float(K.energy(self.P, self.pos, self.vel, self.tl, self.time))
+
+    def temperature(self):
+        """Granular temperature θ of all grains at the current time [m²/s²]."""
+        return float(K.kinetic_temperature(self.P, self.pos, self.vel, self.tl, self.time))
+
+    def snapshot(self):
+        """(positions, velocities) of every grain at the current time."""
+        tau = self.time - self.tl
+        g = self.P[K.GRAV]
+        pos = self.pos + self.vel * tau[:, None]
+        pos[:, 2] -= 0.5 * g * tau**2
+        vel = self.vel.copy()
+        vel[:, 2] -= g * tau
+        return pos, vel
+
+    def counts(self):
+        """Event statistics as a dict."""
+        i = self.ist
+        return {"collisions": self.collisions, "pair": int(i[K.NPAIR]), "base": int(i[K.NBASE]),
+                "side": int(i[K.NSIDE]), "lid": int(i[K.NLID]), "cell_crossings": int(i[K.NCROSS]),
+                "events": int(i[K.EVENTS]), "tc_collisions": int(i[K.NTC]),
+                "slow_elastic_collisions": int(i[K.NSLOW]), "root_iterations": int(i[K.NROOT]),
+                "stale_entries": int(i[K.STALE]), "repredictions": int(i[K.REPREDICT]),
+                "overlaps": int(i[K.OVERLAPS]), "max_overlap_rel": float(self.acc[K.MAX_OVERLAP])}
