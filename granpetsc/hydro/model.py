@@ -113,8 +113,11 @@ class KineticRZModel:
         return X
 
     # ------------------------------------------------------------------- solver
-    def set_default_options(self):
-        """PETSc defaults of this model (lower precedence than scene and command line).
+    def set_default_options(self, steady=False):
+        """PETSc defaults of this model (lower precedence than scene and command line); with
+        ``steady`` those of the steady solve, whose Jacobian is fresh at every Newton iteration
+        (the pseudo-step's shift 1/Δτ changes from step to step: a lagged Jacobian stalls it;
+        on the PEPT cell at 7 × 30, lag 1 took 24 pseudo-steps where lag 4 took 175).
 
         Time stepping: BDF2 with error-based step adaptivity, Δt ≤ shortest drive period/40.
         Newton: the error of an inexact Newton solve is about |F|/shift with shift ≈ 1.5/Δt, so
@@ -142,6 +145,8 @@ class KineticRZModel:
             "snes_force_iteration": True,
             "ksp_type": "preonly", "pc_type": "lu",
         }
+        if steady:
+            defaults["snes_lag_jacobian"] = 1
         if self.grid.nr * self.grid.nz >= ITERATIVE_MIN_CELLS:
             # large grids: restarted GMRES, block-ILU(1) (additive Schwarz blocks in parallel)
             defaults.update({"ksp_type": "gmres", "ksp_gmres_restart": 60, "ksp_rtol": 1e-3,
@@ -258,7 +263,7 @@ class KineticRZModel:
     def solve_steady(self, X, tracker):
         """Solve the steady equations from ``X`` in place (:class:`SteadySolver`); the tracker
         records every pseudo-step and then the steady state. Returns the solver."""
-        self.set_default_options()
+        self.set_default_options(steady=True)
         solver = SteadySolver(self, dt0=STEADY_DT_MAX)
         tracker.record_pseudo_step(0, 0.0, 0, X)
 

@@ -13,10 +13,10 @@ the grain count exactly while fixing the singular direction. Δτ grows by switc
 relaxation with a growth bias, Δτ_{k+1} = Δτ_k · 1.5‖F_k‖/‖F_{k+1}‖ (at most ×10, at least ×0.1
 per step, up to ``MAX_PSEUDO_STEP``); far from the solution the steps are small (a time march
 that reaches Newton's basin), near it Δτ → ∞ and the steps are Newton steps of the steady
-equations. The sequence stops on the steady residual ‖F(X, 0)‖₂, not on a change between
-iterates. On the PEPT column (2 × 120, lid 60 d) Δτ_0 = 0.25 with this bias takes 10
-pseudo-steps and 55 Newton iterations, where Δτ_0 = 0.025 without it took 74 and 278; T0*
-agrees to 6e-8 (snes_rtol 1e-4 in both; a looser 1e-2 per pseudo-step took more).
+equations. The sequence stops on the steady residual ‖F(X, 0)‖₂ ≤ 1e-8 of its initial value,
+not on a change between iterates. Each Newton iteration takes a fresh Jacobian (the shift 1/Δτ
+changes every step). On the PEPT column (2 × 120, lid 60 d) this takes 9 pseudo-steps and 26
+Newton iterations, and T0* agrees to 2e-7 with a solve to 1e-10 (measured this session).
 """
 
 import logging
@@ -30,7 +30,7 @@ from granpetsc.grid import COMPONENTS
 
 log = logging.getLogger("granpetsc.progress")
 
-STEADY_RTOL = 1e-10        # ‖F(X, 0)‖ relative to its initial value ...
+STEADY_RTOL = 1e-8         # ‖F(X, 0)‖ relative to its initial value ...
 STEADY_ATOL = 1e-12        # ... or absolute (scaled units, per unknown, root mean square)
 MAX_PSEUDO_STEPS = 2000
 MAX_PSEUDO_STEP = 1e12     # √(d/g): Δτ cap (Newton on the steady equations)
