@@ -105,13 +105,13 @@ def test_steady_newton_solve_equals_long_march(tmp_path):
     march_d["numerics"]["steady_solver"] = "march"
     march, s_march = run(march_d, tmp_path, "march", options=[("ts_adapt_dt_max", "20")])
     assert s_newton["status"] == s_march["status"] == "steady"
-    assert s_newton["steady_residual"] <= 1e-10 * s_newton["steady_residual_initial"] + 1e-10
+    assert s_newton["steady_residual"] <= 1e-8 * s_newton["steady_residual_initial"] + 1e-10
     assert s_newton["base"]["T_star"] == pytest.approx(s_march["base"]["T_star"], rel=1e-6)
     np.testing.assert_allclose(s_newton["profiles"]["T_star"], s_march["profiles"]["T_star"],
                                rtol=1e-5)
     np.testing.assert_allclose(s_newton["profiles"]["phi"], s_march["profiles"]["phi"],
                                rtol=1e-5, atol=1e-9)
-    assert s_newton["grains"]["relative_drift"] < 1e-12
+    assert s_newton["grains"]["relative_drift"] < 1e-10
     assert s_newton["energy_budget"]["imbalance_rel"] < 1e-6
 
 

@@ -316,6 +316,7 @@ class KineticRZModel:
             summary["steady_residual"] = steady.history[-1][2]
             summary["steady_residual_initial"] = steady.history[0][2]
             summary["newton_iterations"] = steady.newton_iterations
+            summary["steady_stagnated"] = steady.stagnated
         if truncated:   # a PETSc option (-ts_max_steps, -ts_max_time) ended the run early
             summary["status"] = "truncated"
             summary["truncated_at_s"] = t_final * self.scales.time

@@ -14,9 +14,13 @@ relaxation with a growth bias, Δτ_{k+1} = Δτ_k · 1.5‖F_k‖/‖F_{k+1}‖
 per step, up to ``MAX_PSEUDO_STEP``); far from the solution the steps are small (a time march
 that reaches Newton's basin), near it Δτ → ∞ and the steps are Newton steps of the steady
 equations. The sequence stops on the steady residual ‖F(X, 0)‖₂ ≤ 1e-8 of its initial value,
-not on a change between iterates. Each Newton iteration takes a fresh Jacobian (the shift 1/Δτ
-changes every step). On the PEPT column (2 × 120, lid 60 d) this takes 9 pseudo-steps and 26
-Newton iterations, and T0* agrees to 2e-7 with a solve to 1e-10 (measured this session).
+not on a change between iterates; a pseudo-step that more than doubles it is retried with a
+quarter of Δτ. Where the floors of a dilute top (φ, θ ≥ their floors) keep Newton from going
+below that, a residual that has stopped falling for 30 pseudo-steps ends the solve as steady if
+it is below 1e-6 of its initial value (``steady_stagnated`` in the summary), as a stall (exit 3)
+otherwise. Each Newton iteration takes a fresh Jacobian (the shift 1/Δτ changes every step).
+On the PEPT column (2 × 120, lid 60 d) this takes 9 pseudo-steps and 26 Newton iterations, and
+T0* agrees to 2e-7 with a solve to 1e-10 (measured this session).
 """
 
 import logging
@@ -36,6 +40,10 @@ MAX_PSEUDO_STEPS = 2000
 MAX_PSEUDO_STEP = 1e12     # √(d/g): Δτ cap (Newton on the steady equations)
 MAX_RETRIES = 12           # failed pseudo-steps in a row (each quarters Δτ) before giving up
 SER_GROWTH = 1.5           # bias of the switched-evolution-relaxation step growth
+REJECT_GROWTH = 2.0        # a pseudo-step that more than doubles ‖F(X, 0)‖ is retried smaller
+STAGNATION_STEPS = 30      # pseudo-steps without a 1 % gain ...
+STAGNATION_GAIN = 0.01
+STAGNATION_RTOL = 1e-6     # ... end the solve as steady below this relative residual, else fail
 
 
 class SteadySolver:
@@ -51,6 +59,8 @@ class SteadySolver:
         self.dt0 = float(dt0)
         self.history = []       # (pseudo-step, Δτ, ‖F(X,0)‖, Newton iterations)
         self.newton_iterations = 0
+        #: True when the residual stopped falling below STAGNATION_RTOL (not below the target)
+        self.stagnated = False
         self._xk = self.grid.da.createGlobalVec()
         self._xdot = self.grid.da.createGlobalVec()
         self._zero = self.grid.da.createGlobalVec()
@@ -101,6 +111,7 @@ class SteadySolver:
         self.history.append((0, 0.0, r0, 0))
         retries = 0
         step = 0
+        best, best_step = r0, 0
         while r > target:
             if step >= MAX_PSEUDO_STEPS:
                 raise SolverError(self._stall_message(X, r, r0, target, "ran out of pseudo-steps"))
@@ -111,7 +122,7 @@ class SteadySolver:
             except PETSc.Error:
                 ok = False
             r_new = self.steady_residual(X)[0] if ok else math.inf
-            if not ok or not math.isfinite(r_new):
+            if not ok or not math.isfinite(r_new) or r_new > REJECT_GROWTH * r:
                 self._xk.copy(X)
                 retries += 1
                 self._dtau *= 0.25
@@ -129,6 +140,14 @@ class SteadySolver:
             r = r_new
             if on_step is not None:
                 on_step(step, X)
+            if r < (1.0 - STAGNATION_GAIN) * best:
+                best, best_step = r, step
+            elif step - best_step >= STAGNATION_STEPS:
+                if r <= STAGNATION_RTOL * r0:  # as steady as the floors of the dilute top allow
+                    self.stagnated = True
+                    break
+                raise SolverError(self._stall_message(
+                    X, r, r0, target, f"no progress in {STAGNATION_STEPS} pseudo-steps"))
         snes.destroy()
         G.destroy()
         J.destroy()
