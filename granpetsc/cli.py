@@ -1,7 +1,10 @@
 """The ``granpetsc`` command: run | check | plugins | doctor | dem-restitution (DESIGN §11).
 
 Exit codes: 0 success, 1 missing dependency or internal error, 2 invalid input (nothing written),
-3 solver failure, 130 interrupted.  Errors are one paragraph on stderr from rank 0; set
+3 solver failure (or out of memory during the run), 130/143 interrupted by SIGINT/SIGTERM (the
+model's state written, see :mod:`granpetsc.io.interrupt`).  ``check`` makes every check ``run``
+makes before it writes anything (:mod:`granpetsc.config.preflight`).  Errors are one paragraph on
+stderr from rank 0; set
 ``GRANPETSC_DEBUG=1`` for a traceback.  Only the standard library is imported at module level so
 that a missing dependency is reported, not raised.
 """
@@ -10,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 import sys
 import time
@@ -17,7 +21,7 @@ import traceback
 from pathlib import Path
 
 from granpetsc import __version__
-from granpetsc.errors import GranpetscError, InputError, SolverError
+from granpetsc.errors import GranpetscError, InputError, Interrupted, SolverError
 
 PROG = "granpetsc"
 #: Python modules granpetsc needs from Debian; an ImportError of one of them prints the doctor advice.
@@ -102,9 +106,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     run.add_argument("scene", metavar="SCENE.yaml", help="scene file")
     run.add_argument("-o", "--outdir", help="output directory (default out/<scene file stem>)")
+    run.add_argument("--overwrite", action="store_true",
+                     help="delete the files of a previous run in OUTDIR first (else the run is refused)")
     _add_set(run)
 
-    check = sub.add_parser("check", help="validate a scene and print a summary", description="Validate SCENE.yaml only.")
+    check = sub.add_parser(
+        "check", help="validate a scene and print a summary",
+        description="Validate SCENE.yaml with every check `run` makes before it writes anything "
+        "(PETSc options as for run are checked too); writes nothing.")
     check.add_argument("scene", metavar="SCENE.yaml", help="scene file")
     _add_set(check)
     check.add_argument("--dump", action="store_true", help="also print the fully resolved scene as YAML")
@@ -143,11 +152,12 @@ def main(argv=None) -> int:
     _State.rank = _env_rank()
     try:
         petsc_args = []
-        if argv and argv[0] == "run":
-            from granpetsc.petsc_options import RUN_OPTIONS, split_petsc_args
+        if argv and argv[0] in ("run", "check"):
+            from granpetsc.petsc_options import CHECK_OPTIONS, RUN_OPTIONS, split_petsc_args
 
-            own, petsc_args = split_petsc_args(argv[1:], RUN_OPTIONS)
-            argv = ["run", *own]
+            own, petsc_args = split_petsc_args(
+                argv[1:], RUN_OPTIONS if argv[0] == "run" else CHECK_OPTIONS)
+            argv = [argv[0], *own]
         try:
             args = build_parser().parse_args(argv)
         except _Exit as exc:
@@ -155,7 +165,7 @@ def main(argv=None) -> int:
         if args.command == "run":
             return cmd_run(args, petsc_args)
         if args.command == "check":
-            return cmd_check(args)
+            return cmd_check(args, petsc_args)
         if args.command == "plugins":
             return cmd_plugins(args)
         if args.command == "dem-restitution":
@@ -167,6 +177,8 @@ def main(argv=None) -> int:
 
             return run_doctor(sys.stdout if _State.rank == 0 else io.StringIO())
         raise InputError(f"unknown command {args.command!r}")
+    except Interrupted as exc:
+        return _interrupted(exc)
     except KeyboardInterrupt:
         _error("interrupted")
         return 130
@@ -226,11 +238,16 @@ def _internal_error(exc) -> int:
 # ----------------------------------------------------------------------------- check
 
 
-def cmd_check(args) -> int:
-    """Validate the scene and print a short summary; 0 if valid (errors raise InputError)."""
+def cmd_check(args, petsc_args=()) -> int:
+    """Validate the scene as ``run`` does before writing anything; print a short summary; 0 if
+    valid (errors raise InputError)."""
+    petsc4py, _ = _import_parallel_stack()
+    petsc4py.init([sys.argv[0] if sys.argv and sys.argv[0] else PROG, *petsc_args])
     from granpetsc.config import load_scene
+    from granpetsc.config.preflight import preflight
 
     scene = load_scene(args.scene, args.set)
+    preflight(scene, petsc_args)
     _print(format_summary(scene))
     if args.dump:
         _print("---\n" + scene.to_yaml().rstrip())
@@ -279,8 +296,8 @@ def cmd_dem_restitution(args) -> int:
     from granpetsc.config import load_scene
 
     scene = load_scene(args.scene, args.set)
-    if not args.speed > 0:
-        raise InputError(f"--speed must be a positive speed in m/s, got {args.speed!r}.")
+    if not (args.speed > 0 and math.isfinite(args.speed)):
+        raise InputError(f"--speed must be a positive, finite speed in m/s, got {args.speed!r}.")
     model_cls = plugins.load("granpetsc.models", "dem")
     result = model_cls.restitution(scene, args.contact, args.speed)
     if args.json:
@@ -402,40 +419,145 @@ def _write_json(path: Path, obj) -> None:
     write_json(path, obj)
 
 
-def _make_outdir(outdir: Path, comm) -> None:
-    """Create OUTDIR on rank 0; every rank raises InputError if that failed."""
-    problem = None
-    if comm.rank == 0:
-        try:
-            outdir.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            problem = f"cannot create the output directory {str(outdir)!r}: {exc.strerror or exc}"
-    problem = comm.bcast(problem, root=0)
-    if problem:
-        raise InputError(f"{problem}. Choose another directory with -o OUTDIR.")
+def _agree(comm, fn):
+    """``fn()`` on every rank; if it raises InputError on any rank, every rank raises the first."""
+    result, problem = None, None
+    try:
+        result = fn()
+    except InputError as exc:
+        problem = exc
+    if comm.size > 1:
+        problems = comm.allgather(problem)
+        problem = next((p for p in problems if p is not None), None)
+    if problem is not None:
+        raise problem
+    return result
+
+
+def _outdir_path(args) -> Path:
+    if args.outdir is None:
+        return Path("out") / Path(args.scene).stem
+    if not args.outdir.strip():
+        raise InputError("-o/--outdir needs a directory name, got an empty string. Leave -o out for "
+                         f"the default out/{Path(args.scene).stem}, or name a directory.")
+    return Path(args.outdir)
+
+
+def _check_restart_outside(scene, outdir: Path) -> None:
+    """A DEM restart file must not be one of the files this run writes into OUTDIR."""
+    from granpetsc.io.outdir import RUN_FILES
+
+    restart = getattr(scene.dem, "restart", None) if scene.dem is not None else None
+    if not restart:
+        return
+    path = Path(restart)
+    inside = path.resolve().parent == outdir.resolve()
+    stem = os.path.splitext(scene.output.path)[0]
+    if inside and path.name in (*RUN_FILES, f"{stem}.h5", f"{stem}.xdmf"):
+        raise InputError(
+            f"the restart file {restart!r} is in the output directory, where this run writes its "
+            f"own {path.name}: it would be overwritten. Run into another directory (-o), e.g. "
+            f"{str(outdir)!r}_continued.", key="dem.restart")
+
+
+def _ranks_on_node(comm) -> int:
+    try:
+        from mpi4py import MPI
+
+        local = comm.Split_type(MPI.COMM_TYPE_SHARED)
+        size = local.size
+        local.Free()
+        return size
+    except Exception:  # an MPI without shared-memory split: assume one node
+        return comm.size
+
+
+def _out_of_memory(scene, model_cls, comm) -> SolverError:
+    from granpetsc.config.preflight import grid_memory_estimate
+
+    estimate = getattr(model_cls, "memory_estimate", None)
+    need, what = (estimate(scene, ranks=comm.size) if estimate is not None
+                  else grid_memory_estimate(scene, comm.size))
+    return SolverError(f"out of memory: {what}, about {need / 1e9:.3g} GB per rank (an estimate). "
+                       "Use a coarser numerics.grid, more ranks or a machine with more memory.")
+
+
+def _is_out_of_memory(exc) -> bool:
+    if isinstance(exc, MemoryError):
+        return True
+    petsc = sys.modules.get("petsc4py.PETSc")
+    return petsc is not None and isinstance(exc, petsc.Error) and getattr(exc, "ierr", None) == 55
+
+
+def _warn_unused(scene, petsc_args) -> None:
+    """A warning naming the PETSc options of the scene and the command line nobody read."""
+    from granpetsc.petsc_options import option_name, parse_args, unused_options
+
+    names = [option_name(k) for k in scene.numerics.petsc] + [n for n, _ in parse_args(petsc_args)]
+    if not names:
+        return
+    unused = unused_options(names)
+    if unused:
+        log.warning("PETSc options given but not used by this run: %s (misspelt, or for a solver "
+                    "model %s does not use)", " ".join(f"-{n}" for n in unused), scene.model_name)
+
+
+def _interrupted(exc) -> int:
+    """Report an interruption in one line; abort the other ranks if the model left them behind."""
+    when = f" at t = {exc.time_s:.6g} s" if exc.time_s is not None else ""
+    if exc.state_path:
+        where = f"the state is in {exc.state_path}"
+    else:
+        where = "the model saved no state (it does not handle granpetsc.errors.Interrupted)"
+    _print(f"{PROG}: interrupted by {exc.signal_name}{when}; {where}", err=True)
+    mpi = sys.modules.get("mpi4py.MPI")
+    if exc.state_path is None and mpi is not None:
+        try:  # a model that did not stop collectively may have left ranks waiting in MPI
+            if mpi.Is_initialized() and not mpi.Is_finalized() and mpi.COMM_WORLD.size > 1:
+                mpi.COMM_WORLD.Abort(exc.exit_code)
+        except Exception:
+            pass
+    return exc.exit_code
 
 
 def cmd_run(args, petsc_args) -> int:
-    """Validate, then run the scene's model and write scene.yaml, summary.json and run.log."""
+    """Check everything, lock OUTDIR, run the scene's model; write scene.yaml, summary.json, run.log.
+
+    Invalid input found before the first step leaves nothing behind (exit 2); SIGINT/SIGTERM become
+    :class:`~granpetsc.errors.Interrupted` (:mod:`granpetsc.io.interrupt`).
+    """
+    from granpetsc.io import interrupt
+
+    outdir = _outdir_path(args)
     petsc4py, MPI = _import_parallel_stack()
     petsc4py.init([sys.argv[0] if sys.argv and sys.argv[0] else PROG, *petsc_args])
     comm = MPI.COMM_WORLD
     _State.rank = comm.rank
 
-    from granpetsc import plugins
     from granpetsc.config import load_scene
+    from granpetsc.config.preflight import preflight
+    from granpetsc.io.outdir import OutputDir
     from granpetsc.petsc_options import apply_scene_options
 
-    scene = load_scene(args.scene, args.set)
+    scene = _agree(comm, lambda: load_scene(args.scene, args.set))
+    model_cls = _agree(comm, lambda: preflight(scene, petsc_args, ranks=comm.size,
+                                               ranks_on_node=_ranks_on_node(comm)))
+    _agree(comm, lambda: _check_restart_outside(scene, outdir))
+    out = OutputDir(outdir, scene.output.path, comm).open(overwrite=args.overwrite)
+    interrupt.install()
+    handlers = []
     try:
-        model_cls = plugins.load("granpetsc.models", scene.model)
-    except InputError as exc:
-        raise InputError(str(exc), key="model") from exc.__cause__
-    outdir = Path(args.outdir) if args.outdir else Path("out") / Path(args.scene).stem
-    _make_outdir(outdir, comm)
-
-    handlers = _setup_logging(outdir, comm.rank)
-    try:
+        try:
+            model = model_cls(scene, comm=comm)
+        except InputError:
+            out.discard()
+            raise
+        except Exception as exc:
+            if _is_out_of_memory(exc):
+                out.discard()
+                raise _out_of_memory(scene, model_cls, comm) from exc
+            raise
+        handlers = _setup_logging(outdir, comm.rank)
         applied = apply_scene_options(scene.numerics.petsc)
         log.info("granpetsc %s: %s on %d rank(s) -> %s", __version__, args.scene, comm.size, outdir)
         if petsc_args:
@@ -446,14 +568,26 @@ def cmd_run(args, petsc_args) -> int:
             _write_text(outdir / "scene.yaml", scene.to_yaml())
         start = time.perf_counter()
         try:
-            model = model_cls(scene, comm=comm)
             summary = model.run(outdir)
         except SolverError as exc:
             log.error("solver failed after %.1f s: %s", time.perf_counter() - start, exc,
                       extra=_FILE_ONLY)
+            _warn_unused(scene, petsc_args)
             raise
-        except InputError as exc:
-            log.error("invalid input: %s", exc, extra=_FILE_ONLY)
+        except InputError:
+            _teardown_logging(handlers)
+            handlers = []
+            out.discard()
+            raise
+        except Interrupted as exc:
+            log.error("interrupted by %s after %.1f s; state: %s", exc.signal_name,
+                      time.perf_counter() - start, exc.state_path or "none saved", extra=_FILE_ONLY)
+            raise
+        except Exception as exc:
+            if _is_out_of_memory(exc):
+                error = _out_of_memory(scene, model_cls, comm)
+                log.error("%s", error, extra=_FILE_ONLY)
+                raise error from exc
             raise
         wall = time.perf_counter() - start
         summary = dict(summary or {})
@@ -463,10 +597,13 @@ def cmd_run(args, petsc_args) -> int:
         summary.setdefault("wall_time_s", wall)
         if comm.rank == 0:
             _write_json(outdir / "summary.json", summary)
+        _warn_unused(scene, petsc_args)
         log.info("done in %.1f s (status %s); wrote %s", wall, summary.get("status", "?"), outdir)
         return 0
     finally:
         _teardown_logging(handlers)
+        interrupt.uninstall()
+        out.release()
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -68,7 +68,9 @@ def _is_number(token: str) -> bool:
 
 
 #: Options of ``granpetsc run`` (number of values each takes); the default of :func:`split_petsc_args`.
-RUN_OPTIONS = {"-o": 1, "--outdir": 1, "--set": 1, "-h": 0, "--help": 0}
+RUN_OPTIONS = {"-o": 1, "--outdir": 1, "--set": 1, "--overwrite": 0, "-h": 0, "--help": 0}
+#: Options of ``granpetsc check``.
+CHECK_OPTIONS = {"--set": 1, "--dump": 0, "-h": 0, "--help": 0}
 
 
 def split_petsc_args(argv, own_options=None):
@@ -110,3 +112,192 @@ def split_petsc_args(argv, own_options=None):
         own.append(tok)
         i += 1
     return own, petsc
+
+
+# ----------------------------------------------------------------------------- validation
+
+#: Options naming a PETSc type, checked by setting that type on a throwaway object of the class.
+TYPE_OPTIONS = {"ts_type": "TS", "snes_type": "SNES", "ksp_type": "KSP", "pc_type": "PC"}
+#: Options naming a type petsc4py 3.18 has no object for: PETSc 3.18's built-in names.
+NAMED_VALUES = {
+    "snes_linesearch_type": ("basic", "bt", "l2", "cp", "nleqerr", "shell"),
+    "ts_adapt_type": ("none", "basic", "dsp", "cfl", "glee", "history"),
+}
+#: Numeric options: (kind, lower bound, lower bound included, upper bound or None, what it is).
+#: "int" and "real" values; -1 where PETSc reads it as "unlimited" is in the bound.
+NUMERIC_OPTIONS = {
+    "ts_adapt_dt_max": ("real", 0.0, False, None, "largest time step"),
+    "ts_adapt_dt_min": ("real", 0.0, False, None, "smallest time step"),
+    "ts_dt": ("real", 0.0, False, None, "initial time step"),
+    "ts_max_time": ("real", 0.0, False, None, "end time"),
+    "ts_rtol": ("real", 0.0, True, None, "relative error tolerance of the time step"),
+    "ts_atol": ("real", 0.0, True, None, "absolute error tolerance of the time step"),
+    "ts_adapt_safety": ("real", 0.0, False, 1.0, "step-size safety factor"),
+    "ts_adapt_reject_safety": ("real", 0.0, False, 1.0, "safety factor after a rejected step"),
+    "ts_max_steps": ("int", 0, True, None, "maximum number of time steps"),
+    "ts_max_reject": ("int", -1, True, None, "rejected steps allowed per step, -1 unlimited"),
+    "ts_max_snes_failures": ("int", -1, True, None, "nonlinear failures allowed, -1 unlimited"),
+    "ts_bdf_order": ("int", 1, True, 6, "BDF order"),
+    "snes_rtol": ("real", 0.0, True, None, "relative residual tolerance"),
+    "snes_atol": ("real", 0.0, True, None, "absolute residual tolerance"),
+    "snes_stol": ("real", 0.0, True, None, "step-length tolerance"),
+    "snes_max_it": ("int", 0, True, None, "maximum Newton iterations"),
+    "snes_max_funcs": ("int", -1, True, None, "maximum residual evaluations, -1 unlimited"),
+    "snes_max_fail": ("int", 1, True, None, "nonlinear failures allowed"),
+    "snes_max_linear_solve_fail": ("int", 1, True, None, "linear-solve failures allowed"),
+    "snes_lag_jacobian": ("lag", None, True, None, "Jacobian lag"),
+    "snes_lag_preconditioner": ("lag", None, True, None, "preconditioner lag"),
+    "snes_linesearch_damping": ("real", 0.0, False, None, "line-search damping"),
+    "snes_linesearch_maxstep": ("real", 0.0, False, None, "line-search maximum step"),
+    "ksp_rtol": ("real", 0.0, True, 1.0, "relative linear tolerance"),
+    "ksp_atol": ("real", 0.0, True, None, "absolute linear tolerance"),
+    "ksp_divtol": ("real", 0.0, False, None, "linear divergence tolerance"),
+    "ksp_max_it": ("int", 0, True, None, "maximum linear iterations"),
+    "ksp_gmres_restart": ("int", 1, True, None, "GMRES restart length"),
+    "pc_factor_levels": ("int", 0, True, None, "ILU fill levels"),
+    "pc_asm_overlap": ("int", 0, True, None, "ASM overlap"),
+    "pc_factor_shift_amount": ("real", 0.0, True, None, "factor shift"),
+}
+#: Values PETSc reads as "use the default" for a numeric option.
+_DEFAULT_WORDS = {"default", "petsc_default", "decide", "petsc_decide", "determine",
+                  "petsc_determine"}
+
+
+def parse_args(petsc_args):
+    """Command-line PETSc words -> [(name without '-', value string)] (a flag's value is "")."""
+    out = []
+    words = list(petsc_args)
+    i = 0
+    while i < len(words):
+        name = option_name(words[i])
+        value = ""
+        if i + 1 < len(words) and (not words[i + 1].startswith("-") or _is_number(words[i + 1])):
+            value = words[i + 1]
+            i += 1
+        out.append((name, value))
+        i += 1
+    return out
+
+
+def _shown(value: str) -> str:
+    text = repr(value)
+    return text if len(text) <= 80 else text[:77] + "...'"
+
+
+def _check_type(name, value, where):
+    from petsc4py import PETSc
+
+    if name in TYPE_OPTIONS:
+        cls = getattr(PETSc, TYPE_OPTIONS[name])
+        obj = cls().create(PETSc.COMM_SELF)
+        try:
+            obj.setType(value)
+            return None
+        except PETSc.Error:
+            pass
+        finally:
+            obj.destroy()
+        known = sorted({v for k, v in vars(cls.Type).items() if not k.startswith("_")
+                        and isinstance(v, str)})
+    else:
+        known = NAMED_VALUES[name]
+        if value in known:
+            return None
+    return (f"PETSc option -{name} {where}: unknown or unavailable {name.replace('_type', '')} "
+            f"type {_shown(value)}. PETSc's built-in types are: {', '.join(known)}.")
+
+
+def _check_number(name, value, where):
+    kind, low, inclusive, high, what = NUMERIC_OPTIONS[name]
+    text = value.strip()
+    if text.lower() in _DEFAULT_WORDS:
+        return None
+    try:
+        number = float(text) if kind == "real" else int(text)
+    except ValueError:
+        number = None
+    if kind == "real" and number is not None and not math.isfinite(number):
+        number = None
+    if number is None:
+        noun = "a finite number" if kind == "real" else "an integer"
+        return f"PETSc option -{name} {where} must be {noun} ({what}), got {_shown(value)}."
+    if kind == "lag":
+        if number in (-2, -1) or number >= 1:
+            return None
+        return (f"PETSc option -{name} {where} must be -2 (never), -1 (only once) or >= 1 "
+                f"({what}), got {number}.")
+    bad_low = low is not None and (number < low if inclusive else number <= low)
+    bad_high = high is not None and number > high
+    if bad_low or bad_high:
+        parts = []
+        if low is not None:
+            parts.append(f"{'>=' if inclusive else '>'} {low:g}")
+        if high is not None:
+            parts.append(f"<= {high:g}")
+        return (f"PETSc option -{name} {where} must be {' and '.join(parts)} ({what}), "
+                f"got {_shown(value)}.")
+    return None
+
+
+def validate_options(scene_options=None, petsc_args=()):
+    """Check the values of known PETSc options from the scene's ``numerics.petsc`` mapping and the
+    command line (PETSc must be initialised); InputError naming the first bad one.
+
+    Types (``ts_type``, ``snes_type``, ``ksp_type``, ``pc_type``) are set on throwaway objects, so
+    any type this PETSc build knows passes; numeric options are checked for kind and range
+    (:data:`NUMERIC_OPTIONS`).  Unknown option names are not errors here (PETSc may read options
+    of objects granpetsc does not know); :func:`unused_options` reports them after a run.
+    """
+    from granpetsc.errors import InputError
+
+    items = [(option_name(k), option_value(v), f"(numerics.petsc.{option_name(k)})")
+             for k, v in (scene_options or {}).items()]
+    items += [(n, v, "(command line)") for n, v in parse_args(petsc_args)]
+    for name, value, where in items:
+        problem = None
+        if name in TYPE_OPTIONS or name in NAMED_VALUES:
+            problem = _check_type(name, value, where)
+        elif name in NUMERIC_OPTIONS:
+            problem = _check_number(name, value, where)
+        if problem:
+            key = f"numerics.petsc.{name}" if where.startswith("(numerics") else None
+            raise InputError(problem + " Fix the value or drop the option.", key=key)
+
+
+def _petsc_library():
+    """ctypes handle of the libpetsc this process loaded (None if it cannot be found)."""
+    import ctypes
+    import re
+
+    try:
+        with open("/proc/self/maps", encoding="utf-8") as fh:
+            paths = sorted(set(re.findall(r"(/\S*/libpetsc\S*\.so[.\d]*)", fh.read())))
+    except OSError:
+        paths = []
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+            lib.PetscOptionsUsed.argtypes = [ctypes.c_void_p, ctypes.c_char_p,
+                                             ctypes.POINTER(ctypes.c_int)]
+            return lib
+        except (OSError, AttributeError):
+            continue
+    return None
+
+
+def unused_options(names):
+    """The option names (without '-') among ``names`` that PETSc has not read; None if this
+    cannot be told (libpetsc not found)."""
+    import ctypes
+
+    lib = _petsc_library()
+    if lib is None:
+        return None
+    unused = []
+    for name in names:
+        flag = ctypes.c_int(0)
+        if lib.PetscOptionsUsed(None, option_name(name).encode(), ctypes.byref(flag)) != 0:
+            return None
+        if not flag.value and option_name(name) not in unused:
+            unused.append(option_name(name))
+    return unused

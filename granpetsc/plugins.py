@@ -15,7 +15,7 @@ import importlib
 import importlib.metadata as metadata
 import warnings
 
-from granpetsc.errors import InputError
+from granpetsc.errors import InputError, shorten
 
 #: Every entry-point group granpetsc reads, in display order.
 GROUPS = ("granpetsc.models", "granpetsc.closures", "granpetsc.walls", "granpetsc.forcing")
@@ -87,33 +87,47 @@ def _import_target(target: str):
     return obj
 
 
+def refuse_import_path(group: str, name: str, key=None):
+    """Raise InputError for a ``module:object`` plugin string (only entry-point names are loaded)."""
+    _check_group(group)
+    installed = ", ".join(available(group)) or "(none installed)"
+    raise InputError(
+        f"{shorten(name)} is a Python import path (module:object); a scene names plugins only by "
+        f"their registered names, so that a scene file cannot make granpetsc import and run "
+        f"arbitrary code. Installed {group} plugins: {installed}. To use your own class, register "
+        f"it as an entry point of the group {group} in its package's pyproject.toml (run "
+        "`granpetsc plugins` to list them), or pass the class itself from Python.",
+        key=key,
+    )
+
+
 def load(group: str, name_or_class):
     """The plugin class (or callable) ``name_or_class`` of ``group``.
 
     A class or other non-string object is returned unchanged (tests, notebooks).  A string is an
-    installed plugin name, or ``"package.module:Object"`` for a plugin that is not installed.
+    installed plugin name (an entry point of ``group``); ``"package.module:Object"`` is refused:
+    a scene file must not make granpetsc import arbitrary code.
     Raises :class:`~granpetsc.errors.InputError` for an unknown name (the message lists the
-    installed names) or a plugin whose import fails (the message names ``module:object`` and the
-    import error).
+    installed names), a ``module:object`` string, or a plugin whose import fails (the message
+    names ``module:object`` and the import error).
     """
     if not isinstance(name_or_class, str):
         return name_or_class
     name = name_or_class.strip()
     kind = _KIND.get(group, "plugin")
     if ":" in name:
-        target = name
-    else:
-        eps = available(group)
-        if name not in eps:
-            installed = ", ".join(eps) or "(none installed)"
-            close = difflib.get_close_matches(name, list(eps), n=1)
-            hint = f" Did you mean {close[0]!r}?" if close else ""
-            raise InputError(
-                f"unknown {kind} {name!r}. Installed {group} plugins: {installed}.{hint} "
-                "Plugins are registered as entry points of that group by an installed package "
-                "(run `granpetsc plugins` to list them)."
-            )
-        target = eps[name].value
+        refuse_import_path(group, name)
+    eps = available(group)
+    if name not in eps:
+        installed = ", ".join(eps) or "(none installed)"
+        close = difflib.get_close_matches(name, list(eps), n=1)
+        hint = f" Did you mean {close[0]!r}?" if close else ""
+        raise InputError(
+            f"unknown {kind} {shorten(name)}. Installed {group} plugins: {installed}.{hint} "
+            "Plugins are registered as entry points of that group by an installed package "
+            "(run `granpetsc plugins` to list them)."
+        )
+    target = eps[name].value
     try:
         return _import_target(target)
     except Exception as exc:  # any failure while importing a plugin is the plugin's fault

@@ -1,8 +1,9 @@
 """The real `granpetsc` command on malformed input: exit 2, the key named, no traceback, nothing written.
 
 Also the exit codes of `run` for a solver failure (3) and an internal error (1), and the outputs of a
-successful run, using the small fake models below (loaded by the subprocess as
-``test_cli_errors:<Model>`` with this directory on PYTHONPATH).
+successful run, using the small fake models below, registered for the subprocess as entry points
+``test_ok``, ``test_failing``, ``test_buggy`` of ``granpetsc.models`` by a dist-info directory on
+PYTHONPATH (:func:`fake_models_path`): a scene names plugins by registered names only.
 """
 
 import copy
@@ -61,9 +62,35 @@ class BuggyModel(OkModel):
 # ----------------------------------------------------------------------------- helpers
 
 
+FAKE_MODELS = {"test_ok": "OkModel", "test_failing": "FailingModel", "test_buggy": "BuggyModel"}
+
+
+def fake_models_path(root: Path) -> Path:
+    """A directory holding the dist-info of a tiny distribution registering :data:`FAKE_MODELS`
+    (importlib.metadata finds it on sys.path, as it finds an installed package)."""
+    info = Path(root) / "granpetsc_test_models-0.0.dist-info"
+    info.mkdir(parents=True, exist_ok=True)
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: granpetsc-test-models\nVersion: 0.0\n")
+    (info / "entry_points.txt").write_text(
+        "[granpetsc.models]\n" + "".join(f"{n} = test_cli_errors:{c}\n" for n, c in FAKE_MODELS.items()))
+    return Path(root)
+
+
+_FAKE_ROOT = None
+
+
 def _env():
+    global _FAKE_ROOT
+    if _FAKE_ROOT is None:
+        import atexit
+        import shutil
+        import tempfile
+
+        _FAKE_ROOT = fake_models_path(tempfile.mkdtemp(prefix="granpetsc-test-models-"))
+        atexit.register(shutil.rmtree, _FAKE_ROOT, True)
     env = dict(os.environ)
-    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(HERE), env.get("PYTHONPATH", "")]))
+    env["PYTHONPATH"] = os.pathsep.join(filter(None, [str(HERE), str(_FAKE_ROOT),
+                                                      env.get("PYTHONPATH", "")]))
     env.pop("GRANPETSC_DEBUG", None)
     env["OMP_NUM_THREADS"] = "1"
     return env
@@ -202,7 +229,7 @@ def test_debug_env_shows_traceback(granpetsc_exe, tmp_path, scene_dict):
 
 def _fake_scene(tmp_path, scene_dict, model):
     d = copy.deepcopy(scene_dict)
-    d["model"] = f"test_cli_errors:{model}"
+    d["model"] = {v: k for k, v in FAKE_MODELS.items()}[model]
     d["numerics"]["petsc"] = {"ts_type": "rk", "snes_rtol": 1e-6}
     return write_scene(tmp_path, d, "fake.yaml")
 
@@ -217,7 +244,7 @@ def test_run_success_outputs(granpetsc_exe, tmp_path, scene_dict):
     assert summary["ts_type"] == "bdf"  # command line beats numerics.petsc
     assert float(summary["snes_rtol"]) == pytest.approx(1e-6)  # scene option applied
     assert summary["ranks"] == 1 and summary["wall_time_s"] >= 0
-    assert summary["model"] == "test_cli_errors:OkModel"
+    assert summary["model"] == "test_ok"
     resolved = yaml.safe_load((outdir / "scene.yaml").read_text())
     assert resolved["numerics"]["cycles"] == 3
     assert resolved["cell"]["height"] == pytest.approx(8 * 2.04e-3)

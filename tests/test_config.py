@@ -226,10 +226,13 @@ def test_plugin_classes_passed_directly(tmp_path, scene_dict):
     assert build_forcing(scene).period == pytest.approx(0.1)
     assert build_closure(scene).extra == {"whatever": 3}
     assert build_wall(scene, "side").roughness == 0.5
-    # a class serialises as module:qualname and loads back through the registry
+    # a class is recorded as module:qualname (scene.yaml), but a scene file cannot load that:
+    # only registered names are (issue 9 item 10)
     d = scene.to_dict()
     assert d["forcing"]["model"].endswith(":StrictForcing")
-    assert scene_from_dict(d).to_dict() == d
+    with pytest.raises(InputError) as info:
+        scene_from_dict(d)
+    assert info.value.key == "forcing.model" and "import path" in str(info.value)
 
 
 # ----------------------------------------------------------------------------- malformed scenes

@@ -57,9 +57,19 @@ def test_load_by_class_returns_it():
     assert plugins.load("granpetsc.forcing", fn) is fn
 
 
-def test_load_module_object_path():
-    cls = plugins.load("granpetsc.walls", "granpetsc_walls.jenkins_louge:JenkinsLougeWall")
-    assert cls.__name__ == "JenkinsLougeWall"
+@pytest.mark.parametrize("group, target", [
+    ("granpetsc.walls", "granpetsc_walls.jenkins_louge:JenkinsLougeWall"),
+    ("granpetsc.models", "os:system"),
+    ("granpetsc.models", "granpetsc_no_such_module:Model"),
+])
+def test_module_object_path_refused(group, target):
+    """Issue 9 item 10: a scene names registered plugins only; module:attr is never imported."""
+    with pytest.raises(InputError) as info:
+        plugins.load(group, target)
+    msg = str(info.value)
+    assert "import path" in msg and "entry point" in msg
+    assert "Error" not in msg  # refused before any import was tried
+    assert ", ".join(plugins.names(group)) in msg
 
 
 def test_unknown_name_lists_installed():
@@ -94,9 +104,10 @@ def test_broken_plugin_names_entry_point(monkeypatch):
     assert "granpetsc_no_such_module:Thing" in msg and "ModuleNotFoundError" in msg
 
 
-def test_missing_object_in_module():
+def test_missing_object_in_module(monkeypatch):
+    add_entry_point(monkeypatch, "granpetsc.walls", "ghost", "granpetsc_walls.adiabatic:NoSuchWall")
     with pytest.raises(InputError, match="AttributeError"):
-        plugins.load("granpetsc.walls", "granpetsc_walls.adiabatic:NoSuchWall")
+        plugins.load("granpetsc.walls", "ghost")
 
 
 def test_duplicate_names_warn(monkeypatch):

@@ -13,7 +13,7 @@ from __future__ import annotations
 import inspect
 
 from granpetsc import plugins
-from granpetsc.errors import InputError, ParameterError
+from granpetsc.errors import InputError, ParameterError, shorten
 
 _POSITIONAL_OR_KW = (inspect.Parameter.POSITIONAL_OR_KEYWORD, inspect.Parameter.KEYWORD_ONLY)
 
@@ -89,7 +89,7 @@ def check_params(cls, section: str, params: dict, supplied: dict) -> None:
             close = difflib.get_close_matches(name, accepted, n=1)
             hint = f" Did you mean {close[0]!r}?" if close else ""
             raise InputError(
-                f"unknown parameter {name!r} for {section} model {plugin}.{hint} "
+                f"unknown parameter {shorten(name)} for {section} model {plugin}.{hint} "
                 f"Parameters it accepts: {shown}.",
                 key=f"{section}.{name}",
             )
@@ -100,6 +100,15 @@ def check_params(cls, section: str, params: dict, supplied: dict) -> None:
                 f"argument {name!r}, which granpetsc passes to every {section.split('.')[0]} plugin. "
                 "Fix the plugin or choose another model.",
                 key=f"{section}.model",
+            )
+    for name, value in params.items():
+        p = named.get(name)
+        if isinstance(value, bool) and p is not None and not isinstance(p.default, bool):
+            raise InputError(
+                f"expected a value, not {str(value).lower()}: parameter {name!r} of {section} model "
+                f"{plugin} is not a true/false switch (only parameters whose default is true or "
+                "false take one). Give the number it asks for, or leave it out for its default.",
+                key=f"{section}.{name}",
             )
     for name, p in named.items():
         if p.default is inspect.Parameter.empty and name not in supplied and name not in params:

@@ -6,7 +6,7 @@ import math
 import numbers
 import re
 
-from granpetsc.errors import InputError
+from granpetsc.errors import InputError, shorten
 
 #: Length units accepted in strings, in metres per unit; ``d`` (grain diameter) is handled separately.
 LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "um": 1e-6, "µm": 1e-6, "μm": 1e-6}
@@ -34,13 +34,13 @@ def parse_length(value, key: str, diameter: float | None = None) -> float:
     else:
         match = _LENGTH_RE.match(value)
         if not match:
-            raise InputError(f"cannot read {value!r} as a length. {_HELP}", key=key)
+            raise InputError(f"cannot read {shorten(value)} as a length. {_HELP}", key=key)
         number = float(match["num"])
         unit = match["unit"] or "m"
         if unit == "d":
             if diameter is None:
                 raise InputError(
-                    f"{value!r}: the unit 'd' (grain diameter) cannot be used here; "
+                    f"{shorten(value)}: the unit 'd' (grain diameter) cannot be used here; "
                     "give the grain diameter in metres or with a unit such as \"2.04 mm\".",
                     key=key,
                 )
@@ -50,10 +50,10 @@ def parse_length(value, key: str, diameter: float | None = None) -> float:
         else:
             units = ", ".join([*LENGTH_UNITS, "d"])
             raise InputError(
-                f"unknown length unit {unit!r} in {value!r}; allowed units: {units}. {_HELP}", key=key
+                f"unknown length unit {shorten(unit)} in {shorten(value)}; allowed units: {units}. {_HELP}", key=key
             )
     if not math.isfinite(result):
-        raise InputError(f"length must be finite, got {value!r}. {_HELP}", key=key)
+        raise InputError(f"length must be finite, got {shorten(value)}. {_HELP}", key=key)
     return result
 
 
@@ -62,4 +62,4 @@ def _show(value) -> str:
     kind = {bool: "boolean", type(None): "null", list: "list", dict: "mapping", str: "string"}.get(
         type(value), type(value).__name__
     )
-    return f"{kind} {value!r}" if not isinstance(value, (list, dict)) else kind
+    return f"{kind} {shorten(value)}" if not isinstance(value, (list, dict)) else kind

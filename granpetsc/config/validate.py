@@ -13,14 +13,14 @@ import numbers
 from pathlib import Path
 
 from granpetsc import plugins
-from granpetsc.errors import InputError
+from granpetsc.errors import InputError, shorten
 
 from . import build
 from .scene import (
     MAX_PACKING, WALL_NAMES, Cell, Contact, Dem, Grains, Numerics, Output, PluginSpec, Scene,
 )
 from .units import _show, parse_length
-from .yamlio import load_yaml, parse_value
+from .yamlio import check_depth, load_yaml, parse_value
 
 TOP_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output", "dem")
 GRAINS_KEYS = ("count", "diameter", "mass", "density", "restitution")
@@ -70,7 +70,7 @@ def _check_keys(d: dict, prefix: str, allowed, required=(), where=None) -> None:
             close = difflib.get_close_matches(k, list(allowed), n=1, cutoff=0.6)
             hint = f" Did you mean {close[0]!r}?" if close else ""
             raise InputError(
-                f"unknown key {k!r} in {where}.{hint} Allowed keys: {', '.join(allowed)}.",
+                f"unknown key {shorten(k)} in {where}.{hint} Allowed keys: {', '.join(allowed)}.",
                 key=_join(prefix, k),
             )
     for k in required:
@@ -117,10 +117,22 @@ def _integer(value, key: str, what: str, *, minimum=1):
     return value
 
 
+#: Largest length a scene may give [m]: larger ones are typos (and overflow d³ near 1e103 m).
+MAX_LENGTH = 1.0e3
+#: Most output phases per cycle (each one keeps a copy of the fields in memory).
+MAX_OUTPUT_PHASES = 1000
+#: Names a run writes itself; output.path may not take them (its stem is used for .h5 and .xdmf).
+RESERVED_OUTPUT_STEMS = ("checkpoint", "failed_checkpoint", "summary", "scene", "run")
+
+
 def _length(value, key: str, what: str, diameter=None) -> float:
     value = parse_length(value, key, diameter)
     if value <= 0.0:
         raise InputError(f"must be a positive length ({what}), got {value!r} m.", key=key)
+    if value > MAX_LENGTH:
+        raise InputError(
+            f"{value:g} m is not a plausible {what}: lengths above {MAX_LENGTH:g} m are refused "
+            "(check the units: a bare number is in metres).", key=key)
     return value
 
 
@@ -304,7 +316,7 @@ def _numerics(raw) -> Numerics:
         periodic_tol=_number(
             base["periodic_tol"], k + "periodic_tol", "relative cycle-to-cycle change", minimum=0.0
         ),
-        output_phases=_integer(base["output_phases"], k + "output_phases", "phases per cycle", minimum=1),
+        output_phases=_output_phases(base["output_phases"]),
         end_time=_number(base["end_time"], k + "end_time", "end time in s", minimum=0.0, null=True),
         initial_temperature=_number(
             base["initial_temperature"],
@@ -321,13 +333,46 @@ def _numerics(raw) -> Numerics:
     )
 
 
+def _output_phases(value) -> int:
+    key = "numerics.output_phases"
+    n = _integer(value, key, "phases per cycle", minimum=1)
+    if n > MAX_OUTPUT_PHASES:
+        raise InputError(
+            f"must be at most {MAX_OUTPUT_PHASES} phases per cycle (each phase keeps a copy of the "
+            f"fields and is a time the solver must hit), got {n}. The thesis uses 6 or 12.", key=key)
+    return n
+
+
+def _output_name(value) -> str:
+    """``output.path``: a plain file name inside OUTDIR, ``<stem>.h5`` (XDMF beside it)."""
+    key = "output.path"
+    name = _string(value, key, "HDF5 file name inside the output directory")
+    fix = ("Give a plain file name such as result.h5: the file is always written inside the output "
+           "directory (-o OUTDIR); choose the directory with -o.")
+    if "/" in name or "\\" in name or "\0" in name or name in (".", ".."):
+        raise InputError(f"{shorten(name)} is not a plain file name. {fix}", key=key)
+    stem, dot, suffix = name.rpartition(".")
+    if not dot:
+        stem, suffix = name, "h5"
+    if suffix != "h5" or not stem or stem.startswith("."):
+        raise InputError(
+            f"{shorten(name)} must be a visible file name ending in .h5 (the XDMF index is written "
+            f"beside it as <name>.xdmf). {fix}", key=key)
+    if stem in RESERVED_OUTPUT_STEMS:
+        raise InputError(
+            f"{shorten(name)} is a name the run writes itself ({', '.join(RESERVED_OUTPUT_STEMS)}"
+            " .h5/.json/.yaml/.log); the result would overwrite it or be overwritten. Choose another "
+            "name, e.g. result.h5.", key=key)
+    return f"{stem}.h5"
+
+
 def _output(raw) -> Output:
     d = _mapping(raw if raw is not None else {}, "output", "output settings")
     _check_keys(d, "output", OUTPUT_KEYS)
     base = Output().to_dict()
     base.update(d)
     return Output(
-        path=_string(base["path"], "output.path", "HDF5 file name, relative to the output directory"),
+        path=_output_name(base["path"]),
         every_phase=_bool(base["every_phase"], "output.every_phase", "write every output phase"),
     )
 
@@ -358,6 +403,12 @@ def _dem(raw, grains: Grains):
     if sample_interval < dt:
         raise InputError(f"must be at least dem.dt = {dt:g} s, got {sample_interval!r}.",
                          key=k + "sample_interval")
+    duration = _number(base["duration"], k + "duration", "sampled time in s", minimum=0.0)
+    if sample_interval > duration:
+        raise InputError(
+            f"the sample interval {sample_interval:g} s is longer than dem.duration = {duration:g} s: "
+            "the run would take no sample. Make dem.sample_interval at most dem.duration.",
+            key=k + "sample_interval")
     skin = base["skin"]
     skin = 0.2 * grains.diameter if skin is None else _length(skin, k + "skin", "Verlet skin",
                                                                 grains.diameter)
@@ -370,7 +421,7 @@ def _dem(raw, grains: Grains):
         dt=dt,
         lid=_bool(base["lid"], k + "lid", "a lid at cell.height"),
         warmup=_number(base["warmup"], k + "warmup", "s before sampling", minimum=0.0, exclusive=False),
-        duration=_number(base["duration"], k + "duration", "sampled time in s", minimum=0.0),
+        duration=duration,
         sample_interval=sample_interval,
         skin=skin,
         seed=_integer(base["seed"], k + "seed", "random seed of the initial state", minimum=0),
@@ -387,13 +438,13 @@ def _model(raw):
         return raw
     name = _string(raw, "model", "name of a granpetsc.models plugin")
     if ":" in name:
-        return name
+        plugins.refuse_import_path("granpetsc.models", name, key="model")
     eps = plugins.available("granpetsc.models")
     if name not in eps:
         close = difflib.get_close_matches(name, list(eps), n=1)
         hint = f" Did you mean {close[0]!r}?" if close else ""
         raise InputError(
-            f"unknown model {name!r}.{hint} Installed granpetsc.models plugins: "
+            f"unknown model {shorten(name)}.{hint} Installed granpetsc.models plugins: "
             f"{', '.join(eps) or '(none installed)'}.",
             key="model",
         )
@@ -452,7 +503,7 @@ def apply_overrides(d: dict, overrides=()) -> dict:
     for item in overrides:
         if not isinstance(item, str) or "=" not in item:
             raise InputError(
-                f"--set expects key.path=value (e.g. --set walls.base.restitution=0.7), got {item!r}.",
+                f"--set expects key.path=value (e.g. --set walls.base.restitution=0.7), got {shorten(item)}.",
                 key=None,
             )
         path, _, text = item.partition("=")
@@ -460,7 +511,7 @@ def apply_overrides(d: dict, overrides=()) -> dict:
         parts = path.split(".")
         if not path or any(not p.strip() for p in parts):
             raise InputError(
-                f"bad --set key path {path!r}: use dotted scene keys such as numerics.grid.",
+                f"bad --set key path {shorten(path)}: use dotted scene keys such as numerics.grid.",
                 key=path or None,
             )
         value = parse_value(text, path)
@@ -500,4 +551,5 @@ def load_scene(path, overrides=()) -> Scene:
             f"({', '.join(TOP_KEYS)}), got {_show(raw)}.",
         )
     apply_overrides(raw, overrides)
+    check_depth(raw, "the scene with its --set overrides")
     return scene_from_dict(raw, source_path=path)

@@ -10,7 +10,7 @@ import re
 
 import yaml
 
-from granpetsc.errors import InputError
+from granpetsc.errors import InputError, shorten
 
 
 class SceneLoader(yaml.SafeLoader):
@@ -59,10 +59,41 @@ def yaml_error_message(exc: yaml.YAMLError, source: str) -> str:
     )
 
 
-def load_yaml(text: str, source: str = "<string>"):
-    """Parse one YAML document with :class:`SceneLoader`; InputError (key None) on a syntax error."""
+#: Deepest nesting of mappings and lists a scene may have (a real scene needs 3 or 4 levels).
+MAX_DEPTH = 32
+
+
+def _too_deep(source: str) -> InputError:
+    return InputError(
+        f"{source} nests mappings or lists more than {MAX_DEPTH} levels deep; a scene needs at "
+        "most a few (section, plugin, parameter). Flatten the value or remove the stray brackets.")
+
+
+def check_depth(data, source: str = "<string>"):
+    """``data`` unchanged if its lists/mappings nest at most :data:`MAX_DEPTH` deep (iterative)."""
+    stack = [(data, 0)]
+    while stack:
+        node, depth = stack.pop()
+        if isinstance(node, (dict, list, tuple)):
+            if depth >= MAX_DEPTH:
+                raise _too_deep(source)
+            children = node.values() if isinstance(node, dict) else node
+            stack.extend((child, depth + 1) for child in children)
+    return data
+
+
+def _load(text: str, source: str):
     try:
-        return yaml.load(text, Loader=SceneLoader)
+        return check_depth(yaml.load(text, Loader=SceneLoader), source)
+    except RecursionError:  # PyYAML composes nested nodes recursively
+        raise _too_deep(source) from None
+
+
+def load_yaml(text: str, source: str = "<string>"):
+    """Parse one YAML document with :class:`SceneLoader`; InputError (key None) on a syntax error
+    or nesting deeper than :data:`MAX_DEPTH`."""
+    try:
+        return _load(text, source)
     except yaml.YAMLError as exc:
         raise InputError(yaml_error_message(exc, source)) from None
 
@@ -72,10 +103,10 @@ def parse_value(text: str, key: str):
     if text.strip() == "":
         return None
     try:
-        return yaml.load(text, Loader=SceneLoader)
+        return _load(text, f"the --set value of {key}")
     except yaml.YAMLError as exc:
         raise InputError(
-            f"cannot read the --set value {text!r} as a YAML value: {getattr(exc, 'problem', exc)}. "
+            f"cannot read the --set value {shorten(text)} as a YAML value: {getattr(exc, 'problem', exc)}. "
             "Use a number, a string, true/false, null, or a flow list such as [8, 32].",
             key=key,
         ) from None

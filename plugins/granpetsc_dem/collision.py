@@ -107,6 +107,10 @@ def collide_scene(scene, contact, speed):
     """:func:`collide` with the grains and the ``dem`` settings of a scene."""
     from granpetsc.config import Dem
 
+    from .checks import check_collision_step
+
     dem = scene.dem or Dem()
+    key = contact.replace("-", "_")
+    check_collision_step(contact, speed, mass=scene.grains.mass, k=dem.contact(key).k, dt=dem.dt)
     return collide(contact, speed, diameter=scene.grains.diameter, mass=scene.grains.mass,
                    contacts=contacts_from_dem(dem), dt=dem.dt, tension=dem.tension)

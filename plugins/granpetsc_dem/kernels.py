@@ -174,15 +174,12 @@ def sample(pos, vel, nown, mass, zb, vb, cell_radius, height, bins, phase):
         ke += 0.5 * mass * (vx * vx + vy * vy + vz * vz)
         x, y = pos[i, 0], pos[i, 1]
         zr = pos[i, 2] - zb
-        if zr < 0.0 or zr >= height:
-            continue
         r = math.sqrt(x * x + y * y)
-        ir = int(r / cell_radius * nr)
-        if ir >= nr:
-            ir = nr - 1
-        iz = int(zr / height * nz)
-        if iz >= nz:
-            iz = nz - 1
+        # written so that NaN fails: no bin index is ever computed from a non-finite position
+        if not (zr >= 0.0 and zr < height and r < 2.0 * cell_radius):
+            continue
+        ir = min(int(r / cell_radius * nr), nr - 1)
+        iz = min(int(zr / height * nz), nz - 1)
         if r > 0.0:
             vr = (vx * x + vy * y) / r
             vt = (vy * x - vx * y) / r
@@ -220,27 +217,40 @@ def build_neighbours(pos, gid, nown, ntot, cutoff):
             if v > hi[c]:
                 hi[c] = v
     cs = cutoff
+    limit = 4 * ntot + 64
     while True:
         nc = np.empty(3, dtype=np.int64)
         total = 1
         for c in range(3):
-            nc[c] = max(1, int((hi[c] - lo[c]) / cs))
+            span = (hi[c] - lo[c]) / cs
+            # a blown-up state (NaN, inf, km-sized box) never makes an overflowing cell count:
+            # too many cells grow cs; a non-finite box is one cell
+            if span >= 1.0 and span <= limit:
+                nc[c] = int(span)
+            elif span > limit and span < math.inf:
+                nc[c] = limit + 1
+            else:
+                nc[c] = 1
             total *= nc[c]
-        if total <= 4 * ntot + 64:
+            if total > limit:
+                break
+        if total <= limit:
             break
         cs *= 1.5
     width = np.empty(3)
     for c in range(3):
-        width[c] = (hi[c] - lo[c]) / nc[c] if hi[c] > lo[c] else 1.0
+        width[c] = (hi[c] - lo[c]) / nc[c] if hi[c] > lo[c] and hi[c] - lo[c] < math.inf else 1.0
     cell = np.empty(ntot, dtype=np.int64)
     count = np.zeros(total + 1, dtype=np.int64)
     for i in range(ntot):
         key = 0
         for c in range(3):
-            ic = int((pos[i, c] - lo[c]) / width[c])
-            if ic >= nc[c]:
+            f = (pos[i, c] - lo[c]) / width[c]
+            if f >= 0.0 and f < nc[c]:  # NaN fails: cell 0
+                ic = int(f)
+            elif f >= nc[c]:
                 ic = nc[c] - 1
-            if ic < 0:
+            else:
                 ic = 0
             key = key * nc[c] + ic
         cell[i] = key
@@ -327,8 +337,10 @@ def run_serial(pos, vel, acc, vpred, xref, gid, n, nbr_start, nbr_idx, P, zb, vb
             work[2] += pg * dt
             if k % sample_every == 0:
                 ph = phase_index(k, dt, period, nphase)
-                ke[(k - ke_k0) // sample_every] += sample(pos, vel, n, P[3], zb[s + 1], vb[s + 1],
-                                                          P[5], P[6], bins, ph)
+                e = sample(pos, vel, n, P[3], zb[s + 1], vb[s + 1], P[5], P[6], bins, ph)
+                q = (k - ke_k0) // sample_every
+                if q >= 0 and q < ke.shape[0]:
+                    ke[q] += e
     return nbr_start, nbr_idx, rebuilds
 
 
@@ -358,8 +370,10 @@ def finish_step(pos, vel, acc, vpred, nown, nbr_start, nbr_idx, P, zb, vb, k, sa
         work[2] += pg * dt
         if k % sample_every == 0:
             ph = phase_index(k, dt, period, bins.shape[0] - 1)
-            ke[(k - ke_k0) // sample_every] += sample(pos, vel, nown, P[3], zb, vb, P[5], P[6],
-                                                      bins, ph)
+            e = sample(pos, vel, nown, P[3], zb, vb, P[5], P[6], bins, ph)
+            q = (k - ke_k0) // sample_every
+            if q >= 0 and q < ke.shape[0]:
+                ke[q] += e
 
 
 @njit(cache=True)

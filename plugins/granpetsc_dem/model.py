@@ -17,33 +17,29 @@ import time
 import numpy as np
 
 from granpetsc.config import Dem, build_forcing
-from granpetsc.errors import InputError
+from granpetsc.errors import InputError, Interrupted, SolverError
+from granpetsc.io import interrupt
 
-from . import measure
+from . import checks, measure
 from .collision import collide, contacts_from_dem
 from .system import DEMSystem, make_params
 
 log = logging.getLogger("granpetsc.dem")
 
 CHECKPOINT = "checkpoint.h5"
+#: The state of a run that blew up (marked ``status = failed``; not a restart file).
+FAILED_CHECKPOINT = "failed_checkpoint.h5"
+#: Particle-steps between two checks of the state and of a pending SIGINT/SIGTERM.
+CHECK_EVERY = 2.0e6
 
 
-def initial_state(n, diameter, cell_radius, lid_height, seed, sigma):
+def initial_state(n, diameter, cell_radius, lid_height, seed, sigma, lid=True):
     """N grains on a jittered square lattice (spacing 1.25 d) from just above the base, Gaussian
-    velocities (σ per component); the same on every rank.  Returns (gid, pos, vel)."""
+    velocities (σ per component); the same on every rank.  Returns (gid, pos, vel).  Without a
+    ``lid`` the lattice may rise above ``lid_height``."""
     rng = np.random.default_rng(seed)
-    sp = 1.25 * diameter
-    g = np.arange(-cell_radius, cell_radius + 1e-12, sp)
-    gx, gy = (a.ravel() for a in np.meshgrid(g, g, indexing="ij"))
-    xy = np.column_stack([gx, gy])[np.hypot(gx, gy) < cell_radius - 0.65 * diameter]
-    if xy.size == 0:
-        raise InputError("the cell is too narrow for one grain per layer", key="cell.radius")
-    layers = -(-n // len(xy))
-    top = diameter + (layers - 1) * sp + 0.5 * diameter
-    if top >= lid_height:
-        raise InputError(
-            f"the initial lattice of {n} grains ({layers} layers) reaches z = {top:.4g} m, above the "
-            f"lid at {lid_height:.4g} m: raise cell.height or reduce grains.count", key="cell.height")
+    sp = checks.SPACING * diameter
+    xy, _ = checks.lattice(n, diameter, cell_radius, lid_height, lid=lid)
     pos = np.zeros((n, 3))
     layer, q = np.divmod(np.arange(n), len(xy))
     pos[:, :2] = xy[q]
@@ -58,7 +54,54 @@ class DEMModel:
 
     name = "dem"
 
+    @staticmethod
+    def _with_dem(scene):
+        if scene.dem is not None:
+            return scene
+        import dataclasses
+
+        return dataclasses.replace(scene, dem=Dem())
+
+    @classmethod
+    def validate(cls, scene, ranks=1):
+        """Every check of the scene the run makes before its first step (InputError naming the
+        key): the time step against the contacts, and the initial lattice or the restart file."""
+        scene = cls._with_dem(scene)
+        forcing = build_forcing(scene)
+        checks.check_time_step(scene, forcing)
+        if scene.dem.restart:
+            data, attrs = checks.read_restart(scene.dem.restart)
+            checks.validate_restart(scene, forcing, data, attrs, cls._bins_shape(scene, forcing),
+                                    path=repr(scene.dem.restart))
+        else:
+            checks.lattice(scene.grains.count, scene.grains.diameter, scene.cell.radius,
+                           scene.cell.height, lid=scene.dem.lid)
+        if ranks > 1 and scene.grains.count >= DEMSystem.MIN_GRAINS_PER_RANK * ranks:
+            from .system import disc_slab_bounds
+
+            widths = np.diff(disc_slab_bounds(scene.cell.radius, ranks)[1:-1])
+            cutoff = scene.grains.diameter + scene.dem.skin
+            if widths.size and widths.min() <= cutoff:
+                raise InputError(
+                    f"the cell is too narrow for {ranks} ranks: a slab ({widths.min():.3g} m) must be "
+                    f"wider than the interaction range d + skin ({cutoff:.3g} m). Run on fewer ranks.",
+                    key="cell.radius")
+
+    @staticmethod
+    def memory_estimate(scene, ranks=1):
+        """(bytes on one rank, what) — replicated small systems hold every grain on every rank."""
+        return checks.memory_estimate(scene)
+
+    @staticmethod
+    def _bins_shape(scene, forcing):
+        from . import kernels as K
+
+        nr, nz = scene.numerics.grid
+        nphase = scene.numerics.output_phases if getattr(forcing, "period", None) else 0
+        return (nphase + 1, nz, nr, K.NSAMP)
+
     def __init__(self, scene, comm=None):
+        scene = self._with_dem(scene)
         if comm is None:
             from mpi4py import MPI
 
@@ -80,6 +123,8 @@ class DEMModel:
         self.steps = {"warmup": round(self.dem.warmup / self.dem.dt),
                       "sample": round(self.dem.duration / self.dem.dt),
                       "every": max(1, round(self.dem.sample_interval / self.dem.dt))}
+        #: Steps between two checks of the state and of a pending signal.
+        self.check_steps = max(1, min(4096, int(CHECK_EVERY / max(g.count, 1))))
 
     # ------------------------------------------------------------------ restitution calibration
 
@@ -92,8 +137,9 @@ class DEMModel:
 
     # ------------------------------------------------------------------ checkpoints
 
-    def write_checkpoint(self, path):
-        """Global state and sampling sums to ``path`` (HDF5, written by rank 0, atomically)."""
+    def write_checkpoint(self, path, status="ok"):
+        """Global state and sampling sums to ``path`` (HDF5, written by rank 0, atomically);
+        ``status`` "failed" marks a state that must not be restarted from."""
         import h5py
 
         from granpetsc.io.atomic import atomic_output
@@ -110,24 +156,17 @@ class DEMModel:
                     f.create_dataset(name, data=a)
                 f.attrs.update({"step": s.k, "dt": s.dt, "ke_k0": s.ke_k0,
                                 "sample_every": s.sample_every, "ranks": self.comm.size,
-                                "contact_state": "none: Eq. 5.1 depends only on overlap and its rate"})
+                                "contact_state": "none: Eq. 5.1 depends only on overlap and its rate",
+                                "status": status, "diameter_m": self.scene.grains.diameter,
+                                "mass_kg": self.scene.grains.mass,
+                                "cell_radius_m": self.scene.cell.radius,
+                                "lid_height_m": self.scene.cell.height})
 
     def read_checkpoint(self, path):
-        """Restore a checkpoint written by :meth:`write_checkpoint`."""
-        import h5py
-
-        try:
-            with h5py.File(path, "r") as f:
-                data = {k: f[k][()] for k in ("gid", "pos", "vel", "acc", "bins", "ke", "work")}
-                attrs = dict(f.attrs)
-        except OSError as exc:
-            raise InputError(f"cannot read the checkpoint {path!r}: {exc}", key="dem.restart") from exc
-        if float(attrs["dt"]) != self.system.dt:
-            raise InputError(f"the checkpoint was made with dt = {attrs['dt']} s, the scene has "
-                             f"{self.system.dt} s", key="dem.restart")
-        if data["bins"].shape != self.system.bins.shape:
-            raise InputError("the checkpoint's bins do not match numerics.grid / output_phases",
-                             key="dem.restart")
+        """Restore a checkpoint written by :meth:`write_checkpoint` (validated first)."""
+        data, attrs = checks.read_restart(path)
+        checks.validate_restart(self.scene, self.forcing, data, attrs, self.system.bins.shape,
+                                path=repr(path))
         s = self.system
         s.set_state(data["gid"], data["pos"], data["vel"], acc=data["acc"], k=int(attrs["step"]))
         if s.comm.rank == 0:  # replicated runs: every rank restores its copy
@@ -137,20 +176,62 @@ class DEMModel:
 
     # ------------------------------------------------------------------ run
 
-    def _advance(self, nsteps, sampling, label, checkpoint):
-        """Advance in tenths, logging progress and rewriting ``checkpoint`` after each one, so a
-        run that dies can be resumed (``dem.restart``) from at most a tenth of a phase back."""
+    def _advance(self, nsteps, sampling, label, outdir):
+        """Advance in tenths, logging progress and rewriting the checkpoint after each one, so a
+        run that dies can be resumed (``dem.restart``) from at most a tenth of a phase back.
+
+        Every :attr:`check_steps` steps the state is checked (:func:`checks.state_problem`: a
+        blow-up writes failed_checkpoint.h5 and raises SolverError) and so is a pending signal
+        (collectively: :func:`granpetsc.io.interrupt.check` raises Interrupted on every rank)."""
         s = self.system
         chunk = max(1, nsteps // 10)
-        done = 0
+        done, tenth = 0, chunk
         while done < nsteps:
-            m = min(chunk, nsteps - done)
+            m = min(self.check_steps, nsteps - done, tenth - done)
             s.advance(m, sampling=sampling)
             done += m
-            self.write_checkpoint(checkpoint)
-            log.info("%s: t = %.4g s (%d%%)", label, s.k * s.dt, round(100 * done / nsteps))
+            self._check_state(outdir)
+            interrupt.check(self.comm)
+            if done in (tenth, nsteps):
+                self.write_checkpoint(os.path.join(outdir, CHECKPOINT))
+                log.info("%s: t = %.4g s (%d%%)", label, s.k * s.dt, round(100 * done / nsteps))
+                tenth = min(tenth + chunk, nsteps)
+
+    def _check_state(self, outdir):
+        s = self.system
+        n = s.nown
+        problem = checks.state_problem(s.pos[:n], s.vel[:n], s.gid[:n], self.scene, self.forcing,
+                                       s.k * s.dt)
+        problems = self.comm.allgather(problem) if s.decomposed else [problem]
+        problem = next((p for p in problems if p), None)
+        if problem is None:
+            return
+        failed = os.path.join(outdir, FAILED_CHECKPOINT)
+        self.write_checkpoint(failed, status="failed")
+        limits = checks.contact_limits(self.scene, self.forcing)
+        _, dt_max = checks.time_step_limit({k: v[2] for k, v in limits.items()})
+        raise SolverError(
+            f"the DEM state broke down at t = {s.k * s.dt:.6g} s (step {s.k}): {problem}. "
+            f"dem.dt = {s.dt:g} s (the contact-time limit is {dt_max:.2g} s); a smaller dem.dt, "
+            f"stiffer contacts or a gentler drive may help. The broken state is in {failed} "
+            f"(marked failed); {CHECKPOINT} holds the last state that passed this check.")
 
     def run(self, outdir):
+        """Warm up, sample, write the outputs; on SIGINT/SIGTERM write the checkpoint (from which
+        ``dem.restart`` continues) and raise Interrupted with its path."""
+        with interrupt.deferred():
+            try:
+                return self._run(outdir)
+            except Interrupted as exc:
+                path = os.path.join(outdir, CHECKPOINT)
+                self.write_checkpoint(path)
+                exc.state_path = path
+                exc.time_s = self.system.k * self.system.dt
+                log.info("interrupted at t = %.6g s (step %d): state written to %s",
+                         exc.time_s, self.system.k, path)
+                raise
+
+    def _run(self, outdir):
         s, dem, scene = self.system, self.dem, self.scene
         start = time.perf_counter()
         self._restored_ke = None
@@ -159,14 +240,15 @@ class DEMModel:
             log.info("restarted from %s at step %d", dem.restart, s.k)
         else:
             gid, pos, vel = initial_state(scene.grains.count, scene.grains.diameter, scene.cell.radius,
-                                          scene.cell.height, dem.seed, dem.initial_speed)
+                                          scene.cell.height, dem.seed, dem.initial_speed,
+                                          lid=dem.lid)
             s.set_state(gid, pos, vel)
         n0 = self._count()
         warm, nsamp, every = self.steps["warmup"], self.steps["sample"], self.steps["every"]
         k_start = s.k
         checkpoint = os.path.join(outdir, CHECKPOINT)
         if s.k < warm:
-            self._advance(warm - s.k, False, "warm-up", checkpoint)
+            self._advance(warm - s.k, False, "warm-up", outdir)
         if self._restored_ke is not None and s.k > warm:  # restarted while sampling
             k0, se, ke_old = self._restored_ke
             s.sample_every, s.ke_k0 = se, k0
@@ -178,7 +260,7 @@ class DEMModel:
             s.start_sampling(nsamp, every)
         remaining = warm + nsamp - s.k
         if remaining > 0:
-            self._advance(remaining, True, "sampling", checkpoint)
+            self._advance(remaining, True, "sampling", outdir)
         wall = time.perf_counter() - start
         self.write_checkpoint(checkpoint)
         summary = self._outputs(outdir, n0, wall, s.k - k_start)
