@@ -478,8 +478,9 @@ def _out_of_memory(scene, model_cls, comm) -> SolverError:
     estimate = getattr(model_cls, "memory_estimate", None)
     need, what = (estimate(scene, ranks=comm.size) if estimate is not None
                   else grid_memory_estimate(scene, comm.size))
-    return SolverError(f"out of memory: {what}, about {need / 1e9:.3g} GB per rank (an estimate). "
-                       "Use a coarser numerics.grid, more ranks or a machine with more memory.")
+    return SolverError(f"out of memory: {what} need about {need / 1e9:.3g} GB per rank (an "
+                       "estimate). Use a coarser numerics.grid, more ranks or a machine with more "
+                       "memory.")
 
 
 def _is_out_of_memory(exc) -> bool:

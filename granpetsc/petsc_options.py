@@ -203,7 +203,7 @@ def _check_type(name, value, where):
         known = NAMED_VALUES[name]
         if value in known:
             return None
-    return (f"PETSc option -{name} {where}: unknown or unavailable {name.replace('_type', '')} "
+    return (f"PETSc option -{name}{where}: unknown or unavailable {name.replace('_type', '')} "
             f"type {_shown(value)}. PETSc's built-in types are: {', '.join(known)}.")
 
 
@@ -220,11 +220,11 @@ def _check_number(name, value, where):
         number = None
     if number is None:
         noun = "a finite number" if kind == "real" else "an integer"
-        return f"PETSc option -{name} {where} must be {noun} ({what}), got {_shown(value)}."
+        return f"PETSc option -{name}{where} must be {noun} ({what}), got {_shown(value)}."
     if kind == "lag":
         if number in (-2, -1) or number >= 1:
             return None
-        return (f"PETSc option -{name} {where} must be -2 (never), -1 (only once) or >= 1 "
+        return (f"PETSc option -{name}{where} must be -2 (never), -1 (only once) or >= 1 "
                 f"({what}), got {number}.")
     bad_low = low is not None and (number < low if inclusive else number <= low)
     bad_high = high is not None and number > high
@@ -234,7 +234,7 @@ def _check_number(name, value, where):
             parts.append(f"{'>=' if inclusive else '>'} {low:g}")
         if high is not None:
             parts.append(f"<= {high:g}")
-        return (f"PETSc option -{name} {where} must be {' and '.join(parts)} ({what}), "
+        return (f"PETSc option -{name}{where} must be {' and '.join(parts)} ({what}), "
                 f"got {_shown(value)}.")
     return None
 
@@ -250,9 +250,8 @@ def validate_options(scene_options=None, petsc_args=()):
     """
     from granpetsc.errors import InputError
 
-    items = [(option_name(k), option_value(v), f"(numerics.petsc.{option_name(k)})")
-             for k, v in (scene_options or {}).items()]
-    items += [(n, v, "(command line)") for n, v in parse_args(petsc_args)]
+    items = [(option_name(k), option_value(v), "") for k, v in (scene_options or {}).items()]
+    items += [(n, v, " (command line)") for n, v in parse_args(petsc_args)]
     for name, value, where in items:
         problem = None
         if name in TYPE_OPTIONS or name in NAMED_VALUES:
@@ -260,7 +259,7 @@ def validate_options(scene_options=None, petsc_args=()):
         elif name in NUMERIC_OPTIONS:
             problem = _check_number(name, value, where)
         if problem:
-            key = f"numerics.petsc.{name}" if where.startswith("(numerics") else None
+            key = None if where else f"numerics.petsc.{name}"
             raise InputError(problem + " Fix the value or drop the option.", key=key)
 
 

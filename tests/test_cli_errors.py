@@ -59,10 +59,21 @@ class BuggyModel(OkModel):
         return {"x": 1 / 0}
 
 
+class RejectingModel(OkModel):
+    """Finds an input error only while running, after writing a partial file."""
+
+    def run(self, outdir):
+        from granpetsc.errors import InputError
+
+        Path(outdir, "partial.h5").write_bytes(b"x")
+        raise InputError("the initial state is not valid for this grid", key="numerics.grid")
+
+
 # ----------------------------------------------------------------------------- helpers
 
 
-FAKE_MODELS = {"test_ok": "OkModel", "test_failing": "FailingModel", "test_buggy": "BuggyModel"}
+FAKE_MODELS = {"test_ok": "OkModel", "test_failing": "FailingModel", "test_buggy": "BuggyModel",
+               "test_rejecting": "RejectingModel"}
 
 
 def fake_models_path(root: Path) -> Path:

@@ -62,9 +62,8 @@ def grid_memory_estimate(scene, ranks=1):
     fill = lu_fill(cells)
     total = (nonzeros * 12.0 * (1.0 + fill)
              + unknowns * 8.0 * (WORK_VECTORS + scene.numerics.output_phases + 2))
-    what = (f"the grid {nr} × {nz} has {unknowns:,} unknowns; its Jacobian ({NONZEROS_PER_ROW} "
-            f"nonzeros a row) and LU factors (about {fill:.0f}× the Jacobian) take about "
-            f"{_gb(total)} in all")
+    what = (f"the grid {nr} × {nz} has {unknowns:,} unknowns, whose Jacobian ({NONZEROS_PER_ROW} "
+            f"nonzeros a row), LU factors (about {fill:.0f}× the Jacobian) and work vectors")
     return total / max(ranks, 1), what
 
 
@@ -137,8 +136,8 @@ def check_resources(scene, model_cls, ranks=1, ranks_on_node=1):
     problems = []
     have, where = memory_limit(ranks_on_node)
     if have is not None and need > MEMORY_FRACTION * have:
-        problems.append(f"out of memory: {what}, about {_gb(need)} per rank (an estimate), more "
-                        f"than {_gb(have)}, {where}")
+        problems.append(f"the run would be out of memory: {what} need about {_gb(need)} per "
+                        f"rank (an estimate), more than {_gb(have)}, {where}")
     if grid_model:
         problems += index_problems(scene, ranks)
     if problems:

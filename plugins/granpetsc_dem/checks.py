@@ -309,4 +309,4 @@ def memory_estimate(scene):
     grains = 500.0 * scene.grains.count
     bins = 3.0 * nphase * nr * nz * 6 * 8
     return grains + bins, (f"{scene.grains.count} grains (~500 B each) and {nphase} × {nr} × {nz} "
-                           "bins of 6 sums")
+                           "bins of 6 sums (three copies)")
