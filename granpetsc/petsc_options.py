@@ -123,40 +123,49 @@ NAMED_VALUES = {
     "snes_linesearch_type": ("basic", "bt", "l2", "cp", "nleqerr", "shell"),
     "ts_adapt_type": ("none", "basic", "dsp", "cfl", "glee", "history"),
 }
+def _real(what, closed=False, high=None):
+    """A real > 0 (``closed``: >= 0), at most ``high``."""
+    return ("real", 0.0, closed, high, what)
+
+
+def _int(what, low, high=None):
+    """An integer >= ``low`` (-1 where PETSc reads it as "unlimited"), at most ``high``."""
+    return ("int", low, True, high, what)
+
+
 #: Numeric options: (kind, lower bound, lower bound included, upper bound or None, what it is).
-#: "int" and "real" values; -1 where PETSc reads it as "unlimited" is in the bound.
 NUMERIC_OPTIONS = {
-    "ts_adapt_dt_max": ("real", 0.0, False, None, "largest time step"),
-    "ts_adapt_dt_min": ("real", 0.0, False, None, "smallest time step"),
-    "ts_dt": ("real", 0.0, False, None, "initial time step"),
-    "ts_max_time": ("real", 0.0, False, None, "end time"),
-    "ts_rtol": ("real", 0.0, True, None, "relative error tolerance of the time step"),
-    "ts_atol": ("real", 0.0, True, None, "absolute error tolerance of the time step"),
-    "ts_adapt_safety": ("real", 0.0, False, 1.0, "step-size safety factor"),
-    "ts_adapt_reject_safety": ("real", 0.0, False, 1.0, "safety factor after a rejected step"),
-    "ts_max_steps": ("int", 0, True, None, "maximum number of time steps"),
-    "ts_max_reject": ("int", -1, True, None, "rejected steps allowed per step, -1 unlimited"),
-    "ts_max_snes_failures": ("int", -1, True, None, "nonlinear failures allowed, -1 unlimited"),
-    "ts_bdf_order": ("int", 1, True, 6, "BDF order"),
-    "snes_rtol": ("real", 0.0, True, None, "relative residual tolerance"),
-    "snes_atol": ("real", 0.0, True, None, "absolute residual tolerance"),
-    "snes_stol": ("real", 0.0, True, None, "step-length tolerance"),
-    "snes_max_it": ("int", 0, True, None, "maximum Newton iterations"),
-    "snes_max_funcs": ("int", -1, True, None, "maximum residual evaluations, -1 unlimited"),
-    "snes_max_fail": ("int", 1, True, None, "nonlinear failures allowed"),
-    "snes_max_linear_solve_fail": ("int", 1, True, None, "linear-solve failures allowed"),
+    "ts_adapt_dt_max": _real("largest time step"),
+    "ts_adapt_dt_min": _real("smallest time step"),
+    "ts_dt": _real("initial time step"),
+    "ts_max_time": _real("end time"),
+    "ts_rtol": _real("relative error tolerance of the time step", closed=True),
+    "ts_atol": _real("absolute error tolerance of the time step", closed=True),
+    "ts_adapt_safety": _real("step-size safety factor", high=1.0),
+    "ts_adapt_reject_safety": _real("safety factor after a rejected step", high=1.0),
+    "ts_max_steps": _int("maximum number of time steps", low=0),
+    "ts_max_reject": _int("rejected steps allowed per step, -1 unlimited", low=-1),
+    "ts_max_snes_failures": _int("nonlinear failures allowed, -1 unlimited", low=-1),
+    "ts_bdf_order": _int("BDF order", low=1, high=6),
+    "snes_rtol": _real("relative residual tolerance", closed=True),
+    "snes_atol": _real("absolute residual tolerance", closed=True),
+    "snes_stol": _real("step-length tolerance", closed=True),
+    "snes_max_it": _int("maximum Newton iterations", low=0),
+    "snes_max_funcs": _int("maximum residual evaluations, -1 unlimited", low=-1),
+    "snes_max_fail": _int("nonlinear failures allowed", low=1),
+    "snes_max_linear_solve_fail": _int("linear-solve failures allowed", low=1),
     "snes_lag_jacobian": ("lag", None, True, None, "Jacobian lag"),
     "snes_lag_preconditioner": ("lag", None, True, None, "preconditioner lag"),
-    "snes_linesearch_damping": ("real", 0.0, False, None, "line-search damping"),
-    "snes_linesearch_maxstep": ("real", 0.0, False, None, "line-search maximum step"),
-    "ksp_rtol": ("real", 0.0, True, 1.0, "relative linear tolerance"),
-    "ksp_atol": ("real", 0.0, True, None, "absolute linear tolerance"),
-    "ksp_divtol": ("real", 0.0, False, None, "linear divergence tolerance"),
-    "ksp_max_it": ("int", 0, True, None, "maximum linear iterations"),
-    "ksp_gmres_restart": ("int", 1, True, None, "GMRES restart length"),
-    "pc_factor_levels": ("int", 0, True, None, "ILU fill levels"),
-    "pc_asm_overlap": ("int", 0, True, None, "ASM overlap"),
-    "pc_factor_shift_amount": ("real", 0.0, True, None, "factor shift"),
+    "snes_linesearch_damping": _real("line-search damping"),
+    "snes_linesearch_maxstep": _real("line-search maximum step"),
+    "ksp_rtol": _real("relative linear tolerance", closed=True, high=1.0),
+    "ksp_atol": _real("absolute linear tolerance", closed=True),
+    "ksp_divtol": _real("linear divergence tolerance"),
+    "ksp_max_it": _int("maximum linear iterations", low=0),
+    "ksp_gmres_restart": _int("GMRES restart length", low=1),
+    "pc_factor_levels": _int("ILU fill levels", low=0),
+    "pc_asm_overlap": _int("ASM overlap", low=0),
+    "pc_factor_shift_amount": _real("factor shift", closed=True),
 }
 #: Values PETSc reads as "use the default" for a numeric option.
 _DEFAULT_WORDS = {"default", "petsc_default", "decide", "petsc_decide", "determine",

@@ -12,6 +12,7 @@ import h5py
 import numpy as np
 import pytest
 from mpi4py import MPI
+from test_dem_scene import DEM_SCENE as BASE_SCENE
 
 from granpetsc.config import scene_from_dict
 from granpetsc.errors import InputError, SolverError
@@ -21,18 +22,13 @@ from granpetsc_dem.collision import collide
 from granpetsc_dem.model import DEMModel, initial_state
 from granpetsc_forcing.sine import SineForcing
 
-DEM_SCENE = {
-    "model": "dem",
-    "grains": {"count": 20, "diameter": 2.3e-3, "mass": 6.47e-6, "restitution": 0.66},
-    "cell": {"radius": 7e-3, "height": "20d"},
-    "walls": {"base": {"model": "jenkins_louge", "restitution": 0.70},
-              "side": {"model": "jenkins_louge", "restitution": 0.74}},
-    "forcing": {"model": "sine", "frequency": 11110.0, "velocity": 0.37},
-    "numerics": {"grid": [4, 10], "output_phases": 4},
-    "dem": {"dt": 1e-6, "warmup": 2e-4, "duration": 2e-4, "sample_interval": 1e-5},
-}
 TABLE_5_2 = {"grain_grain": (5.60e6, 25.0), "grain_wall": (1.45e7, 48.0),
              "grain_base": (1.47e7, 58.0), "grain_lid": (1.45e7, 48.0)}
+
+
+#: test_dem_scene's scene, 0.4 ms long.
+DEM_SCENE = json.loads(json.dumps(BASE_SCENE))
+DEM_SCENE["dem"].update(warmup=2e-4, duration=2e-4)
 
 
 def dem_scene(**dem):

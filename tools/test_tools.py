@@ -125,17 +125,47 @@ def test_classify_finished(tmp_path):
     assert cls == "crashed" and "final/phi" in reason
 
 
+SCENE = {"grains": {"diameter": 2.04e-3}, "cell": {"radius": 4.5e-3, "height": 8 * 2.04e-3},
+         "forcing": {"frequency": 38.2}}
+
+
 def test_stress_matrix_covers_the_extremes():
+    """Issue 9: ≥ 50 variants over e 0.3–1, φ̄ to 0.6, 10 Hz – 20 kHz, Γ 2–50, lids 4d–200d,
+    grids 4×16 … 64×256 (256×1024 for a few steps) and the DEM near its dt limit."""
     m = stress.build_matrix()
-    assert len(m) >= 24
+    assert len(m) >= 50
     assert len({v.name for v in m}) == len(m)
     assert {v.restitution for v in m} >= {0.3, 0.6, 0.9, 1.0}
     assert min(v.gamma for v in m) == 2 and max(v.gamma for v in m) == 50
-    assert {v.grid for v in m} == {(4, 16), (8, 32)}
+    freqs = {v.frequency for v in m if v.frequency}
+    assert min(freqs) == 10 and max(freqs) == 20000
+    assert max(v.packing or 0 for v in m if v.expect is None) == pytest.approx(0.6)
+    lids = {v.lid_d for v in m if v.lid_d}
+    assert min(lids) == 4 and max(lids) == 200
+    grids = {v.grid for v in m if not v.dem}
+    assert {(4, 16), (64, 256), (256, 1024)} <= grids
+    assert all(v.end_steps for v in m if v.grid == (256, 1024))
+    assert {v.dt_factor for v in m if v.dem} >= {0.5, 0.9, 1.1}
     v = stress._v(0.6, 110, 8.8, (4, 16))
     a0 = v.amplitude(38.2)
     assert a0 * (2 * math.pi * 38.2) ** 2 / 9.81 == pytest.approx(8.8)
+    assert "forcing={model: sine, frequency: 38.2, acceleration: 8.8}" in v.sets(SCENE, 2)
+    dense = stress._v(0.6, None, 8.8, (4, 16), packing=0.6)
+    count = int(next(s for s in dense.sets(SCENE, 2) if s.startswith("grains.count=")).split("=")[1])
+    assert count * (2.04e-3) ** 3 / 6 / (4.5e-3 ** 2 * 8 * 2.04e-3) == pytest.approx(0.6, rel=0.01)
     assert len(stress.quick_matrix()) == 4
+
+
+def test_classify_truncated_run(tmp_path):
+    h5py = pytest.importorskip("h5py")
+    import numpy as np
+
+    with h5py.File(tmp_path / "result.h5", "w") as f:
+        f["final/T_star"] = np.ones((2, 2))
+    done = dict(GOOD, t_end_s=0.05, status="end_time")
+    assert stress.classify(_result(tmp_path, 0, summary=done), end_time=0.05)[0] == "finished"
+    cls, reason = stress.classify(_result(tmp_path, 0, summary=done), end_time=0.1)
+    assert cls == "crashed" and "truncated" in reason
 
 
 def test_memory_collect_prefers_larger_reading(tmp_path):
