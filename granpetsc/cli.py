@@ -456,8 +456,8 @@ def _check_restart_outside(scene, outdir: Path) -> None:
     if inside and path.name in (*RUN_FILES, f"{stem}.h5", f"{stem}.xdmf"):
         raise InputError(
             f"the restart file {restart!r} is in the output directory, where this run writes its "
-            f"own {path.name}: it would be overwritten. Run into another directory (-o), e.g. "
-            f"{str(outdir)!r}_continued.", key="dem.restart")
+            f"own {path.name}: it would be overwritten. Run into another directory, e.g. "
+            f"-o {outdir}_continued.", key="dem.restart")
 
 
 def _ranks_on_node(comm) -> int:

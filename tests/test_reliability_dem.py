@@ -224,3 +224,24 @@ def test_lattice_without_lid_is_not_bounded_by_cell_height():
     assert info.value.key == "cell.height"
     _, pos, _ = initial_state(300, 2.3e-3, 7e-3, 0.046, 1, 0.3, lid=False)
     assert pos[:, 2].max() > 0.046 and math.isfinite(pos.sum())
+
+
+@pytest.mark.serial_only
+def test_cli_restart_from_inside_outdir_refused(granpetsc_exe, tmp_path):
+    """The run would overwrite its own restart file (output.path or checkpoint.h5 in OUTDIR)."""
+    from conftest import write_scene
+
+    scene_path = write_scene(tmp_path, json.loads(json.dumps(DEM_SCENE)))
+    out = tmp_path / "o"
+    out.mkdir()
+    restart = write_restart(out / "checkpoint.h5", dem_scene())
+    proc = subprocess.run([str(granpetsc_exe), "run", str(scene_path), "-o", str(out), "--set",
+                           f"dem.restart={restart}"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith("granpetsc: error: dem.restart:") and "overwritten" in proc.stderr
+    assert [p.name for p in out.iterdir()] == ["checkpoint.h5"]
+    resumed = tmp_path / "o2"
+    proc = subprocess.run([str(granpetsc_exe), "run", str(scene_path), "-o", str(resumed), "--set",
+                           f"dem.restart={restart}"], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((resumed / "summary.json").read_text())["grains"]["ids_conserved"] is True
