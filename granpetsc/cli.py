@@ -476,8 +476,8 @@ def _out_of_memory(scene, model_cls, comm) -> SolverError:
     from granpetsc.config.preflight import grid_memory_estimate
 
     estimate = getattr(model_cls, "memory_estimate", None)
-    need, what = (estimate(scene, ranks=comm.size) if estimate is not None
-                  else grid_memory_estimate(scene, comm.size))
+    need, what, *_ = (estimate(scene, ranks=comm.size) if estimate is not None
+                      else grid_memory_estimate(scene, comm.size))
     return SolverError(f"out of memory: {what} need about {need / 1e9:.3g} GB per rank (an "
                        "estimate). Use a coarser numerics.grid, more ranks or a machine with more "
                        "memory.")
@@ -571,10 +571,12 @@ def cmd_run(args, petsc_args) -> int:
         try:
             summary = model.run(outdir)
         except SolverError as exc:
+            if _is_out_of_memory(exc.__cause__):  # PETSc error 55 inside the solver
+                exc = _out_of_memory(scene, model_cls, comm)
             log.error("solver failed after %.1f s: %s", time.perf_counter() - start, exc,
                       extra=_FILE_ONLY)
             _warn_unused(scene, petsc_args)
-            raise
+            raise exc
         except InputError:
             _teardown_logging(handlers)
             handlers = []

@@ -245,3 +245,12 @@ def test_cli_restart_from_inside_outdir_refused(granpetsc_exe, tmp_path):
                            f"dem.restart={restart}"], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     assert json.loads((resumed / "summary.json").read_text())["grains"]["ids_conserved"] is True
+
+
+def test_memory_estimate_names_the_part_to_reduce():
+    from granpetsc.config.preflight import check_resources
+
+    check_resources(dem_scene(), DEMModel)
+    with pytest.raises(InputError) as info:  # 10^13 kinetic-energy samples
+        check_resources(dem_scene(duration=1e6, dt=1e-7, sample_interval=1e-7), DEMModel)
+    assert info.value.key == "dem.sample_interval" and "out of memory" in str(info.value)

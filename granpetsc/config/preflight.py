@@ -8,7 +8,7 @@
 3. the PETSc option values of ``numerics.petsc`` and the command line
    (:func:`granpetsc.petsc_options.validate_options`);
 4. resources: the memory the run needs, ``Model.memory_estimate(scene, ranks)`` -> (bytes per
-   rank, what) if the model has one, else :func:`grid_memory_estimate` (a model solving on
+   rank, what[, scene key at fault, the fix]) if the model has one, else :func:`grid_memory_estimate` (a model solving on
    ``numerics.grid`` with PETSc), against what this process may use; and, for grid models, PETSc's
    32-bit indices (:func:`index_problems`).
 
@@ -131,8 +131,8 @@ def check_resources(scene, model_cls, ranks=1, ranks_on_node=1):
     """InputError at ``numerics.grid`` (or ``grains.count``) if the run cannot fit."""
     estimate = getattr(model_cls, "memory_estimate", None)
     grid_model = estimate is None
-    need, what = (grid_memory_estimate(scene, ranks) if grid_model
-                  else estimate(scene, ranks=ranks))
+    need, what, *advice = (grid_memory_estimate(scene, ranks) if grid_model
+                           else estimate(scene, ranks=ranks))
     problems = []
     have, where = memory_limit(ranks_on_node)
     if have is not None and need > MEMORY_FRACTION * have:
@@ -141,10 +141,9 @@ def check_resources(scene, model_cls, ranks=1, ranks_on_node=1):
     if grid_model:
         problems += index_problems(scene, ranks)
     if problems:
-        key = "numerics.grid" if grid_model else "grains.count"
-        raise InputError("; ".join(problems) + ". Use a coarser numerics.grid" +
-                         (", more ranks" if grid_model else " or fewer grains") +
-                         " or a machine with more memory.", key=key)
+        key, fix = advice if advice else (
+            "numerics.grid", "Use a coarser numerics.grid, more ranks or a machine with more memory.")
+        raise InputError("; ".join(problems) + ". " + fix, key=key)
 
 
 def preflight(scene, petsc_args=(), ranks=1, ranks_on_node=1):

@@ -302,11 +302,22 @@ def state_problem(pos, vel, gid, scene, forcing, t):
 
 
 def memory_estimate(scene):
-    """(bytes, what) the DEM needs on one rank, roughly: ~500 B a grain (state, neighbour list,
-    gathered copies) and three copies of the r–z bins of every phase."""
+    """(bytes, what, key, fix) of what the DEM needs on one rank (key and fix for its largest
+    part), roughly: ~500 B a grain (state, neighbour list,
+    gathered copies), three copies of the r–z bins of every phase, and the kinetic-energy series
+    with its spectrum (~40 B a sample)."""
     nr, nz = scene.numerics.grid
     nphase = scene.numerics.output_phases + 1
+    dem = scene.dem
+    samples = dem.duration / dem.sample_interval + 1
     grains = 500.0 * scene.grains.count
     bins = 3.0 * nphase * nr * nz * 6 * 8
-    return grains + bins, (f"{scene.grains.count} grains (~500 B each) and {nphase} × {nr} × {nz} "
-                           "bins of 6 sums (three copies)")
+    series = 40.0 * samples
+    _, key, fix = max((grains, "grains.count", "Use fewer grains"),
+                      (bins, "numerics.grid", "Use a coarser numerics.grid or fewer output_phases"),
+                      (series, "dem.sample_interval",
+                       "Use a longer dem.sample_interval or a shorter dem.duration"))
+    return grains + bins + series, (
+        f"{scene.grains.count} grains (~500 B each), {nphase} × {nr} × {nz} bins of 6 sums (three "
+        f"copies) and {samples:.3g} kinetic-energy samples (dem.duration / dem.sample_interval)"), \
+        key, fix + " or a machine with more memory."

@@ -87,10 +87,10 @@ class DEMModel:
                     f"wider than the interaction range d + skin ({cutoff:.3g} m). Run on fewer ranks.",
                     key="cell.radius")
 
-    @staticmethod
-    def memory_estimate(scene, ranks=1):
+    @classmethod
+    def memory_estimate(cls, scene, ranks=1):
         """(bytes on one rank, what) — replicated small systems hold every grain on every rank."""
-        return checks.memory_estimate(scene)
+        return checks.memory_estimate(cls._with_dem(scene))
 
     @staticmethod
     def _bins_shape(scene, forcing):
