@@ -443,21 +443,24 @@ def _outdir_path(args) -> Path:
     return Path(args.outdir)
 
 
-def _check_restart_outside(scene, outdir: Path) -> None:
-    """A DEM restart file must not be one of the files this run writes into OUTDIR."""
+def _check_inputs_outside(scene_file, scene, outdir: Path) -> None:
+    """Neither the scene file nor a DEM restart file may be one of the files the run writes (or
+    --overwrite deletes) in OUTDIR."""
     from granpetsc.io.outdir import RUN_FILES
 
-    restart = getattr(scene.dem, "restart", None) if scene.dem is not None else None
-    if not restart:
-        return
-    path = Path(restart)
-    inside = path.resolve().parent == outdir.resolve()
     stem = os.path.splitext(scene.output.path)[0]
-    if inside and path.name in (*RUN_FILES, f"{stem}.h5", f"{stem}.xdmf"):
-        raise InputError(
-            f"the restart file {restart!r} is in the output directory, where this run writes its "
-            f"own {path.name}: it would be overwritten. Run into another directory, e.g. "
-            f"-o {outdir}_continued.", key="dem.restart")
+    written = (*RUN_FILES, f"{stem}.h5", f"{stem}.xdmf", "result.h5", "result.xdmf")
+    restart = getattr(scene.dem, "restart", None) if scene.dem is not None else None
+    for path, key in ((scene_file, None), (restart, "dem.restart")):
+        if not path:
+            continue
+        path = Path(path)
+        if path.resolve().parent == outdir.resolve() and path.name in written:
+            what = "restart file" if key else "scene file"
+            raise InputError(
+                f"the {what} {str(path)!r} is in the output directory, where this run writes its "
+                f"own {path.name}: it would be overwritten. Run into another directory, e.g. "
+                f"-o {outdir.resolve()}_run.", key=key)
 
 
 def _ranks_on_node(comm) -> int:
@@ -543,7 +546,7 @@ def cmd_run(args, petsc_args) -> int:
     scene = _agree(comm, lambda: load_scene(args.scene, args.set))
     model_cls = _agree(comm, lambda: preflight(scene, petsc_args, ranks=comm.size,
                                                ranks_on_node=_ranks_on_node(comm)))
-    _agree(comm, lambda: _check_restart_outside(scene, outdir))
+    _agree(comm, lambda: _check_inputs_outside(args.scene, scene, outdir))
     out = OutputDir(outdir, scene.output.path, comm).open(overwrite=args.overwrite)
     interrupt.install()
     handlers = []

@@ -162,6 +162,18 @@ def test_outdir_reuse_refused_then_overwrite_clears(granpetsc_exe, tmp_path, sce
     assert "test_failing" in (out / "scene.yaml").read_text()
 
 
+def test_scene_file_inside_outdir_not_overwritten(granpetsc_exe, tmp_path):
+    """`granpetsc run OUT/scene.yaml -o OUT [--overwrite]` would replace the user's scene file."""
+    out = tmp_path / "o"
+    out.mkdir()
+    scene = out / "scene.yaml"
+    shutil.copy(SMOKE, scene)
+    for extra in ([], ["--overwrite"]):
+        _refused(granpetsc(granpetsc_exe, "run", scene, "-o", out, *extra, cwd=tmp_path),
+                 "the scene file", "would be overwritten")
+    assert scene.read_text() == SMOKE.read_text() and [p.name for p in out.iterdir()] == ["scene.yaml"]
+
+
 def test_outdir_locked_by_a_running_run(granpetsc_exe, tmp_path, scene_dict):
     out = tmp_path / "o"
     out.mkdir()
