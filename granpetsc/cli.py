@@ -264,6 +264,8 @@ def _params(spec) -> str:
 
 def format_summary(scene) -> str:
     """A few lines describing a validated scene (SI, lengths also in grain diameters d)."""
+    if scene.column is not None:
+        return _column_summary(scene)
     g, c, n = scene.grains, scene.cell, scene.numerics
     d = g.diameter
     lines = [
@@ -283,6 +285,21 @@ def format_summary(scene) -> str:
         f"  output    {scene.output.path}" + (" (every phase)" if scene.output.every_phase else ""),
     ]
     return "\n".join(lines)
+
+
+def _column_summary(scene) -> str:
+    """:func:`format_summary` of a ``scaled_column`` scene (thesis ch. 7, scaled variables)."""
+    c = scene.column
+    nodes = "automatic" if c.nodes is None else str(c.nodes)
+    return "\n".join([
+        f"scene OK: {scene.source_path or '<dict>'}",
+        f"  model     {scene.model_name}",
+        f"  column    N* = {c.N_star:g}, Fr = {c.Fr:g}, e = {c.restitution:g}, a = {c.a:g} ({c.a_source})",
+        f"  variants  gravity {c.gravity}, collisional conductivity {c.collisional_conductivity}",
+        f"  numerics  Chebyshev nodes {nodes}, Newton tolerance {c.tolerance:g}; profile of "
+        f"{c.profile_points} heights up to {c.profile_mass_fraction:g} of the grains above",
+        f"  output    {scene.output.path}",
+    ])
 
 
 # ----------------------------------------------------------------------------- dem-restitution
@@ -524,6 +541,10 @@ def _interrupted(exc) -> int:
     return exc.exit_code
 
 
+#: Exit code of a run that a PETSc option ended before its scene's goal (outputs written).
+EXIT_TRUNCATED = 4
+
+
 def cmd_run(args, petsc_args) -> int:
     """Check everything, lock OUTDIR, run the scene's model; write scene.yaml, summary.json, run.log.
 
@@ -542,6 +563,7 @@ def cmd_run(args, petsc_args) -> int:
     from granpetsc.config.preflight import preflight
     from granpetsc.io.outdir import OutputDir
     from granpetsc.petsc_options import apply_scene_options
+    from granpetsc.ranks import run_model
 
     scene = _agree(comm, lambda: load_scene(args.scene, args.set))
     model_cls = _agree(comm, lambda: preflight(scene, petsc_args, ranks=comm.size,
@@ -551,16 +573,6 @@ def cmd_run(args, petsc_args) -> int:
     interrupt.install()
     handlers = []
     try:
-        try:
-            model = model_cls(scene, comm=comm)
-        except InputError:
-            out.discard()
-            raise
-        except Exception as exc:
-            if _is_out_of_memory(exc):
-                out.discard()
-                raise _out_of_memory(scene, model_cls, comm) from exc
-            raise
         handlers = _setup_logging(outdir, comm.rank)
         applied = apply_scene_options(scene.numerics.petsc)
         log.info("granpetsc %s: %s on %d rank(s) -> %s", __version__, args.scene, comm.size, outdir)
@@ -572,7 +584,7 @@ def cmd_run(args, petsc_args) -> int:
             _write_text(outdir / "scene.yaml", scene.to_yaml())
         start = time.perf_counter()
         try:
-            summary = model.run(outdir)
+            summary = run_model(model_cls, scene, comm, outdir)
         except SolverError as exc:
             if _is_out_of_memory(exc.__cause__):  # PETSc error 55 inside the solver
                 exc = _out_of_memory(scene, model_cls, comm)
@@ -598,13 +610,19 @@ def cmd_run(args, petsc_args) -> int:
         wall = time.perf_counter() - start
         summary = dict(summary or {})
         summary.setdefault("model", scene.model_name)
-        summary.setdefault("closure", scene.closure.name)
+        summary.setdefault("closure", scene.closure.name if scene.closure is not None else None)
         summary.setdefault("ranks", comm.size)
         summary.setdefault("wall_time_s", wall)
         if comm.rank == 0:
             _write_json(outdir / "summary.json", summary)
         _warn_unused(scene, petsc_args)
         log.info("done in %.1f s (status %s); wrote %s", wall, summary.get("status", "?"), outdir)
+        if summary.get("status") == "truncated":
+            log.warning("the run stopped at t = %.6g s, before its goal t = %.6g s (a PETSc option "
+                        "such as -ts_max_steps or -ts_max_time ended it; PETSc times are in units "
+                        "of sqrt(d/g)): exit code %d", summary.get("truncated_at_s", float("nan")),
+                        summary.get("goal_s", float("nan")), EXIT_TRUNCATED)
+            return EXIT_TRUNCATED
         return 0
     finally:
         _teardown_logging(handlers)

@@ -31,6 +31,8 @@ log = logging.getLogger("granpetsc.hydro")
 STEPS_PER_PERIOD_MIN = 40  # DESIGN §5: dt_max ≤ period/40
 STEADY_DT_MAX = 0.25       # √(d/g): static cells march to their steady state in larger steps
 DEFAULT_TS_RTOL = 1e-4
+NATURAL_ORDERING_MAX_NR = 16  # radial cells up to which the LU uses the natural ordering
+ITERATIVE_MIN_CELLS = 16384   # grids from 64 × 256 up use GMRES + ILU instead of direct LU
 
 
 class KineticRZModel:
@@ -61,10 +63,19 @@ class KineticRZModel:
         self.shortest_period = min(periods) / s.time if periods else None
         #: the Anderson accelerator of the last integration (None: plain march or steady solve)
         self.accelerator = None
+        #: "ksp+pc" of the last solve
+        self.linear_solver = None
         self.disc = RZDiscretisation(
             self.grid, s, self.closure, self.walls, self.frame_acceleration,
             phi_floor=scene.numerics.phi_floor,
             theta_floor=scene.numerics.theta_floor / s.theta)
+
+    @staticmethod
+    def useful_ranks(scene, size):
+        """Ranks that make this scene faster: at least ``numerics.min_cells_per_rank`` cells
+        each (see :mod:`granpetsc.ranks`)."""
+        nr, nz = scene.numerics.grid
+        return max(1, min(size, (nr * nz) // scene.numerics.min_cells_per_rank))
 
     # ------------------------------------------------------------------ physics
     def frame_acceleration(self, t):
@@ -114,7 +125,9 @@ class KineticRZModel:
         iterations, across steps (``snes_lag_jacobian_persists``): a fresh one costs about as
         much as four residuals plus its LU. Linear solves: direct LU of the 4×4-block matrix
         (MUMPS in parallel) in natural ordering, which is banded for the tall narrow grids of
-        the thesis's cells.
+        the thesis's cells (nested dissection above NATURAL_ORDERING_MAX_NR radial cells); from
+        ITERATIVE_MIN_CELLS cells GMRES with block ILU(1), whose memory grows linearly with the
+        grid where LU's fill does not. Every choice is a default: -ksp_type, -pc_type ... win.
         """
         dt_max = (self.shortest_period / STEPS_PER_PERIOD_MIN) if self.period else STEADY_DT_MAX
         options = PETSc.Options()
@@ -129,10 +142,20 @@ class KineticRZModel:
             "snes_force_iteration": True,
             "ksp_type": "preonly", "pc_type": "lu",
         }
-        if self.comm.getSize() > 1:
+        if self.grid.nr * self.grid.nz >= ITERATIVE_MIN_CELLS:
+            # large grids: restarted GMRES, block-ILU(1) (additive Schwarz blocks in parallel)
+            defaults.update({"ksp_type": "gmres", "ksp_gmres_restart": 60, "ksp_rtol": 1e-3,
+                             "ksp_max_it": 300})
+            if self.comm.getSize() > 1:
+                defaults.update({"pc_type": "asm", "sub_pc_type": "ilu",
+                                 "sub_pc_factor_levels": 1})
+            else:
+                defaults.update({"pc_type": "ilu", "pc_factor_levels": 1})
+        elif self.comm.getSize() > 1:
             defaults["pc_factor_mat_solver_type"] = "mumps"
-        else:
-            defaults["pc_factor_mat_ordering_type"] = "natural"
+        else:  # natural ordering is banded, hence near-optimal, for narrow grids
+            defaults["pc_factor_mat_ordering_type"] = (
+                "natural" if self.grid.nr <= NATURAL_ORDERING_MAX_NR else "nd")
         self._own_defaults = [key for key, value in defaults.items() if set_default(key, value)]
         return dt_max
 
@@ -154,6 +177,8 @@ class KineticRZModel:
             ts.setPostStep(post_step)
         ts.setFromOptions()
         self._clear_own_defaults()
+        ksp = ts.getSNES().getKSP()
+        self.linear_solver = f"{ksp.getType()}+{ksp.getPC().getType()}"
         return ts
 
     def _clear_own_defaults(self):
@@ -234,7 +259,7 @@ class KineticRZModel:
         """Solve the steady equations from ``X`` in place (:class:`SteadySolver`); the tracker
         records every pseudo-step and then the steady state. Returns the solver."""
         self.set_default_options()
-        solver = SteadySolver(self, dt0=0.1 * STEADY_DT_MAX)
+        solver = SteadySolver(self, dt0=STEADY_DT_MAX)
         tracker.record_pseudo_step(0, 0.0, 0, X)
 
         def on_step(k, x):
@@ -265,8 +290,9 @@ class KineticRZModel:
             t_end = num.cycles * self.period
         else:  # a static cell runs until steady (windows of √(d/g)), at most 10 windows a cycle
             t_end = 10.0 * num.cycles * STEADY_WINDOW
-        tracker = CycleTracker(self, t_end)
+        tracker = self.tracker = CycleTracker(self, t_end)
         steady = None
+        truncated = False
         try:
             if self.period is None and num.end_time is None and num.steady_solver == "newton":
                 steady = self.solve_steady(X, tracker)
@@ -274,6 +300,7 @@ class KineticRZModel:
             else:
                 ts = self.integrate(X, t_end, tracker=tracker)
                 steps, t_final = ts.getStepNumber(), ts.getTime()
+                truncated = not tracker.periodic and t_final < t_end * (1.0 - 1e-12)
         except SolverError:
             write_outputs(self, outdir, tracker, *gathered_states(self, tracker, X), failed=True)
             raise
@@ -284,7 +311,12 @@ class KineticRZModel:
             summary["steady_residual"] = steady.history[-1][2]
             summary["steady_residual_initial"] = steady.history[0][2]
             summary["newton_iterations"] = steady.newton_iterations
+        if truncated:   # a PETSc option (-ts_max_steps, -ts_max_time) ended the run early
+            summary["status"] = "truncated"
+            summary["truncated_at_s"] = t_final * self.scales.time
+            summary["goal_s"] = t_end * self.scales.time
         summary["jacobian_evaluations"] = int(self.disc.jacobian_evaluations)
+        summary["linear_solver"] = self.linear_solver
         if self.accelerator is not None:
             summary["periodic_acceleration"] = {"method": "anderson",
                                                 "depth": self.accelerator.depth,
