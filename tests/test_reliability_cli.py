@@ -206,8 +206,11 @@ def test_unwritable_outdir(granpetsc_exe, tmp_path):
     try:
         base.chmod(0o755)
         scene = base / "smoke.yaml"
-        shutil.copy(SMOKE, scene)
+        shutil.copy(DEM_SMOKE, scene)
         scene.chmod(0o644)
+        cache = base / "numba"  # numba's cache=True needs a writable cache for another user
+        cache.mkdir(mode=0o777)
+        cache.chmod(0o777)
         out = base / "ro"
         out.mkdir(mode=0o555)
         out.chmod(0o555)
@@ -216,7 +219,8 @@ def test_unwritable_outdir(granpetsc_exe, tmp_path):
             if shutil.which("setpriv") is None:
                 pytest.skip("running as root without setpriv")
             cmd = ["setpriv", "--reuid=65534", "--regid=65534", "--clear-groups", *cmd]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=_env(), cwd=base)
+        env = dict(_env(), NUMBA_CACHE_DIR=str(cache))
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env, cwd=base)
         _refused(proc, "cannot write into the output directory", "Permission denied")
         assert list(out.iterdir()) == []
     finally:
