@@ -101,6 +101,8 @@ def build_parser() -> argparse.ArgumentParser:
         "run",
         help="run a scene",
         description="Run SCENE.yaml; writes OUTDIR/result.h5, summary.json, scene.yaml and run.log. "
+        "OUTDIR is locked while the run lasts; one holding another run's files is refused unless "
+        "--overwrite. SIGINT/SIGTERM save the model's state (if it can) and exit 130/143. "
         "Any other option starting with '-' (e.g. -ts_type bdf -snes_monitor) is passed to PETSc and "
         "overrides numerics.petsc in the scene.",
     )
