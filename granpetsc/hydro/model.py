@@ -125,8 +125,10 @@ class KineticRZModel:
         error tolerance, the fraction CVODE uses (measured on the 38.2 Hz scene over 2 cycles:
         the cycle-averaged T* profile moves by 6e-5 relative against snes_rtol 1e-10, with 38 %
         fewer residuals and 47 % fewer Jacobians); hence ``snes_rtol`` = 10·``ts_rtol``. The
-        Jacobian is reused for 4 Newton iterations, across steps
-        (``snes_lag_jacobian_persists``): a fresh one costs several residuals plus its LU.
+        Jacobian is reused for 8 Newton iterations, across steps
+        (``snes_lag_jacobian_persists``): a fresh one and its LU cost about six residuals (on
+        the 38.2 Hz scene, lag 8 against 4: 11 % more residuals, 42 % fewer Jacobians, 7 % less
+        time).
         Linear solves: direct LU of the 4×4-block matrix (MUMPS in parallel) in natural
         ordering, which is banded for the tall narrow grids of the thesis's cells (nested dissection above NATURAL_ORDERING_MAX_NR radial cells); from
         ITERATIVE_MIN_CELLS cells GMRES with block ILU(1), whose memory grows linearly with the
@@ -141,7 +143,7 @@ class KineticRZModel:
             "ts_max_snes_failures": -1, "ts_max_reject": 100,
             "snes_type": "newtonls", "snes_linesearch_type": "bt",
             "snes_rtol": min(10.0 * ts_rtol, 1e-2), "snes_atol": 1e-9, "snes_stol": 1e-14, "snes_max_it": 25,
-            "snes_lag_jacobian": 4, "snes_lag_jacobian_persists": True,
+            "snes_lag_jacobian": 8, "snes_lag_jacobian_persists": True,
             "snes_force_iteration": True,
             "ksp_type": "preonly", "pc_type": "lu",
         }
