@@ -29,7 +29,7 @@ numerics:
   min_cycles: 4
   periodic_tol: 1.0e-3
   output_phases: 12
-  # tools/work_precision.py: 8×32 at ts_rtol 1e-3 is within 0.6 % of a 32×128 reference
-  # (cycle-averaged T*(z*)) at ~30 s on 2 ranks, periodic state included
+  # 8×32 at ts_rtol 1e-3: the cycle-averaged T*(z*) is within 0.54 % of a 32×128, ts_rtol 1e-4
+  # run (measured 2026-12-16; 11 s on this project's 2-core machine, periodic state included)
   petsc: {ts_rtol: 1.0e-3}
 output: {path: result.h5, every_phase: true}

@@ -211,14 +211,15 @@ class KineticRZModel:
                 and self.scene.numerics.periodic_acceleration == "anderson"):
             self.accelerator = PeriodAccelerator(self.grid, theta_floor=self.disc.theta_floor)
             self.accelerator.start(X)
+        t_stop = ts.getMaxTime()   # t_end, or an earlier -ts_max_time
         cycle = 0
         while True:
             if self.accelerator is not None:
                 cycle += 1
-                ts.setMaxTime(min(cycle * self.period, t_end))
+                ts.setMaxTime(min(cycle * self.period, t_stop))
             self._solve(ts, X, tracker)
             done = (ts.getConvergedReason() != PETSc.TS.ConvergedReason.CONVERGED_TIME
-                    or ts.getTime() >= t_end * (1.0 - 1e-12))
+                    or ts.getTime() >= t_stop * (1.0 - 1e-12))
             if self.accelerator is None or done or tracker.periodic:
                 return ts
             if self.accelerator.update(X):
