@@ -13,6 +13,15 @@ import time
 POLL_SECONDS = 0.01
 
 
+def world_if_none(comm):
+    """``comm``, or mpi4py's COMM_WORLD when it is None (the default of the particle models)."""
+    if comm is not None:
+        return comm
+    from mpi4py import MPI
+
+    return MPI.COMM_WORLD
+
+
 def _wait(request):
     while not request.Test():
         time.sleep(POLL_SECONDS)

@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from granpetsc.errors import SolverError
+from granpetsc.ranks import world_if_none
 
 from .closures import CONDUCTIVITY, ColumnClosure
 from .solver import ColumnProblem, ColumnSolveError, solve
@@ -53,10 +54,7 @@ class ScaledColumnModel:
     name = "scaled_column"
 
     def __init__(self, scene, comm=None):
-        if comm is None:
-            from mpi4py import MPI
-
-            comm = MPI.COMM_WORLD
+        comm = world_if_none(comm)
         self.scene, self.comm = scene, comm
         self.column = scene.column
         self.problem = problem_from_column(self.column)

@@ -19,6 +19,7 @@ import numpy as np
 from granpetsc.config import Dem, build_forcing
 from granpetsc.errors import InputError, Interrupted, SolverError
 from granpetsc.io import interrupt
+from granpetsc.ranks import world_if_none
 
 from . import checks, measure
 from .collision import collide, contacts_from_dem
@@ -102,10 +103,7 @@ class DEMModel:
 
     def __init__(self, scene, comm=None):
         scene = self._with_dem(scene)
-        if comm is None:
-            from mpi4py import MPI
-
-            comm = MPI.COMM_WORLD
+        comm = world_if_none(comm)
         self.scene = scene
         self.comm = comm
         self.dem = scene.dem or Dem()

@@ -31,6 +31,7 @@ import numpy as np
 
 from granpetsc.config import Edmd, build_forcing
 from granpetsc.errors import InputError
+from granpetsc.ranks import world_if_none
 from granpetsc_dem import measure
 
 from . import kernels as K
@@ -58,10 +59,7 @@ class EDMDModel:
     name = "edmd"
 
     def __init__(self, scene, comm=None):
-        if comm is None:
-            from mpi4py import MPI
-
-            comm = MPI.COMM_WORLD
+        comm = world_if_none(comm)
         self.scene, self.comm = scene, comm
         self.ed = scene.edmd or Edmd()
         self.forcing = build_forcing(scene)
