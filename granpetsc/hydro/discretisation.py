@@ -63,8 +63,7 @@ class RZDiscretisation:
         self._no_term = np.zeros(0)
         shape = (grid.ny + 2, grid.nx + 2)
         self._work = {"P": np.empty(shape + (4,)), "raw": np.empty((grid.ny, grid.nx, 4)),
-                      "phi": np.empty(shape), "theta": np.empty(shape),
-                      "T": np.empty((stencil.NTERMS, grid.ny, grid.nx))}
+                      "phi": np.empty(shape), "theta": np.empty(shape)}
         self.source = None
         self.function_evaluations = 0
         self.jacobian_evaluations = 0
@@ -248,15 +247,10 @@ class RZDiscretisation:
         stencil.closure_inputs(P, self.phi_floor, PHI_CEILING, self.theta_floor,
                                self.scales.theta, w["phi"], w["theta"])
         K = self._pack(w["phi"], w["theta"])
-        flux, values = self._wall_fluxes(t, P, K)
+        T, flux, values = self._stencil(t, P, K)
         F = np.empty(raw.shape) if out is None else out
-        T = np.empty_like(w["T"])
-        empty = self._no_term
-        stencil.residual(P, K, self.r_centre, self.r_east, self.grid.dr, self.grid.dz,
-                         b.axis.owned, self.phi_floor, PHI_MAX, self.frame_acceleration(t),
-                         self.has_dufour, self.has_first_order_cooling,
-                         flux.get("base", empty), flux.get("lid", empty), flux.get("side", empty),
-                         b.wall_owns, np.ascontiguousarray(Xdot_owned), raw, T, F)
+        stencil.residual_from_terms(T, np.ascontiguousarray(Xdot_owned), raw, b.wall_owns,
+                                    PHI_MAX, F)
         if self.source is not None:
             F -= self.source(t)
         self._last_terms = (t, unfilled.copy(), (P.copy(), K, T, flux, values))

@@ -377,14 +377,10 @@ def pack_coefficients(p, eta, lambda_b, kappa, zeta0, mu_phi, zeta_u, phi, theta
 
 
 @njit(cache=True)
-def residual(P, K, rc, re, dr, dz, axis, phi_floor, phi_max, frame_acceleration, dufour,
-             first_order, base_flux, lid_flux, side_flux, owns, xdot, raw, T, F):
-    """Terms ``T`` and residual ``F`` of a ghost-filled patch (:func:`all_terms`,
-    :func:`combine_residual`); ``owns`` = (base, lid, side). Returns False (and F = NaN) when the
-    state is outside the closure's domain (φ ≥ ``phi_max``) or F is not finite, so that SNES/TS
-    reject the step and retry."""
-    all_terms(P, K, rc, re, dr, dz, axis, phi_floor, frame_acceleration, dufour, first_order,
-              base_flux, lid_flux, side_flux, owns, T)
+def residual_from_terms(T, xdot, raw, owns, phi_max, F):
+    """Residual ``F`` of the owned terms ``T`` (:func:`combine_residual`); ``owns`` = (base, lid,
+    side). Returns False (and F = NaN) when the state is outside the closure's domain
+    (φ ≥ ``phi_max``) or F is not finite, so that SNES/TS reject the step and retry."""
     combine_residual(T, xdot, raw, owns[2], owns[1], F)
     ok = True
     for j in range(raw.shape[0]):
