@@ -12,43 +12,80 @@ and body force.
 import math
 
 import numpy as np
+from numba import njit
 
 INTEGRALS = ("grains", "energy", "input_rate", "wall_loss_rate", "dissipation_rate",
              "base_flux_in", "base_phi", "base_theta")
+
+
+@njit(cache=True)
+def _volume_integrals(phi, theta, u, v, phi_east, phi_north, dissipation, r_centre, r_east, z_centre,
+                      dr, dz, a, out):
+    """out[0:5] += N, E, −a∫φv dV, 0, ∫Γ dV over the owned cells (r, z arrays padded by one).
+
+    N = ∫φ dV/(π/6); E = ∫½φ_east u² dV_east + ∫(½φ_north v² + (3/2)φθ + φz) dV with the
+    annulus volumes dV = 2π r Δr Δz of the cells and of their east faces.
+    """
+    ny, nx = phi.shape
+    ring = 2.0 * math.pi * dr * dz
+    grains = energy = frame = gamma = 0.0
+    for j in range(ny):
+        z = z_centre[j + 1]
+        for i in range(nx):
+            vol = ring * r_centre[i + 1]
+            east_vol = ring * r_east[i + 1]
+            grains += phi[j, i] * vol
+            energy += 0.5 * phi_east[j, i] * u[j, i] ** 2 * east_vol
+            energy += (0.5 * phi_north[j, i] * v[j, i] ** 2 + 1.5 * phi[j, i] * theta[j, i]
+                       + phi[j, i] * z) * vol
+            frame += phi_north[j, i] * v[j, i] * vol
+            gamma += dissipation[j, i] * vol
+    out[0] += grains / (math.pi / 6.0)
+    out[1] += energy
+    out[2] += -a * frame
+    out[4] += gamma
+
+
+@njit(cache=True)
+def _flux_integrals(flux, area, out):
+    """out[2] += ∫max(J, 0) dA (input), out[3] += −∫min(J, 0) dA (wall loss); returns ∫J dA."""
+    total = 0.0
+    for k in range(flux.shape[0]):
+        f = flux[k] * area[k]
+        total += f
+        if f > 0.0:
+            out[2] += f
+        else:
+            out[3] -= f
+    return total
+
+
+@njit(cache=True)
+def _area_sum(values, area):
+    total = 0.0
+    for k in range(values.shape[0]):
+        total += values[k] * area[k]
+    return total
 
 
 def local_integrals(disc, t, X):
     """Rank-local contributions to the domain integrals of state ``X`` at scaled time ``t``."""
     g = disc.grid
     T = disc.terms(t, X)
-    vol = g.cell_volumes()
-    phi, theta = T["phi"], T["theta"]
-    u, v = T["u"], T["v"]
-    east_vol = 2.0 * math.pi * g.r_east[1:-1] * g.dr * g.dz
-    z = g.z_centre[1:-1, None]
-    a = disc.frame_acceleration(t)
+    out = np.zeros(len(INTEGRALS))
+    _volume_integrals(T["phi"], T["theta"], T["u"], T["v"], T["phi_east"], T["phi_north"],
+                      T["dissipation"], g.r_centre, g.r_east, g.z_centre, g.dr, g.dz,
+                      disc.frame_acceleration(t), out)
     base_area = 2.0 * math.pi * g.r_centre[1:-1] * g.dr
-    side_area = 2.0 * math.pi * g.radius * g.dz
-    flux = T["wall_flux"]
-    areas = {"base": base_area, "lid": base_area, "side": side_area}
-    gained = lost = 0.0  # wall energy flux into / out of the gas, split face by face
-    for name, f in flux.items():
-        gained += float(np.sum(np.maximum(f, 0.0) * areas[name]))
-        lost -= float(np.sum(np.minimum(f, 0.0) * areas[name]))
-    base_in = base_phi = base_theta = 0.0
-    if "base" in flux:
-        base_in = float(np.sum(flux["base"] * base_area))
-        base_phi = float(np.sum(T["base_phi"] * base_area))
-        base_theta = float(np.sum(T["base_theta"] * base_area))
-    return np.array([
-        np.sum(phi * vol) / (math.pi / 6.0),
-        np.sum(0.5 * T["phi_east"] * u ** 2 * east_vol)
-        + np.sum((0.5 * T["phi_north"] * v ** 2 + 1.5 * phi * theta + phi * z) * vol),
-        -a * np.sum(T["phi_north"] * v * vol) + gained,
-        lost,
-        np.sum(T["dissipation"] * vol),
-        base_in, base_phi, base_theta,
-    ])
+    areas = {"base": base_area, "lid": base_area,
+             "side": np.full(g.ny, 2.0 * math.pi * g.radius * g.dz)}
+    for name, flux in T["wall_flux"].items():   # wall energy flux into / out of the gas
+        total = _flux_integrals(np.ascontiguousarray(flux, dtype=float), areas[name], out)
+        if name == "base":
+            out[5] = total
+            out[6] = _area_sum(np.ascontiguousarray(T["base_phi"]), base_area)
+            out[7] = _area_sum(np.ascontiguousarray(T["base_theta"]), base_area)
+    return out
 
 
 def integrals(disc, t, X):
@@ -58,5 +95,6 @@ def integrals(disc, t, X):
     by the base area π R² for radial averages.
     """
     comm = disc.grid.comm.tompi4py()
-    values = comm.allreduce(local_integrals(disc, t, X))
+    values = np.empty(len(INTEGRALS))
+    comm.Allreduce(local_integrals(disc, t, X), values)
     return dict(zip(INTEGRALS, (float(x) for x in values)))

@@ -8,10 +8,32 @@ No Dufour-like term (μ_φ = 0) and no first-order cooling (ζ_U = 0).
 import math
 
 import numpy as np
+from numba import njit
 
 from .base import KineticClosure
 
 _SQRT_PI = math.sqrt(math.pi)
+
+
+@njit(cache=True, error_model="numpy")
+def _coefficients(phi, theta, chi, e, d, rho_p, out):
+    """p, η, λ_b, κ, ζ0 (rows of ``out``) of flat φ, θ, χ: thesis Eq. 3.4–3.9, with ρ = ρ_p φ,
+    G = φχ (see :meth:`JenkinsRichman.coefficients`)."""
+    c_lambda = 8.0 * d / (3.0 * _SQRT_PI)
+    c_zeta = 8.0 * (1.0 - e * e) / (d * _SQRT_PI)
+    a_eta, a_kappa = 0.8 * (1.0 + 12.0 / math.pi), 1.2 * (1.0 + 32.0 / (9.0 * math.pi))
+    for k in range(phi.size):
+        G = phi[k] * chi[k]
+        rho = rho_p * phi[k]
+        sqrt_theta = np.sqrt(theta[k])
+        rho_sqrt_theta = rho * sqrt_theta
+        pref = (d * _SQRT_PI) * rho_sqrt_theta
+        dpref = (rho_p * d * _SQRT_PI) * sqrt_theta / chi[k]   # ρ/G = ρ_p/χ: finite as φ → 0
+        out[0, k] = rho * theta[k] * (1.0 + 2.0 * (1.0 + e) * G)
+        out[1, k] = dpref * (5.0 / 96.0) + pref * (1.0 / 6.0) * (1.0 + a_eta * G)
+        out[2, k] = c_lambda * rho_sqrt_theta * G
+        out[3, k] = dpref * (75.0 / 384.0) + pref * (15.0 / 16.0) * (1.0 + a_kappa * G)
+        out[4, k] = c_zeta * G * sqrt_theta      # ζ0 = Γ/((3/2)ρθ) = 8(1 − e²) G √θ/(d√π)
 
 
 class JenkinsRichman(KineticClosure):
@@ -42,23 +64,12 @@ class JenkinsRichman(KineticClosure):
         phi, theta = np.asarray(phi, dtype=float), np.asarray(theta, dtype=float)
         if phi.shape != theta.shape:
             phi, theta = np.broadcast_arrays(phi, theta)
-        e, d = self.restitution, self.diameter
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):   # a user's numpy g0
             chi = np.broadcast_to(self.chi(phi)[0], phi.shape)
-            G = phi * chi
-            rho = self.particle_density * phi
-            sqrt_theta = np.sqrt(theta)
-            p = rho * theta * (1.0 + 2.0 * (1.0 + e) * G)
-            rho_sqrt_theta = rho * sqrt_theta
-            lambda_b = (8.0 * d / (3.0 * _SQRT_PI)) * rho_sqrt_theta * G
-            pref = (d * _SQRT_PI) * rho_sqrt_theta
-            # ρ/G = ρ_p/χ keeps the dilute terms finite as φ → 0.
-            dpref = (self.particle_density * d * _SQRT_PI) * sqrt_theta / chi
-            eta = dpref * (5.0 / 96.0) + pref * (1.0 / 6.0) * (1.0 + 0.8 * (1.0 + 12.0 / math.pi) * G)
-            kappa = dpref * (75.0 / 384.0) + pref * (15.0 / 16.0) * (
-                1.0 + 1.2 * (1.0 + 32.0 / (9.0 * math.pi)) * G)
-            # ζ0 = Γ/((3/2)ρθ) = 8(1 − e²) G √θ/(d√π)
-            zeta0 = (8.0 * (1.0 - e * e) / (d * _SQRT_PI)) * G * sqrt_theta
+        flat = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (phi, theta, chi)]
+        values = np.empty((5, flat[0].size))
+        _coefficients(*flat, self.restitution, self.diameter, self.particle_density, values)
+        p, eta, lambda_b, kappa, zeta0 = (v.reshape(phi.shape) for v in values)
         out = {"p": p, "eta": eta, "lambda_b": lambda_b, "kappa": kappa, "zeta0": zeta0,
                "chi": np.array(chi, dtype=float)}
         if phi.ndim == 0:  # 0-d arrays, never numpy scalars

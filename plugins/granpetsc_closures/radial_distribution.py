@@ -7,6 +7,7 @@ is expected to reject such states.
 """
 
 import numpy as np
+from numba import njit
 
 #: Packing fraction where the thesis switches from Carnahan–Starling to Torquato (Eq. 3.5).
 PHI_FREEZE = 0.49
@@ -26,20 +27,43 @@ def _cs(phi):
 #: χ_CS(0.49) = 5.69162..., computed exactly so the Torquato branch is continuous at 0.49.
 CHI_FREEZE = float(_cs(PHI_FREEZE)[0])
 
+_cs_compiled = njit(cache=True, error_model="numpy")(_cs)
+
+
+@njit(cache=True, error_model="numpy")
+def _fill_g0(phi, torquato, chi, dchi):
+    """χ and dχ/dφ of the flat array ``phi`` into ``chi``, ``dchi``: Carnahan–Starling (``inf``
+    for φ ≥ 1), with ``torquato`` the Torquato branch from 0.49 (``inf`` for φ ≥ 0.64). NaN stays
+    NaN."""
+    for k in range(phi.size):
+        x = phi[k]
+        if torquato and x >= PHI_FREEZE:
+            gap = PHI_RCP - x
+            if gap > 0.0:
+                chi[k] = CHI_FREEZE * (PHI_RCP - PHI_FREEZE) / gap
+                dchi[k] = chi[k] / gap
+            else:
+                chi[k] = dchi[k] = np.inf
+        elif x >= 1.0:
+            chi[k] = dchi[k] = np.inf
+        else:
+            chi[k], dchi[k] = _cs_compiled(x)
+
+
+def _g0(phi, torquato):
+    phi = np.asarray(phi, dtype=float)
+    flat = np.ascontiguousarray(phi).reshape(-1)
+    chi, dchi = np.empty(flat.shape), np.empty(flat.shape)
+    _fill_g0(flat, torquato, chi, dchi)
+    return chi.reshape(phi.shape), dchi.reshape(phi.shape)
+
 
 def carnahan_starling(phi):
     """Carnahan–Starling g0 (closures.md §3): χ = (2 − φ)/(2(1 − φ)³).
 
     Returns ``(chi, dchi_dphi)``; ``inf`` for φ ≥ 1.
     """
-    phi = np.asarray(phi, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        chi, dchi = _cs(phi)
-    bad = phi >= 1.0
-    if np.any(bad):
-        chi = np.where(bad, np.inf, chi)
-        dchi = np.where(bad, np.inf, dchi)
-    return np.asarray(chi), np.asarray(dchi)
+    return _g0(phi, False)
 
 
 def carnahan_starling_torquato(phi):
@@ -49,18 +73,7 @@ def carnahan_starling_torquato(phi):
     χ is continuous at 0.49, dχ/dφ jumps there (29.7 → 37.9).  Returns ``(chi, dchi_dphi)``;
     both are ``inf`` for φ ≥ 0.64.
     """
-    phi = np.asarray(phi, dtype=float)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        chi, dchi = _cs(phi)
-        dense = phi >= PHI_FREEZE
-        if np.any(dense):  # the Torquato branch only where it applies
-            gap = PHI_RCP - phi[dense]
-            chi_t = np.where(gap > 0.0, CHI_FREEZE * (PHI_RCP - PHI_FREEZE) / gap, np.inf)
-            chi = np.array(chi)
-            dchi = np.array(dchi)
-            chi[dense] = chi_t
-            dchi[dense] = np.where(gap > 0.0, chi_t / gap, np.inf)
-    return np.asarray(chi), np.asarray(dchi)
+    return _g0(phi, True)
 
 
 #: Name → g0 function, the names accepted by the closures' ``g0=`` parameter.
