@@ -1,10 +1,24 @@
-"""What the core asks of plugins, beyond their documented methods (DESIGN §3).
+"""What the core asks of plugins (DESIGN §3, §11): one typed statement of each contract.
+
+The Protocols below are the contracts of the four entry-point groups, with their optional
+attributes and the defaults the core assumes when a plugin leaves one out. They are structural
+(``typing.Protocol``): a plugin does not inherit from them, it only has to look like them, and the
+kits in :mod:`granpetsc.testing` (``check_closure``, ``check_wall``, ``check_forcing``,
+``check_model``) check a plugin against them. Code that reads an optional attribute goes through
+the helpers here (:func:`forcing_traits`, :func:`closure_zero_terms`), never a scattered
+``getattr``.
 
 A wall plugin's ``velocity_condition`` is one of :class:`VelocityCondition`'s values; anything
 else is an input error, never silently a slip wall.
 """
 
+from __future__ import annotations
+
+import dataclasses
 import enum
+from typing import Any, Mapping, Protocol, runtime_checkable
+
+import numpy as np
 
 from granpetsc.errors import InputError
 
@@ -31,3 +45,104 @@ def velocity_condition(wall, name):
             f"the wall plugin {type(wall).__name__} gives velocity_condition = {str(value)[:200]!r}, "
             f"which is none of {known}: set the plugin's velocity_condition attribute to one of them.",
             key=f"walls.{name}") from None
+
+
+# --------------------------------------------------------------------------- closures
+#: Coefficient keys every closure returns (SI): p [Pa], eta, lambda_b [Pa s], kappa [kg/(m s)],
+#: mu_phi [kg m/s³], zeta0 [1/s], zeta_U [-].
+CLOSURE_KEYS = ("p", "eta", "lambda_b", "kappa", "mu_phi", "zeta0", "zeta_U")
+
+
+@runtime_checkable
+class ClosurePlugin(Protocol):
+    """Group ``granpetsc.closures``: ``Closure(restitution, diameter, particle_density, g0=...)``.
+
+    Required: ``coefficients(phi, theta) -> {key: array}`` for :data:`CLOSURE_KEYS`, numpy arrays
+    of the broadcast shape of φ and θ [m²/s²].
+    Optional: ``zero_terms`` (frozenset of keys that are identically 0, default empty: the core
+    then computes every term); ``derivatives(phi, theta)`` with keys ``d<key>_dphi`` and
+    ``d<key>_dtheta`` (default none: the core differences the coefficients pointwise);
+    ``reduced(phi)`` (the θ-free reduced forms of the published tables).
+    """
+
+    def coefficients(self, phi: np.ndarray, theta: np.ndarray) -> Mapping[str, np.ndarray]: ...
+
+
+def closure_zero_terms(closure) -> frozenset:
+    """The closure's declared identically-zero coefficient keys (default: none)."""
+    return frozenset(getattr(closure, "zero_terms", frozenset()))
+
+
+# ------------------------------------------------------------------------------ walls
+@runtime_checkable
+class WallPlugin(Protocol):
+    """Group ``granpetsc.walls``: ``Wall(grains, forcing=None, **params)``.
+
+    Required: ``heat_flux(phi, theta, p, t)`` → energy flux into the gas [W/m²] of the wall values
+    φ, θ [m²/s²], p [Pa] (numpy arrays, broadcast) at time t [s]; ``velocity_condition``, one of
+    :class:`VelocityCondition`'s values (``"no_slip"`` or ``"slip"``).
+    """
+
+    velocity_condition: str
+
+    def heat_flux(self, phi: np.ndarray, theta: np.ndarray, p: np.ndarray, t: float) -> np.ndarray: ...
+
+
+# ---------------------------------------------------------------------------- forcing
+@runtime_checkable
+class ForcingPlugin(Protocol):
+    """Group ``granpetsc.forcing``: the base motion z_b(t) in the lab frame.
+
+    Required: ``position(t)`` [m], ``velocity(t)`` [m/s], ``acceleration(t)`` [m/s²], exact
+    derivatives of each other, vectorised over numpy ``t`` [s].
+    Optional (defaults in :class:`ForcingTraits`): ``period`` [s] (the fundamental, for phase
+    averages and periodic states; None: not periodic), ``periods`` (the drive's lines [s], default
+    ``(period,)``), ``rms_velocity``, ``peak_velocity`` [m/s], ``peak_acceleration`` [m/s²]
+    (default 0), ``name``.
+    """
+
+    def position(self, t): ...
+
+    def velocity(self, t): ...
+
+    def acceleration(self, t): ...
+
+
+@dataclasses.dataclass(frozen=True)
+class ForcingTraits:
+    """A forcing's optional attributes with the core's defaults (SI)."""
+
+    name: str
+    period: float | None = None
+    periods: tuple = ()
+    rms_velocity: float = 0.0
+    peak_velocity: float = 0.0
+    peak_acceleration: float = 0.0
+
+
+def forcing_traits(forcing) -> ForcingTraits:
+    """The :class:`ForcingTraits` of a forcing plugin instance (its attributes or the defaults)."""
+    period = getattr(forcing, "period", None)
+    period = float(period) if period else None
+    periods = getattr(forcing, "periods", None) or ((period,) if period else ())
+
+    def value(key):
+        return abs(float(getattr(forcing, key, 0.0) or 0.0))
+
+    return ForcingTraits(name=str(getattr(forcing, "name", type(forcing).__name__)), period=period,
+                         periods=tuple(float(p) for p in periods),
+                         rms_velocity=value("rms_velocity"), peak_velocity=value("peak_velocity"),
+                         peak_acceleration=value("peak_acceleration"))
+
+
+# ----------------------------------------------------------------------------- models
+@runtime_checkable
+class ModelPlugin(Protocol):
+    """Group ``granpetsc.models``: ``Model(scene, comm=None)`` then ``run(outdir) -> summary``.
+
+    ``run`` writes OUTDIR's result files and returns the summary dict (DESIGN §11: status,
+    wall_time_s, grains, ...). Optional: ``useful_ranks(scene, size)`` (static; how many of
+    ``size`` ranks the scene can use, default all: :mod:`granpetsc.ranks`).
+    """
+
+    def run(self, outdir: str) -> dict[str, Any]: ...

@@ -17,6 +17,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from granpetsc.constants import RANDOM_CLOSE_PACKING
+from granpetsc.contracts import closure_zero_terms
 from granpetsc.grid import PHI, THETA
 from granpetsc.hydro import jacobian, stencil
 from granpetsc.hydro.boundaries import Boundaries
@@ -50,7 +51,7 @@ class RZDiscretisation:
         self.frame_acceleration = frame_acceleration
         self.phi_floor = float(phi_floor)
         self.theta_floor = float(theta_floor)
-        zero = getattr(closure, "zero_terms", frozenset())
+        zero = closure_zero_terms(closure)
         self.has_dufour = "mu_phi" not in zero
         self.has_first_order_cooling = "zeta_U" not in zero
         self.boundaries = Boundaries(grid.bounds, walls, scales, self.phi_floor, PHI_CEILING,

@@ -15,6 +15,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from granpetsc.config.build import build_closure, build_forcing, build_walls
+from granpetsc.contracts import forcing_traits
 from granpetsc.diagnostics.cycles import STEADY_WINDOW, CycleTracker
 from granpetsc.errors import SolverError
 from granpetsc.grid import PHI, THETA, U, V, Grid
@@ -56,9 +57,9 @@ class KineticRZModel:
         s = self.scales
         nr, nz = scene.numerics.grid
         self.grid = Grid(comm, nr, nz, scene.cell.radius / s.length, scene.cell.height / s.length)
-        period = getattr(self.forcing, "period", None)
-        self.period = None if period is None else period / s.time
-        periods = getattr(self.forcing, "periods", None) or ((period,) if period else ())
+        drive = forcing_traits(self.forcing)
+        self.period = None if drive.period is None else drive.period / s.time
+        periods = drive.periods
         #: Shortest drive period (dimensionless): a modulated drive's carrier bounds the step.
         self.shortest_period = min(periods) / s.time if periods else None
         #: the Anderson accelerator of the last integration (None: plain march or steady solve)

@@ -9,6 +9,7 @@ import os
 
 import numpy as np
 
+from granpetsc.contracts import forcing_traits
 from granpetsc.diagnostics import profiles
 from granpetsc.grid import PHI, THETA, U, V
 from granpetsc.io.hdf5 import write_result, write_xdmf, xdmf_groups
@@ -119,8 +120,7 @@ def build_summary(model, tracker, steps, t_end, final, average):
         "energy_budget": energy_budget,
         "grid": [grid.nr, grid.nz],
         "drive": {"period_s": None if model.period is None else model.period * s.time,
-                  "gamma": abs(float(getattr(model.forcing, "peak_acceleration", 0.0) or 0.0))
-                  / s.gravity},
+                  "gamma": forcing_traits(model.forcing).peak_acceleration / s.gravity},
     }
     summary.update(out)
     if energy_budget is not None and energy_budget["imbalance_rel"] > IMBALANCE_WARNING:

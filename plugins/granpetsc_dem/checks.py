@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError
 
 #: dt may be at most this fraction of the shortest Hertz contact time (20 steps per contact: the
@@ -61,7 +62,7 @@ def hertz_overlap(k, m_eff, speed):
 def impact_speed(scene, forcing):
     """Fastest expected grain–wall impact speed V [m/s] (module docstring)."""
     dem = scene.dem
-    peak = abs(float(getattr(forcing, "peak_velocity", 0.0) or 0.0))
+    peak = forcing_traits(forcing).peak_velocity
     return 2.0 * peak + math.sqrt(2.0 * GRAVITY * scene.cell.height) + 4.0 * dem.initial_speed
 
 

@@ -14,6 +14,8 @@ import math
 
 import numpy as np
 
+from granpetsc.contracts import forcing_traits
+
 from . import kernels as K
 
 
@@ -91,7 +93,7 @@ def drive_response(ke, t, forcing):
     if ke.size < 4:
         return out
     nyquist = 0.5 / (t[1] - t[0])
-    for period in getattr(forcing, "periods", ()) or ():
+    for period in forcing_traits(forcing).periods:
         f = 1.0 / period
         if f >= nyquist:
             continue

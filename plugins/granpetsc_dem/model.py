@@ -17,6 +17,7 @@ import time
 import numpy as np
 
 from granpetsc.config import Dem, build_forcing
+from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError, Interrupted, SolverError
 from granpetsc.io import interrupt
 from granpetsc.ranks import world_if_none
@@ -98,7 +99,7 @@ class DEMModel:
         from . import kernels as K
 
         nr, nz = scene.numerics.grid
-        nphase = scene.numerics.output_phases if getattr(forcing, "period", None) else 0
+        nphase = scene.numerics.output_phases if forcing_traits(forcing).period else 0
         return (nphase + 1, nz, nr, K.NSAMP)
 
     def __init__(self, scene, comm=None):
@@ -301,8 +302,8 @@ class DEMModel:
         base_work_flux = work[0] / duration / area if duration > 0 else None
         theta0 = float(prof["theta"][0]) if np.isfinite(prof["theta"][0]) else 0.0
         e_nominal = scene.walls["base"].params.get("restitution")
-        vms = float(getattr(self.forcing, "rms_velocity", 0.0)) ** 2
-        peak = float(getattr(self.forcing, "peak_velocity", 0.0) or 0.0)
+        drive = forcing_traits(self.forcing)
+        vms, peak = drive.rms_velocity ** 2, drive.peak_velocity
         e_law = (collide("grain-base", peak, diameter=d, mass=g.mass,
                          contacts=contacts_from_dem(dem), dt=dem.dt, tension=dem.tension)["e"]
                  if peak > 0 else None)
@@ -342,7 +343,7 @@ class DEMModel:
                               "units": "J per cycle" if period else "J"},
             "grid": [nr, nz],
             "drive": {"period_s": period,
-                      "gamma": abs(float(getattr(self.forcing, "peak_acceleration", 0.0) or 0.0)) / grav
+                      "gamma": drive.peak_acceleration / grav
                       if grav else None,
                       "peak_velocity_m_s": peak, "rms_velocity_m_s": math.sqrt(vms)},
             "kinetic_energy": {"mean_J": float(ke.mean()) if nsamples else None,

@@ -16,6 +16,8 @@ import math
 
 import numpy as np
 
+from granpetsc.contracts import forcing_traits
+
 from . import kernels as K
 
 #: Global steps per block of the base-motion table (blocks are aligned to the global step, so
@@ -92,7 +94,7 @@ class DEMSystem:
         self.rank, self.size = self.comm.rank, self.comm.size
         self.dt = float(self.P[K.IDX["dt"]])
         self.cutoff = float(self.P[K.IDX["diameter"]] + self.P[K.IDX["skin"]])
-        self.period = float(forcing.period) if getattr(forcing, "period", None) else 0.0
+        self.period = forcing_traits(forcing).period or 0.0
         self.nphase = int(nphase) if self.period > 0 else 0
         nz, nr = bins
         self.bins = np.zeros((self.nphase + 1, nz, nr, K.NSAMP))

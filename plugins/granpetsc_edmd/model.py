@@ -30,6 +30,7 @@ import time
 import numpy as np
 
 from granpetsc.config import Edmd, build_forcing
+from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError
 from granpetsc.ranks import world_if_none
 from granpetsc_dem import measure
@@ -191,7 +192,7 @@ class EDMDModel:
 
     def make_period(self):
         """The drive's period [s] (0 for a static base)."""
-        return float(getattr(self.forcing, "period", None) or 0.0)
+        return forcing_traits(self.forcing).period or 0.0
 
     def _outputs(self, outdir, res, wall):
         from granpetsc.io.hdf5 import write_result, write_xdmf, xdmf_groups
@@ -227,7 +228,8 @@ class EDMDModel:
         b = min(nz - 1, int(0.5 * d / (c.height / nz)))
         theta0 = float(prof["theta"][b]) if np.isfinite(prof["theta"][b]) else 0.0
         e_b = wall_restitution(sc, "base")
-        vms = float(getattr(self.forcing, "rms_velocity", 0.0)) ** 2
+        drive = forcing_traits(self.forcing)
+        vms = drive.rms_velocity ** 2
         richman = (measure.richman_flux(g.count * g.mass * grav / area, theta0, vms, e_b)
                    if vms > 0 else None)
         c_star = np.sqrt(5.0 * np.asarray(prof["T_star"]) / 3.0)
@@ -298,9 +300,8 @@ class EDMDModel:
                                   if loop_wall > 0 else None),
             "grid": [nr, nz],
             "drive": {"period_s": period or None,
-                      "gamma": abs(float(getattr(self.forcing, "peak_acceleration", 0.0) or 0.0))
-                      / grav,
-                      "peak_velocity_m_s": float(getattr(self.forcing, "peak_velocity", 0.0) or 0.0),
+                      "gamma": drive.peak_acceleration / grav,
+                      "peak_velocity_m_s": drive.peak_velocity,
                       "rms_velocity_m_s": math.sqrt(vms)},
             "kinetic_energy": {"mean_J": float(np.mean(np.concatenate([r["ke"] for r in res])))
                                if nsamp else None,

@@ -12,6 +12,8 @@ import math
 
 import numpy as np
 
+from granpetsc.contracts import forcing_traits
+
 from granpetsc_dem.kernels import NSAMP
 
 from . import kernels as K
@@ -33,13 +35,14 @@ def forcing_params(forcing):
     the static base, ``sine`` and the ``sine_am`` / ``square_am`` modulations; anything else, or
     a plugin whose motion differs from these formulas, raises ValueError.
     """
-    name = getattr(forcing, "name", type(forcing).__name__)
+    drive = forcing_traits(forcing)
+    name = drive.name
     if name not in FORCING_KINDS:
         raise ValueError(f"the event loop has z_b(t) compiled for the forcings "
                          f"{', '.join(FORCING_KINDS)}; {name!r} is not one of them")
     kind = FORCING_KINDS[name]
     params = {"fkind": float(kind), "amplitude": 0.0, "omega": 0.0, "fm": 0.0, "ratio": 0.0,
-              "duty": 0.0, "width": 0.0, "period": float(getattr(forcing, "period", None) or 0.0)}
+              "duty": 0.0, "width": 0.0, "period": drive.period or 0.0}
     if kind >= 1:
         params.update(amplitude=float(forcing.amplitude), omega=float(forcing.omega))
     if kind >= 2:

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 
+from granpetsc.contracts import forcing_traits
 from granpetsc.errors import ParameterError
 from granpetsc.parameters import positive_finite
 from granpetsc.parameters import restitution as restitution_value
@@ -31,7 +32,7 @@ class RichmanWall:
         self.forcing = forcing
         self.restitution = restitution_value(restitution, symbol="e_w")
         if rms_velocity is None:
-            rms_velocity = getattr(forcing, "rms_velocity", None)
+            rms_velocity = forcing_traits(forcing).rms_velocity
             if not rms_velocity:
                 raise ParameterError("rms_velocity", "the Richman wall needs the rms velocity of "
                                      "the wall: give rms_velocity [m/s] (0 for a static wall) or "
