@@ -12,8 +12,10 @@ import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from granpetsc.constants import RANDOM_CLOSE_PACKING
+
 #: Random close packing: the largest mean solid fraction a scene may ask for.
-MAX_PACKING = 0.64
+MAX_PACKING = RANDOM_CLOSE_PACKING
 
 #: Wall names of the r–z cell, in the order bottom, side, top.
 WALL_NAMES = ("base", "side", "lid")

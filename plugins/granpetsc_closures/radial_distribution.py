@@ -9,10 +9,12 @@ is expected to reject such states.
 import numpy as np
 from numba import njit
 
+from granpetsc.constants import RANDOM_CLOSE_PACKING
+
 #: Packing fraction where the thesis switches from Carnahan–Starling to Torquato (Eq. 3.5).
 PHI_FREEZE = 0.49
 #: Random close packing, where the Torquato branch diverges.
-PHI_RCP = 0.64
+PHI_RCP = RANDOM_CLOSE_PACKING
 
 
 def _cs(phi):

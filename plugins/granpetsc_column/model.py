@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from granpetsc.constants import RANDOM_CLOSE_PACKING
 from granpetsc.errors import SolverError
 from granpetsc.ranks import world_if_none
 
@@ -90,10 +91,10 @@ class ScaledColumnModel:
                  "phi0 = %.4g, phi_max = %.4g at z* = %.4g; %d nodes, %d Newton steps, %.1f ms",
                  c.N_star, c.Fr, c.a, c.a_source, fig["T0_star"], fig["T0_over_Tinf"], fig["phi0"],
                  fig["phi_max"], fig["z_star_max"], sol.grid.n + 1, sol.iterations, 1e3 * solve_time)
-        if fig["phi_max"] > 0.64:
-            log.warning("phi_max = %.3f exceeds random close packing (0.64): the Carnahan-Starling "
+        if fig["phi_max"] > RANDOM_CLOSE_PACKING:
+            log.warning("phi_max = %.3f exceeds random close packing (%g): the Carnahan-Starling "
                         "column of Eq. 7.6-7.8 has no packing limit; read this state as outside "
-                        "the model's range (thesis §7.7)", fig["phi_max"])
+                        "the model's range (thesis §7.7)", fig["phi_max"], RANDOM_CLOSE_PACKING)
         M = self.problem.mass
         mass = sol.mass_by_height()
         z_top = float(sol.height(c.profile_mass_fraction * M))

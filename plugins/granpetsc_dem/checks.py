@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from granpetsc.constants import GRAVITY
 from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError
 
@@ -37,7 +38,6 @@ SPEED_FACTOR = 10.0
 #: Restart overlaps may be up to this many times the Hertz overlap at the expected impact speed.
 OVERLAP_FACTOR = 2.0
 HERTZ_TIME = 3.2181  # t_c = HERTZ_TIME (m/k)^{2/5} v^{-1/5}
-GRAVITY = 9.81
 
 CONTACTS = {  # scene name -> (label, reduced mass in grain masses, speed in units of V)
     "grain_grain": ("grain-grain", 0.5, 2.0),

@@ -16,6 +16,7 @@ import math
 
 import numpy as np
 
+from granpetsc.constants import GRAVITY
 from granpetsc.contracts import forcing_traits
 
 from . import kernels as K
@@ -25,7 +26,7 @@ from . import kernels as K
 BLOCK = 4096
 
 
-def make_params(*, diameter, mass, contacts, dt=1.0e-7, gravity=9.81, cell_radius=1.0,
+def make_params(*, diameter, mass, contacts, dt=1.0e-7, gravity=GRAVITY, cell_radius=1.0,
                 lid_height=1.0, skin=None, tension=True, side=True, base=True, lid=True):
     """Parameter vector of the kernels; ``contacts`` maps grain_grain/_wall/_base/_lid to (k, γ)."""
     P = np.zeros(len(K.PARAM_NAMES))

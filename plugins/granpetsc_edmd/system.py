@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 
+from granpetsc.constants import GRAVITY
 from granpetsc.contracts import forcing_traits
 
 from granpetsc_dem.kernels import NSAMP
@@ -19,7 +20,6 @@ from granpetsc_dem.kernels import NSAMP
 from . import kernels as K
 
 #: Standard gravity [m/s²] (the DEM's value, granpetsc_dem.system.make_params).
-GRAVITY = 9.81
 
 
 #: Compiled drive kinds (granpetsc_edmd.kernels.base_motion) by forcing plugin name.

@@ -10,11 +10,12 @@ import math
 
 import numpy as np
 
+from granpetsc.constants import GRAVITY
 from granpetsc.errors import ParameterError
 from granpetsc.parameters import positive_finite
 
 #: Standard gravity used to convert a dimensionless acceleration Γ to m/s².
-G_STANDARD = 9.81
+G_STANDARD = GRAVITY
 
 
 def carrier_amplitude(omega, amplitude=None, acceleration=None, velocity=None):
