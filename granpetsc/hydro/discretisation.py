@@ -257,6 +257,28 @@ class RZDiscretisation:
         self._last_terms = (t, unfilled.copy(), (P.copy(), K, T, flux, values))
         return F
 
+    def positive_step(self, X, Y):
+        """SNES line-search pre-check (collective): shorten Newton step ``Y`` (X ← X − λY) per
+        cell so that no φ goes below 0 and no θ below a tenth of its value, and take the grains
+        a φ clipping adds back from the other cells in proportion, so the step conserves the
+        grain count. The fluxes keep φ ≥ 0 in the equations
+        (:func:`~granpetsc.hydro.stencil.donor_capped`); this keeps Newton's iterates there too
+        (an overshoot into φ < 0 beside an empty cell would otherwise stay: that cell's mass
+        balance no longer depends on it)."""
+        x = self.grid.owned(X)
+        y = Y.getArray().reshape(x.shape)
+        volume = np.ascontiguousarray(self.grid.cell_volumes())
+        local = np.empty(3)
+        stencil.positive_step(x, y, volume, local)
+        comm = self.grid.comm.tompi4py()
+        total = local if comm.size == 1 else np.empty(3)
+        if comm.size > 1:
+            comm.Allreduce(local, total)
+        kept, added, clipped = total
+        if clipped and kept > added > 0.0:
+            stencil.rescale_phi_step(x, y, (kept - added) / kept)
+        return True
+
     def ifunction(self, ts, t, X, Xdot, F):
         """PETSc TS IFunction: F ← F(t, X, Ẋ)."""
         self.function_evaluations += 1

@@ -185,6 +185,7 @@ class KineticRZModel:
             ts.setPostStep(post_step)
         ts.setFromOptions()
         self._clear_own_defaults()
+        ts.getSNES().setLineSearchPreCheck(self.disc.positive_step)
         ksp = ts.getSNES().getKSP()
         self.linear_solver = f"{ksp.getType()}+{ksp.getPC().getType()}"
         return ts

@@ -9,7 +9,8 @@ the grain count: each pseudo-step solves
     (X − X_k)/Δτ_k ⊙ M + F(X, 0) = 0,        M = dF/dẊ (the model's inertia),
 
 whose mass rows (φ − φ_k)/Δτ + ∇·(φu) = 0 sum to zero over the cell, so every step conserves
-the grain count exactly while fixing the singular direction. Δτ grows by switched evolution
+the grain count while fixing the singular direction (to the Newton tolerance; each pseudo-step
+then restores the count exactly by scaling φ, :meth:`SteadySolver.hold_solid_volume`). Δτ grows by switched evolution
 relaxation with a growth bias, Δτ_{k+1} = Δτ_k · 1.5‖F_k‖/‖F_{k+1}‖ (at most ×10, at least ×0.1
 per step, up to ``MAX_PSEUDO_STEP``); far from the solution the steps are small (a time march
 that reaches Newton's basin), near it Δτ → ∞ and the steps are Newton steps of the steady
@@ -30,7 +31,7 @@ import numpy as np
 from petsc4py import PETSc
 
 from granpetsc.errors import SolverError
-from granpetsc.grid import COMPONENTS
+from granpetsc.grid import COMPONENTS, PHI
 
 log = logging.getLogger("granpetsc.progress")
 
@@ -83,6 +84,21 @@ class SteadySolver:
         self._set_xdot(X)
         self.disc.ijacobian(None, 0.0, X, self._xdot, 1.0 / self._dtau, J, P)
 
+    def solid_volume(self, X):
+        """Σ φ V over the cell (scaled), identical on every rank."""
+        phi = self.grid.owned(X)[..., PHI]
+        return self.grid.sum(float(np.sum(phi * self.grid.cell_volumes())))
+
+    def hold_solid_volume(self, X, target):
+        """Scale φ to hold the solid volume ``target``: a pseudo-step conserves it only to its
+        Newton tolerance (the differenced Jacobian's mass rows sum to zero to ~1e-8, not
+        exactly), and the grain count is what closes the steady system (module docstring).
+        The correction is the step's mass error, ~1e-11 relative."""
+        volume = self.solid_volume(X)
+        if volume > 0.0:
+            with X as x:
+                x.reshape(self.grid.ny, self.grid.nx, 4)[..., PHI] *= target / volume
+
     def steady_residual(self, X):
         """‖F(X, 0)‖₂ and the owned steady residual array."""
         F = self.disc.residual_arrays(0.0, X, self.grid.owned(self._zero))
@@ -102,10 +118,12 @@ class SteadySolver:
         snes.setFunction(self.function, G)
         snes.setJacobian(self.jacobian, J, J)
         snes.setFromOptions()
+        snes.setLineSearchPreCheck(self.disc.positive_step)
         ksp = snes.getKSP()
         self.model.linear_solver = f"{ksp.getType()}+{ksp.getPC().getType()}"
         n = X.getSize()
         r0, _ = self.steady_residual(X)
+        grains = self.solid_volume(X)
         target = max(STEADY_RTOL * r0, STEADY_ATOL * math.sqrt(n))
         r = r0
         self.history.append((0, 0.0, r0, 0))
@@ -130,6 +148,7 @@ class SteadySolver:
                     raise SolverError(self._stall_message(
                         X, r, r0, target, f"Newton failed {retries} times in a row"))
                 continue
+            self.hold_solid_volume(X, grains)
             retries = 0
             step += 1
             its = snes.getIterationNumber()

@@ -87,17 +87,32 @@ def strain_rates(P, K, geo, axis, S):
             S[S_TRZ, J, I] = eta_k * shear
 
 
+@njit(cache=True, inline="always")
+def donor_capped(left, right, velocity):
+    """Face φ of a mass flux: the central value ½(φ_L + φ_R), clipped to [0, 2φ_donor], the
+    donor being the cell the flux leaves. An outflow then vanishes with its donor's content and
+    a cell with φ ≤ 0 only receives, so the semi-discrete mass balance keeps φ ≥ 0 (issue 9:
+    dilute tops went negative); where neighbours differ by less than a factor 3, as in any
+    resolved smooth field, the clip is inactive and the flux stays the second-order central
+    one."""
+    donor = left if velocity >= 0.0 else right
+    return max(0.0, min(0.5 * (left + right), 2.0 * donor))
+
+
 @njit(cache=True)
 def mass_fluxes(P, geo, rflux, zflux):
-    """Face mass fluxes with central face values: r_e φ_e u (east faces), φ_n v (north faces)."""
+    """Face mass fluxes r_e φ_e u (east faces), φ_n v (north faces), face φ by
+    :func:`donor_capped`."""
     rc, re, irc, ire, idr, idz = geo
     NY, NX = P.shape[0], P.shape[1]
     for J in range(NY):
         for I in range(NX - 1):
-            rflux[J, I] = re[I] * 0.5 * (P[J, I, PHI] + P[J, I + 1, PHI]) * P[J, I, U]
+            u = P[J, I, U]
+            rflux[J, I] = re[I] * donor_capped(P[J, I, PHI], P[J, I + 1, PHI], u) * u
     for J in range(NY - 1):
         for I in range(NX):
-            zflux[J, I] = 0.5 * (P[J, I, PHI] + P[J + 1, I, PHI]) * P[J, I, V]
+            v = P[J, I, V]
+            zflux[J, I] = donor_capped(P[J, I, PHI], P[J + 1, I, PHI], v) * v
 
 
 @njit(cache=True)
@@ -309,6 +324,39 @@ def all_terms(P, K, rc, re, dr, dz, axis, phi_floor, frame_acceleration, dufour,
     viscous_heating(K, S, geo, T)
     collisional_cooling(K, S, first_order, T)
     pressure_work(P, K, S, phi_floor, T)
+
+
+@njit(cache=True)
+def positive_step(x, y, volume, mass):
+    """Newton step ``y`` (x ← x − y) made positive per cell, in place: φ that would fall below 0
+    is set to 0, θ that would fall below θ/10 to θ/10. ``mass`` (3,) receives this block's
+    Σ V φ_new over the cells not clipped, the φ mass the clipping added, and whether any φ
+    was clipped (see :func:`rescale_phi_step`)."""
+    ny, nx = x.shape[0], x.shape[1]
+    mass[:] = 0.0
+    for j in range(ny):
+        for i in range(nx):
+            new = x[j, i, PHI] - y[j, i, PHI]
+            if new < 0.0:
+                y[j, i, PHI] = x[j, i, PHI]
+                mass[1] -= new * volume[j, i]
+                mass[2] = 1.0
+            else:
+                mass[0] += new * volume[j, i]
+            if x[j, i, THETA] - y[j, i, THETA] < 0.1 * x[j, i, THETA]:
+                y[j, i, THETA] = 0.9 * x[j, i, THETA]
+
+
+@njit(cache=True)
+def rescale_phi_step(x, y, factor):
+    """Scale every positive new φ (x − y) by ``factor`` (in place): the clipping's added mass
+    taken back from the cells that kept theirs, so the step conserves the grains."""
+    ny, nx = x.shape[0], x.shape[1]
+    for j in range(ny):
+        for i in range(nx):
+            new = x[j, i, PHI] - y[j, i, PHI]
+            if new > 0.0:
+                y[j, i, PHI] = x[j, i, PHI] - factor * new
 
 
 @njit(cache=True)
