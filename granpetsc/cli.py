@@ -1,4 +1,4 @@
-"""The ``granpetsc`` command: run | check | plugins | doctor | dem-restitution (DESIGN §11).
+"""The ``granpetsc`` command: run | check | plugins | doctor, and the commands plugins add (DESIGN §11).
 
 Exit codes: 0 success, 1 missing dependency or internal error, 2 invalid input (nothing written),
 3 solver failure (or out of memory during the run), 130/143 interrupted by SIGINT/SIGTERM (the
@@ -24,6 +24,8 @@ from granpetsc import __version__
 from granpetsc.errors import GranpetscError, InputError, Interrupted, SolverError
 
 PROG = "granpetsc"
+#: Entry-point group of the subcommands plugins add (e.g. the DEM's dem-restitution).
+COMMAND_GROUP = "granpetsc.commands"
 #: Python modules granpetsc needs from Debian; an ImportError of one of them prints the doctor advice.
 DEPENDENCIES = ("numpy", "yaml", "mpi4py", "petsc4py", "h5py")
 
@@ -90,8 +92,8 @@ def _dependency_advice(names) -> str:
     return missing_advice(list(names))
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``granpetsc``."""
+def build_parser(command=None) -> argparse.ArgumentParser:
+    """The argument parser of ``granpetsc`` (with the arguments of plugin command ``command``)."""
     parser = _Parser(prog=PROG, description="Kinetic-theory simulations of vibrofluidized granular beds.")
     parser.add_argument("--version", action="version", version=f"{PROG} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
@@ -110,35 +112,41 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("-o", "--outdir", help="output directory (default out/<scene file stem>)")
     run.add_argument("--overwrite", action="store_true",
                      help="delete the files of a previous run in OUTDIR first (else the run is refused)")
-    _add_set(run)
+    add_set_option(run)
 
     check = sub.add_parser(
         "check", help="validate a scene and print a summary",
         description="Validate SCENE.yaml with every check `run` makes before it writes anything "
         "(PETSc options as for run are checked too); writes nothing.")
     check.add_argument("scene", metavar="SCENE.yaml", help="scene file")
-    _add_set(check)
+    add_set_option(check)
     check.add_argument("--dump", action="store_true", help="also print the fully resolved scene as YAML")
-
-    rest = sub.add_parser(
-        "dem-restitution",
-        help="restitution and contact time of one DEM collision",
-        description="Simulate one head-on collision with the DEM kernel and the scene's dem settings "
-        "(Eq. 5.1, Table 5-2 defaults); print the coefficient of restitution and the contact duration.",
-    )
-    rest.add_argument("scene", metavar="SCENE.yaml", help="scene file (grains and the dem section)")
-    rest.add_argument("--contact", required=True, choices=("grain-grain", "grain-wall", "grain-base", "grain-lid"))
-    rest.add_argument("--speed", required=True, type=float, metavar="V",
-                      help="normal approach speed in m/s (grain-grain: the pair's relative speed)")
-    rest.add_argument("--json", action="store_true", help="print the result as JSON")
-    _add_set(rest)
 
     sub.add_parser("plugins", help="list installed plugins", description="List every installed plugin.")
     sub.add_parser("doctor", help="check the installation", description="Check that the dependencies import.")
+    _add_plugin_commands(sub, command)
     return parser
 
 
-def _add_set(p):
+def _add_plugin_commands(sub, command):
+    """Subcommands plugins declare (entry-point group ``granpetsc.commands``): only the one
+    being run, ``command``, is imported; the others are listed by name."""
+    from granpetsc import plugins
+
+    for name, entry in plugins.available(COMMAND_GROUP).items():
+        if name in sub.choices:
+            continue
+        if name != command:
+            sub.add_parser(name, help=f"(from the plugin {entry.value.split(':')[0]})")
+            continue
+        cmd = plugins.load(COMMAND_GROUP, name)
+        p = sub.add_parser(name, help=cmd.help, description=cmd.description)
+        cmd.add_arguments(p)
+        p.set_defaults(plugin_command=cmd)
+
+
+def add_set_option(p):
+    """Add the ``--set KEY.PATH=VALUE`` scene override option to parser ``p``."""
     p.add_argument(
         "--set",
         action="append",
@@ -161,7 +169,7 @@ def main(argv=None) -> int:
                 argv[1:], RUN_OPTIONS if argv[0] == "run" else CHECK_OPTIONS)
             argv = [argv[0], *own]
         try:
-            args = build_parser().parse_args(argv)
+            args = build_parser(argv[0] if argv else None).parse_args(argv)
         except _Exit as exc:
             return exc.status
         if args.command == "run":
@@ -170,8 +178,8 @@ def main(argv=None) -> int:
             return cmd_check(args, petsc_args)
         if args.command == "plugins":
             return cmd_plugins(args)
-        if args.command == "dem-restitution":
-            return cmd_dem_restitution(args)
+        if getattr(args, "plugin_command", None) is not None:
+            return args.plugin_command.run(args, _print)
         if args.command == "doctor":
             import io
 
@@ -302,30 +310,6 @@ def _column_summary(scene) -> str:
         f"{c.profile_points} heights up to {c.profile_mass_fraction:g} of the grains above",
         f"  output    {scene.output.path}",
     ])
-
-
-# ----------------------------------------------------------------------------- dem-restitution
-
-
-def cmd_dem_restitution(args) -> int:
-    """One collision with the DEM plugin's kernel (a thin dispatch into ``granpetsc_dem``)."""
-    import json
-
-    from granpetsc import plugins
-    from granpetsc.config import load_scene
-
-    scene = load_scene(args.scene, args.set)
-    if not (args.speed > 0 and math.isfinite(args.speed)):
-        raise InputError(f"--speed must be a positive, finite speed in m/s, got {args.speed!r}.")
-    model_cls = plugins.load("granpetsc.models", "dem")
-    result = model_cls.restitution(scene, args.contact, args.speed)
-    if args.json:
-        _print(json.dumps(result, indent=2))
-    else:
-        _print(f"{result['contact']} at {result['speed_m_s']:g} m/s: e = {result['e']:.6f}, contact time "
-               f"{result['contact_time_s'] * 1e6:.4f} us ({result['steps']} steps of {result['dt_s']:g} s, "
-               f"max overlap {result['max_overlap_m'] * 1e6:.3f} um)")
-    return 0
 
 
 # ----------------------------------------------------------------------------- plugins
@@ -463,19 +447,18 @@ def _outdir_path(args) -> Path:
 
 
 def _check_inputs_outside(scene_file, scene, outdir: Path) -> None:
-    """Neither the scene file nor a DEM restart file may be one of the files the run writes (or
-    --overwrite deletes) in OUTDIR."""
+    """Neither the scene file nor a file a section reads (e.g. a DEM restart) may be one of the
+    files the run writes (or --overwrite deletes) in OUTDIR."""
     from granpetsc.io.outdir import RUN_FILES
 
     stem = os.path.splitext(scene.output.path)[0]
     written = (*RUN_FILES, f"{stem}.h5", f"{stem}.xdmf", "result.h5", "result.xdmf")
-    restart = getattr(scene.dem, "restart", None) if scene.dem is not None else None
-    for path, key in ((scene_file, None), (restart, "dem.restart")):
+    for key, path in ((None, scene_file), *scene.input_paths()):
         if not path:
             continue
         path = Path(path)
         if path.resolve().parent == outdir.resolve() and path.name in written:
-            what = "restart file" if key else "scene file"
+            what = f"file of {key}" if key else "scene file"
             raise InputError(
                 f"the {what} {str(path)!r} is in the output directory, where this run writes its "
                 f"own {path.name}: it would be overwritten. Run into another directory, e.g. "

@@ -1,6 +1,10 @@
 """Entry-point registry of granpetsc plugins (DESIGN §2, §11).
 
-Groups: ``granpetsc.closures``, ``granpetsc.walls``, ``granpetsc.forcing``, ``granpetsc.models``.
+Groups: ``granpetsc.closures``, ``granpetsc.walls``, ``granpetsc.forcing``, ``granpetsc.models``,
+and for model plugins' extras ``granpetsc.sections`` (a scene section: name → ``parse(raw,
+grains)`` returning a value with ``to_dict()``) and ``granpetsc.commands`` (a ``granpetsc``
+subcommand: name → an object with ``help``, ``description``, ``add_arguments(parser)`` and
+``run(args, echo)``).
 Built-in plugins register through the same groups as third-party ones (``pyproject.toml``).
 The registry is lazy: listing never imports a plugin module; :func:`load` imports only the one named.
 
@@ -18,13 +22,16 @@ import warnings
 from granpetsc.errors import InputError, shorten
 
 #: Every entry-point group granpetsc reads, in display order.
-GROUPS = ("granpetsc.models", "granpetsc.closures", "granpetsc.walls", "granpetsc.forcing")
+GROUPS = ("granpetsc.models", "granpetsc.closures", "granpetsc.walls", "granpetsc.forcing",
+          "granpetsc.sections", "granpetsc.commands")
 
 _KIND = {
     "granpetsc.models": "model",
     "granpetsc.closures": "closure",
     "granpetsc.walls": "wall model",
     "granpetsc.forcing": "forcing",
+    "granpetsc.sections": "scene section",
+    "granpetsc.commands": "command",
 }
 
 # Duplicates already warned about, so each conflict warns once per process.

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 from mpi4py import MPI
 
-from granpetsc.config import Dem, scene_from_dict
+from granpetsc.config import scene_from_dict
+from granpetsc_dem.scene import Dem
 from granpetsc.errors import InputError
 
 DEM_SCENE = {
@@ -33,16 +34,16 @@ def dem_scene(**dem):
 def test_dem_section_defaults_and_round_trip():
     scene = scene_from_dict(dem_scene())
     assert scene.model == "dem"
-    assert scene.dem.grain_base.k == 1.47e7 and scene.dem.grain_base.gamma == 58.0
-    assert scene.dem.skin == pytest.approx(0.2 * 2.3e-3)
-    assert scene.dem.tension is True
+    assert scene.section("dem").grain_base.k == 1.47e7 and scene.section("dem").grain_base.gamma == 58.0
+    assert scene.section("dem").skin == pytest.approx(0.2 * 2.3e-3)
+    assert scene.section("dem").tension is True
     d = scene.to_dict()
     assert scene_from_dict(d).to_dict() == d
 
 
 def test_scene_without_dem_section_has_none(scene_dict):
     scene = scene_from_dict(scene_dict)
-    assert scene.dem is None
+    assert scene.section("dem") is None
     assert "dem" not in scene.to_dict()
 
 
@@ -65,7 +66,7 @@ def test_dem_section_errors_name_the_key(dem, key):
 
 
 def test_skin_accepts_diameters():
-    assert scene_from_dict(dem_scene(skin="0.1d")).dem.skin == pytest.approx(2.3e-4)
+    assert scene_from_dict(dem_scene(skin="0.1d")).section("dem").skin == pytest.approx(2.3e-4)
     assert Dem().to_dict()["grain_grain"] == {"k": 5.6e6, "gamma": 25.0}
 
 

@@ -119,3 +119,24 @@ def test_model_kit_catches_a_bad_constructor():
 
     with pytest.raises(AssertionError, match="'constructor'"):
         check_model(NoComm)
+
+
+# ------------------------------------------------ model plugins' scene sections and commands
+def test_declared_sections_parse_their_defaults(scene_dict):
+    from granpetsc.config import scene_from_dict
+
+    for name in ENTRY_POINTS["granpetsc.sections"]:
+        parse = plugins.load("granpetsc.sections", name)
+        scene = scene_from_dict({**scene_dict, name: {}})
+        value = scene.section(name)
+        assert value is not None and value.to_dict() == parse({}, scene.grains).to_dict()
+        assert scene_from_dict(scene.to_dict()) == scene     # the section round-trips
+
+
+def test_declared_commands_have_the_command_interface():
+    import argparse
+
+    for name in ENTRY_POINTS["granpetsc.commands"]:
+        cmd = plugins.load("granpetsc.commands", name)
+        assert cmd.help and cmd.description and callable(cmd.run)
+        cmd.add_arguments(argparse.ArgumentParser())

@@ -86,7 +86,7 @@ def write_restart(path, scene, mutate=None, step=0):
     data = {"gid": gid, "pos": pos, "vel": vel, "acc": np.zeros_like(pos),
             "bins": np.zeros(DEMModel._bins_shape(scene, SineForcing(11110.0, velocity=0.37))),
             "ke": np.zeros(3), "work": np.zeros(3)}
-    attrs = {"step": step, "dt": scene.dem.dt, "ke_k0": 0, "sample_every": 10, "status": "ok"}
+    attrs = {"step": step, "dt": scene.section("dem").dt, "ke_k0": 0, "sample_every": 10, "status": "ok"}
     if mutate is not None:
         mutate(data, attrs)
     with h5py.File(path, "w") as f:

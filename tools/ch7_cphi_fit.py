@@ -83,7 +83,7 @@ def dem_scene(e_target, gamma_gg, count, args):
 
 def calibrate_gamma(e_target, speed, diameter=2.3e-3, mass=6.47e-6, k=5.60e6, dt=1.0e-6):
     """Grain–grain γ [N s m^-3/2] of Eq. 5.1 giving restitution ``e_target`` at ``speed``."""
-    from granpetsc.config import Dem
+    from granpetsc_dem.scene import Dem
     from granpetsc_dem.collision import collide, contacts_from_dem
 
     def e_of(gamma):

@@ -156,70 +156,6 @@ class Output:
         return {"path": self.path, "every_phase": self.every_phase}
 
 
-#: Kuwabara–Kono coefficients (k [N m^-3/2], γ [N s m^-3/2]) of thesis Table 5-2 (mustard seeds).
-DEM_CONTACTS = {
-    "grain_grain": (5.60e6, 25.0),
-    "grain_wall": (1.45e7, 48.0),
-    "grain_base": (1.47e7, 58.0),
-    "grain_lid": (1.45e7, 48.0),
-}
-
-
-@dataclass(frozen=True)
-class Contact:
-    """Normal force F = k δ^{3/2} + γ δ^{1/2} dδ/dt (thesis Eq. 5.1): ``k`` [N m^-3/2], ``gamma`` [N s m^-3/2]."""
-
-    k: float
-    gamma: float
-
-    def to_dict(self) -> dict:
-        """Plain dict."""
-        return {"k": self.k, "gamma": self.gamma}
-
-
-@dataclass(frozen=True)
-class Dem:
-    """Soft-sphere DEM settings (section ``dem``, read by the ``dem`` model; others ignore it).
-
-    One :class:`Contact` per contact type (``grain_grain``, ``grain_wall`` the cylinder,
-    ``grain_base``, ``grain_lid``); ``tension`` keeps the attractive tail of Eq. 5.1 (false clips
-    the force at zero); ``dt`` [s]; ``lid`` a lid at cell.height above the moving base; ``warmup``
-    [s] simulated before sampling, ``duration`` [s] sampled, ``sample_interval`` [s] between
-    samples of the fields and kinetic energy; ``skin`` [m] of the Verlet list; ``seed`` and
-    ``initial_speed`` [m/s, Gaussian σ per component] of the initial state; ``restart`` a
-    checkpoint file to continue from (or None).
-    """
-
-    grain_grain: Contact = field(default_factory=lambda: Contact(*DEM_CONTACTS["grain_grain"]))
-    grain_wall: Contact = field(default_factory=lambda: Contact(*DEM_CONTACTS["grain_wall"]))
-    grain_base: Contact = field(default_factory=lambda: Contact(*DEM_CONTACTS["grain_base"]))
-    grain_lid: Contact = field(default_factory=lambda: Contact(*DEM_CONTACTS["grain_lid"]))
-    tension: bool = True
-    dt: float = 1.0e-7
-    lid: bool = True
-    warmup: float = 0.05
-    duration: float = 0.1
-    sample_interval: float = 1.0e-5
-    skin: float | None = None
-    seed: int = 1
-    initial_speed: float = 0.3
-    restart: str | None = None
-
-    CONTACTS = ("grain_grain", "grain_wall", "grain_base", "grain_lid")
-
-    def contact(self, name: str) -> Contact:
-        """The :class:`Contact` of ``name`` (one of :attr:`CONTACTS`)."""
-        return getattr(self, name)
-
-    def to_dict(self) -> dict:
-        """Plain dict of SI values."""
-        out = {name: self.contact(name).to_dict() for name in self.CONTACTS}
-        out.update(tension=self.tension, dt=self.dt, lid=self.lid, warmup=self.warmup,
-                   duration=self.duration, sample_interval=self.sample_interval, skin=self.skin,
-                   seed=self.seed, initial_speed=self.initial_speed, restart=self.restart)
-        return out
-
-
 #: The thesis's fits of a in C_φ = 1 + aηχ (§7.8, Figs. 7.16–7.18), by restitution e.
 COLUMN_A_FITS = {0.70: 4.14, 0.85: 5.31, 0.98: 5.97}
 
@@ -336,10 +272,20 @@ class Scene:
     closure: PluginSpec
     numerics: Numerics = field(default_factory=Numerics)
     output: Output = field(default_factory=Output)
-    dem: Dem | None = None
+    #: sections declared by plugins (entry-point group ``granpetsc.sections``), {name: value}
+    sections: dict = field(default_factory=dict)
     column: Column | None = None
     edmd: Edmd | None = None
     source_path: Path | None = field(default=None, compare=False)
+
+    def section(self, name: str):
+        """The value of the plugin-declared section ``name`` (e.g. ``"dem"``), or None."""
+        return self.sections.get(name)
+
+    def input_paths(self) -> list:
+        """[(dotted key, path)] of the files the sections read (e.g. ``dem.restart``)."""
+        return [(f"{name}.{key}", path) for name, value in self.sections.items()
+                for key, path in getattr(value, "input_paths", dict)().items() if path]
 
     @property
     def model_name(self) -> str:
@@ -365,8 +311,8 @@ class Scene:
             "numerics": self.numerics.to_dict(),
             "output": self.output.to_dict(),
         }
-        if self.dem is not None:
-            out["dem"] = self.dem.to_dict()
+        for name, value in self.sections.items():
+            out[name] = value.to_dict()
         if self.column is not None:
             out["column"] = self.column.to_dict()
             if self.numerics == Numerics():  # the r–z numerics mean nothing to the column

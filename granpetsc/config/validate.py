@@ -17,14 +17,16 @@ from granpetsc.errors import InputError, shorten
 
 from . import build
 from .scene import (
-    MAX_PACKING, WALL_NAMES, Cell, Column, Contact, Dem, Edmd, Grains, Numerics, Output,
+    MAX_PACKING, WALL_NAMES, Cell, Column, Edmd, Grains, Numerics, Output,
     PluginSpec, Scene, column_a,
 )
-from .units import _show, parse_length
+from .units import _show
 from .yamlio import check_depth, load_yaml, parse_value
 
-TOP_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output", "dem",
-            "column", "edmd")
+#: The core's sections; plugins add theirs (entry-point group ``granpetsc.sections``).
+CORE_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output",
+             "column", "edmd")
+SECTION_GROUP = "granpetsc.sections"
 GRAINS_KEYS = ("count", "diameter", "mass", "density", "restitution")
 CELL_KEYS = ("radius", "height")
 NUMERICS_KEYS = tuple(Numerics().to_dict())
@@ -32,9 +34,7 @@ NUMERICS_KEYS = tuple(Numerics().to_dict())
 PERIODIC_ACCELERATIONS = ("anderson", "none")
 STEADY_SOLVERS = ("newton", "march")
 OUTPUT_KEYS = ("path", "every_phase")
-DEM_KEYS = tuple(Dem().to_dict())
 EDMD_KEYS = tuple(Edmd().to_dict())
-CONTACT_KEYS = ("k", "gamma")
 COLUMN_KEYS = tuple(Column().to_dict())
 #: The model that reads the ``column`` section (a scene with it has no cell).
 COLUMN_MODEL = "scaled_column"
@@ -50,120 +50,16 @@ LENGTH_PARAMS = {"forcing": ("amplitude",), "walls": (), "closure": ()}
 _GROUPS = {"forcing": "granpetsc.forcing", "walls": "granpetsc.walls", "closure": "granpetsc.closures"}
 
 
-def _join(prefix: str, name: str) -> str:
-    return f"{prefix}.{name}" if prefix else str(name)
-
-
-# ----------------------------------------------------------------------------- generic checks
-
-
-def _mapping(value, key: str, what: str) -> dict:
-    if not isinstance(value, dict):
-        where = f"'{key}'" if key else "the top level of a scene file"
-        raise InputError(
-            f"{where} must be a mapping of {what}, got {_show(value)}. "
-            "Write it as indented 'key: value' lines or as a flow mapping {key: value, ...}.",
-            key=key or None,
-        )
-    return value
-
-
-def _check_keys(d: dict, prefix: str, allowed, required=(), where=None) -> None:
-    where = where or (f"'{prefix}'" if prefix else "the top level")
-    for k in d:
-        if not isinstance(k, str):
-            raise InputError(
-                f"keys must be strings, got {_show(k)} in {where}", key=prefix or None
-            )
-        if k not in allowed:
-            close = difflib.get_close_matches(k, list(allowed), n=1, cutoff=0.6)
-            hint = f" Did you mean {close[0]!r}?" if close else ""
-            raise InputError(
-                f"unknown key {shorten(k)} in {where}.{hint} Allowed keys: {', '.join(allowed)}.",
-                key=_join(prefix, k),
-            )
-    for k in required:
-        if k not in d:
-            raise InputError(
-                f"missing required key {k!r} in {where}. Allowed keys: {', '.join(allowed)}.",
-                key=_join(prefix, k),
-            )
-
-
-def _number(value, key: str, what: str, *, minimum=None, exclusive=True, maximum=None, null=False):
-    """A finite real (bool is not a number) in the given range, as float; None if ``null`` allows."""
-    if value is None and null:
-        return None
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        extra = " or null" if null else ""
-        raise InputError(f"expected a number{extra} ({what}), got {_show(value)}.", key=key)
-    value = float(value)
-    if not math.isfinite(value):
-        raise InputError(f"must be a finite number ({what}), got {value!r}.", key=key)
-    _range(value, key, what, minimum, exclusive, maximum)
-    return value
-
-
-def _range(value, key, what, minimum, exclusive, maximum):
-    if minimum is not None:
-        bad = value <= minimum if exclusive else value < minimum
-        if bad:
-            op = ">" if exclusive else ">="
-            raise InputError(f"must be {op} {minimum:g} ({what}), got {value!r}.", key=key)
-    if maximum is not None and value > maximum:
-        raise InputError(f"must be <= {maximum:g} ({what}), got {value!r}.", key=key)
-
-
-def _integer(value, key: str, what: str, *, minimum=1):
-    """An integer >= ``minimum`` (integral floats such as 1e3 are accepted)."""
-    if isinstance(value, float) and value.is_integer():
-        value = int(value)
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
-        raise InputError(f"expected an integer ({what}), got {_show(value)}.", key=key)
-    value = int(value)
-    if value < minimum:
-        raise InputError(f"must be an integer >= {minimum} ({what}), got {value}.", key=key)
-    return value
-
-
-#: Largest length a scene may give [m]: larger ones are typos (and overflow d³ near 1e103 m).
-MAX_LENGTH = 1.0e3
-#: Most output phases per cycle (each one keeps a copy of the fields in memory).
-MAX_OUTPUT_PHASES = 1000
-#: Names a run writes itself; output.path may not take them (its stem is used for .h5 and .xdmf).
-RESERVED_OUTPUT_STEMS = ("checkpoint", "failed_checkpoint", "summary", "scene", "run")
-
-
-def _length(value, key: str, what: str, diameter=None) -> float:
-    value = parse_length(value, key, diameter)
-    if value <= 0.0:
-        raise InputError(f"must be a positive length ({what}), got {value!r} m.", key=key)
-    if value > MAX_LENGTH:
-        raise InputError(
-            f"{value:g} m is not a plausible {what}: lengths above {MAX_LENGTH:g} m are refused "
-            "(check the units: a bare number is in metres).", key=key)
-    return value
-
-
-def _restitution(value, key: str, what="coefficient of restitution") -> float:
-    value = _number(value, key, f"{what}, 0 < e <= 1")
-    if not (0.0 < value <= 1.0):
-        raise InputError(
-            f"a {what} must satisfy 0 < e <= 1 (1 is elastic), got {value!r}.", key=key
-        )
-    return value
-
-
-def _bool(value, key: str, what: str) -> bool:
-    if not isinstance(value, bool):
-        raise InputError(f"expected true or false ({what}), got {_show(value)}.", key=key)
-    return value
-
-
-def _string(value, key: str, what: str) -> str:
-    if not isinstance(value, str) or not value.strip():
-        raise InputError(f"expected a non-empty string ({what}), got {_show(value)}.", key=key)
-    return value.strip()
+from .fields import MAX_OUTPUT_PHASES, RESERVED_OUTPUT_STEMS
+from .fields import boolean as _bool
+from .fields import check_keys as _check_keys
+from .fields import integer as _integer
+from .fields import join as _join
+from .fields import length as _length
+from .fields import mapping as _mapping
+from .fields import number as _number
+from .fields import restitution as _restitution
+from .fields import string as _string
 
 
 # ----------------------------------------------------------------------------- sections
@@ -398,58 +294,17 @@ def _output(raw) -> Output:
     )
 
 
-def _dem(raw, grains: Grains):
-    """The optional ``dem`` section (soft-sphere DEM model); None when absent."""
-    if raw is None:
-        return None
-    d = _mapping(raw, "dem", "soft-sphere DEM settings")
-    _check_keys(d, "dem", DEM_KEYS)
-    k = "dem."
-    values = {}
-    for name in Dem.CONTACTS:
-        default = Dem().contact(name).to_dict()
-        c = _mapping(d.get(name, default), k + name, "Eq. 5.1 coefficients k and gamma")
-        _check_keys(c, k + name, CONTACT_KEYS)
-        c = {**default, **c}
-        values[name] = Contact(
-            k=_number(c["k"], f"{k}{name}.k", "stiffness k in N m^-3/2", minimum=0.0),
-            gamma=_number(c["gamma"], f"{k}{name}.gamma", "damping gamma in N s m^-3/2",
-                          minimum=0.0, exclusive=False),
-        )
-    base = Dem().to_dict()
-    base.update({n: v for n, v in d.items() if n not in Dem.CONTACTS})
-    dt = _number(base["dt"], k + "dt", "time step in s", minimum=0.0)
-    sample_interval = _number(base["sample_interval"], k + "sample_interval", "s between samples",
-                              minimum=0.0)
-    if sample_interval < dt:
-        raise InputError(f"must be at least dem.dt = {dt:g} s, got {sample_interval!r}.",
-                         key=k + "sample_interval")
-    duration = _number(base["duration"], k + "duration", "sampled time in s", minimum=0.0)
-    if sample_interval > duration:
-        raise InputError(
-            f"the sample interval {sample_interval:g} s is longer than dem.duration = {duration:g} s: "
-            "the run would take no sample. Make dem.sample_interval at most dem.duration.",
-            key=k + "sample_interval")
-    skin = base["skin"]
-    skin = 0.2 * grains.diameter if skin is None else _length(skin, k + "skin", "Verlet skin",
-                                                                grains.diameter)
-    restart = base["restart"]
-    if restart is not None:
-        restart = _string(restart, k + "restart", "checkpoint file to continue from")
-    return Dem(
-        **values,
-        tension=_bool(base["tension"], k + "tension", "keep the attractive tail of Eq. 5.1"),
-        dt=dt,
-        lid=_bool(base["lid"], k + "lid", "a lid at cell.height"),
-        warmup=_number(base["warmup"], k + "warmup", "s before sampling", minimum=0.0, exclusive=False),
-        duration=duration,
-        sample_interval=sample_interval,
-        skin=skin,
-        seed=_integer(base["seed"], k + "seed", "random seed of the initial state", minimum=0),
-        initial_speed=_number(base["initial_speed"], k + "initial_speed",
-                              "initial velocity sigma in m/s", minimum=0.0, exclusive=False),
-        restart=restart,
-    )
+def _top_keys() -> tuple:
+    """The sections a scene may have: the core's and those plugins declare (by name only: a
+    plugin's module is imported only when its section is present)."""
+    return CORE_KEYS + tuple(n for n in plugins.available(SECTION_GROUP) if n not in CORE_KEYS)
+
+
+def _plugin_sections(d, grains) -> dict:
+    """{name: value} of the plugin-declared sections present in scene mapping ``d``, each
+    validated by its plugin's ``parse(raw, grains)`` (entry point ``granpetsc.sections``)."""
+    return {name: plugins.load(SECTION_GROUP, name)(d[name], grains)
+            for name in plugins.available(SECTION_GROUP) if d.get(name) is not None}
 
 
 def _column(raw) -> Column:
@@ -507,7 +362,7 @@ def _column_scene(d, model, source_path) -> Scene:
         raise InputError(f"the 'column' section is read only by model {COLUMN_MODEL!r}; this scene's "
                          f"model is {model!r}. Remove 'column' or set model: {COLUMN_MODEL}.",
                          key="column")
-    for name in ("grains", "cell", "walls", "forcing", "closure", "dem"):
+    for name in ("grains", "cell", "walls", "forcing", "closure", *plugins.available(SECTION_GROUP)):
         if name in d:
             raise InputError(
                 f"model {COLUMN_MODEL} is the scaled semi-infinite column of thesis ch. 7: it has no "
@@ -582,13 +437,13 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
     With ``check_plugins`` (the default) the forcing, walls and closure are built once, exactly as
     the model builds them, so that their parameter errors are reported here.
     """
-    d = _mapping(d, "", "sections (model, grains, cell, walls, forcing, closure, numerics, output, dem, "
-                 "edmd)")
-    _check_keys(d, "", TOP_KEYS)
+    top_keys = _top_keys()
+    d = _mapping(d, "", f"sections ({', '.join(top_keys)})")
+    _check_keys(d, "", top_keys)
     model = _model(d.get("model"))
     if "column" in d or model == COLUMN_MODEL:
         return _column_scene(d, model, source_path)
-    _check_keys(d, "", TOP_KEYS, required=("grains", "cell", "walls", "forcing"))
+    _check_keys(d, "", top_keys, required=("grains", "cell", "walls", "forcing"))
     grains = _grains(d["grains"])
     cell = _cell(d["cell"], grains)
     forcing = _plugin_spec(d["forcing"], "forcing", "granpetsc.forcing", grains)
@@ -605,7 +460,7 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
         closure=closure,
         numerics=_numerics(d.get("numerics")),
         output=_output(d.get("output")),
-        dem=_dem(d.get("dem"), grains),
+        sections=_plugin_sections(d, grains),
         edmd=_edmd(d.get("edmd")),
         source_path=Path(source_path) if source_path is not None else None,
     )

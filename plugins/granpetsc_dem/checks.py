@@ -61,7 +61,7 @@ def hertz_overlap(k, m_eff, speed):
 
 def impact_speed(scene, forcing):
     """Fastest expected grain–wall impact speed V [m/s] (module docstring)."""
-    dem = scene.dem
+    dem = scene.section("dem")
     peak = forcing_traits(forcing).peak_velocity
     return 2.0 * peak + math.sqrt(2.0 * GRAVITY * scene.cell.height) + 4.0 * dem.initial_speed
 
@@ -72,9 +72,9 @@ def contact_limits(scene, forcing, speed=None):
     m = scene.grains.mass
     out = {}
     for name, (label, mass_factor, speed_factor) in CONTACTS.items():
-        if name == "grain_lid" and not scene.dem.lid:
+        if name == "grain_lid" and not scene.section("dem").lid:
             continue
-        k = scene.dem.contact(name).k
+        k = scene.section("dem").contact(name).k
         v = speed_factor * V
         out[name] = (label, v, hertz_time(k, mass_factor * m, v), hertz_overlap(k, mass_factor * m, v))
     return out
@@ -89,7 +89,7 @@ def time_step_limit(contact_times):
 def check_time_step(scene, forcing):
     """InputError at dem.dt if dt exceeds DT_FRACTION × the shortest Hertz contact time, or at
     dem.<contact>.k if a contact is so soft that it would overlap by more than 10 % of d."""
-    dem, d = scene.dem, scene.grains.diameter
+    dem, d = scene.section("dem"), scene.grains.diameter
     V = impact_speed(scene, forcing)
     limits = contact_limits(scene, forcing)
     name, dt_max = time_step_limit({n: lim[2] for n, lim in limits.items()})
@@ -187,7 +187,7 @@ def read_restart(path):
 def validate_restart(scene, forcing, data, attrs, bins_shape, path="the checkpoint"):
     """InputError at dem.restart unless ``data`` is a state this scene can continue from."""
     key = "dem.restart"
-    g, c, dem = scene.grains, scene.cell, scene.dem
+    g, c, dem = scene.grains, scene.cell, scene.section("dem")
     n = g.count
     gid, pos, vel, acc = (np.asarray(data[k]) for k in ("gid", "pos", "vel", "acc"))
     if gid.shape != (gid.size,) or pos.shape != (gid.size, 3) or vel.shape != pos.shape \
@@ -242,7 +242,7 @@ def _outside(pos, gid, scene, forcing, t, factor):
     r = np.hypot(pos[:, 0], pos[:, 1])
     checks = [("the side wall", r + rad - scene.cell.radius, "grain_wall"),
               ("the base", zb + rad - pos[:, 2], "grain_base")]
-    if scene.dem.lid:
+    if scene.section("dem").lid:
         checks.append(("the lid", pos[:, 2] + rad - zb - scene.cell.height, "grain_lid"))
     for wall, overlap, name in checks:
         allowed = factor * limits[name][3]
@@ -293,7 +293,7 @@ def state_problem(pos, vel, gid, scene, forcing, t):
     zb = float(forcing.position(np.array([t]))[0])
     r = np.hypot(pos[:, 0], pos[:, 1])
     beyond = (r > scene.cell.radius) | (pos[:, 2] < zb)
-    if scene.dem.lid:
+    if scene.section("dem").lid:
         beyond |= pos[:, 2] > zb + scene.cell.height
     if beyond.any():
         i = int(np.nonzero(beyond)[0][0])
@@ -309,7 +309,7 @@ def memory_estimate(scene):
     with its spectrum (~40 B a sample)."""
     nr, nz = scene.numerics.grid
     nphase = scene.numerics.output_phases + 1
-    dem = scene.dem
+    dem = scene.section("dem")
     samples = dem.duration / dem.sample_interval + 1
     grains = 500.0 * scene.grains.count
     bins = 3.0 * nphase * nr * nz * 6 * 8

@@ -99,17 +99,17 @@ def collide(contact, speed, *, diameter, mass, contacts, dt=1.0e-7, tension=True
 
 
 def contacts_from_dem(dem):
-    """{name: (k, γ)} from a :class:`granpetsc.config.Dem`."""
+    """{name: (k, γ)} from a :class:`granpetsc_dem.scene.Dem`."""
     return {name: (dem.contact(name).k, dem.contact(name).gamma) for name in dem.CONTACTS}
 
 
 def collide_scene(scene, contact, speed):
     """:func:`collide` with the grains and the ``dem`` settings of a scene."""
-    from granpetsc.config import Dem
+    from .scene import Dem
 
     from .checks import check_collision_step
 
-    dem = scene.dem or Dem()
+    dem = scene.section("dem") or Dem()
     key = contact.replace("-", "_")
     check_collision_step(contact, speed, mass=scene.grains.mass, k=dem.contact(key).k, dt=dem.dt)
     return collide(contact, speed, diameter=scene.grains.diameter, mass=scene.grains.mass,

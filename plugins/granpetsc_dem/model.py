@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from granpetsc.config import Dem, build_forcing
+from granpetsc.config import build_forcing
 from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError, Interrupted, SolverError
 from granpetsc.io import interrupt
@@ -24,6 +24,7 @@ from granpetsc.ranks import world_if_none
 
 from . import checks, measure
 from .collision import collide, contacts_from_dem
+from .scene import Dem
 from .system import DEMSystem, make_params
 
 log = logging.getLogger("granpetsc.dem")
@@ -58,11 +59,11 @@ class DEMModel:
 
     @staticmethod
     def _with_dem(scene):
-        if scene.dem is not None:
+        if scene.section("dem") is not None:
             return scene
         import dataclasses
 
-        return dataclasses.replace(scene, dem=Dem())
+        return dataclasses.replace(scene, sections={**scene.sections, "dem": Dem()})
 
     @classmethod
     def validate(cls, scene, ranks=1):
@@ -71,18 +72,18 @@ class DEMModel:
         scene = cls._with_dem(scene)
         forcing = build_forcing(scene)
         checks.check_time_step(scene, forcing)
-        if scene.dem.restart:
-            data, attrs = checks.read_restart(scene.dem.restart)
+        if scene.section("dem").restart:
+            data, attrs = checks.read_restart(scene.section("dem").restart)
             checks.validate_restart(scene, forcing, data, attrs, cls._bins_shape(scene, forcing),
-                                    path=repr(scene.dem.restart))
+                                    path=repr(scene.section("dem").restart))
         else:
             checks.lattice(scene.grains.count, scene.grains.diameter, scene.cell.radius,
-                           scene.cell.height, lid=scene.dem.lid)
+                           scene.cell.height, lid=scene.section("dem").lid)
         if ranks > 1 and scene.grains.count >= DEMSystem.MIN_GRAINS_PER_RANK * ranks:
             from .system import disc_slab_bounds
 
             widths = np.diff(disc_slab_bounds(scene.cell.radius, ranks)[1:-1])
-            cutoff = scene.grains.diameter + scene.dem.skin
+            cutoff = scene.grains.diameter + scene.section("dem").skin
             if widths.size and widths.min() <= cutoff:
                 raise InputError(
                     f"the cell is too narrow for {ranks} ranks: a slab ({widths.min():.3g} m) must be "
@@ -107,7 +108,7 @@ class DEMModel:
         comm = world_if_none(comm)
         self.scene = scene
         self.comm = comm
-        self.dem = scene.dem or Dem()
+        self.dem = scene.section("dem") or Dem()
         self.forcing = build_forcing(scene)
         g, c, n = scene.grains, scene.cell, scene.numerics
         self.P = make_params(diameter=g.diameter, mass=g.mass, contacts=contacts_from_dem(self.dem),
