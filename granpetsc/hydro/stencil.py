@@ -95,8 +95,11 @@ def donor_capped(left, right, velocity):
     dilute tops went negative); where neighbours differ by less than a factor 3, as in any
     resolved smooth field, the clip is inactive and the flux stays the second-order central
     one."""
+    centre = 0.5 * (left + right)
+    if not centre == centre:          # NaN stays NaN: the residual's domain check sees it
+        return centre
     donor = left if velocity >= 0.0 else right
-    return max(0.0, min(0.5 * (left + right), 2.0 * donor))
+    return max(0.0, min(centre, 2.0 * donor))
 
 
 @njit(cache=True)
