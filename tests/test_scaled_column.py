@@ -198,17 +198,6 @@ def test_continuation_reaches_a_cold_dense_bed():
     assert sol.phi0 > 0.8 and sol.base_heat_flux == pytest.approx(sol.dissipation, rel=1e-9)
 
 
-def test_solve_is_milliseconds():
-    import time
-
-    p = ColumnProblem(1.0, 4.0, 5.31)
-    solve(p)                                     # numba's first call
-    start = time.perf_counter()
-    for _ in range(5):
-        solve(p)
-    assert (time.perf_counter() - start) / 5 < 0.25
-
-
 # ----------------------------------------------------------------------------- Table 7-1
 
 

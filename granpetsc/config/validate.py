@@ -530,7 +530,7 @@ def load_scene(path, overrides=()) -> Scene:
     if not isinstance(raw, dict):
         raise InputError(
             f"the top level of scene file {str(path)!r} must be a mapping of sections "
-            f"({', '.join(TOP_KEYS)}), got {_show(raw)}.",
+            f"({', '.join(_top_keys())}), got {_show(raw)}.",
         )
     apply_overrides(raw, overrides)
     check_depth(raw, "the scene with its --set overrides")
