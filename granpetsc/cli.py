@@ -1,4 +1,4 @@
-"""The ``granpetsc`` command: run | check | plugins | doctor | dem-restitution (DESIGN §11).
+"""The ``granpetsc`` command: run | check | plugins | doctor | dem-restitution | sweep | plot (DESIGN §11).
 
 Exit codes: 0 success, 1 missing dependency or internal error, 2 invalid input (nothing written),
 3 solver failure (or out of memory during the run), 130/143 interrupted by SIGINT/SIGTERM (the
@@ -135,6 +135,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("plugins", help="list installed plugins", description="List every installed plugin.")
     sub.add_parser("doctor", help="check the installation", description="Check that the dependencies import.")
+    from granpetsc.plot.cli import add_parser as add_plot_parser
+    from granpetsc.sweep.cli import add_parser as add_sweep_parser
+
+    add_sweep_parser(sub, _Parser)
+    add_plot_parser(sub, _Parser)
     return parser
 
 
@@ -170,6 +175,10 @@ def main(argv=None) -> int:
             return cmd_check(args, petsc_args)
         if args.command == "plugins":
             return cmd_plugins(args)
+        if args.command in ("sweep", "plot"):
+            from importlib import import_module
+
+            return import_module(f"granpetsc.{args.command}.cli").main(args)
         if args.command == "dem-restitution":
             return cmd_dem_restitution(args)
         if args.command == "doctor":
@@ -617,6 +626,9 @@ def cmd_run(args, petsc_args) -> int:
         summary.setdefault("wall_time_s", wall)
         if comm.rank == 0:
             _write_json(outdir / "summary.json", summary)
+            from granpetsc.plot import run_default_plots
+
+            run_default_plots(scene, outdir)
         _warn_unused(scene, petsc_args)
         log.info("done in %.1f s (status %s); wrote %s", wall, summary.get("status", "?"), outdir)
         if summary.get("status") == "truncated":

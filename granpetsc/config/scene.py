@@ -144,14 +144,19 @@ class Numerics:
 
 @dataclass(frozen=True)
 class Output:
-    """Output file ``path`` (relative to the run's output directory) and ``every_phase`` writing."""
+    """Output file ``path`` (relative to the run's output directory), ``every_phase`` writing and
+    the default PNGs (``plots``, :mod:`granpetsc.plot`)."""
 
     path: str = "result.h5"
     every_phase: bool = True
+    plots: bool = True
 
     def to_dict(self) -> dict:
-        """Plain dict."""
-        return {"path": self.path, "every_phase": self.every_phase}
+        """Plain dict (``plots`` only when off, so that scenes without it resolve as before)."""
+        out = {"path": self.path, "every_phase": self.every_phase}
+        if not self.plots:
+            out["plots"] = False
+        return out
 
 
 #: Kuwabara–Kono coefficients (k [N m^-3/2], γ [N s m^-3/2]) of thesis Table 5-2 (mustard seeds).

@@ -31,7 +31,7 @@ NUMERICS_KEYS = tuple(Numerics().to_dict())
 #: numerics.periodic_acceleration and numerics.steady_solver values (the first is the default)
 PERIODIC_ACCELERATIONS = ("anderson", "none")
 STEADY_SOLVERS = ("newton", "march")
-OUTPUT_KEYS = ("path", "every_phase")
+OUTPUT_KEYS = ("path", "every_phase", "plots")
 DEM_KEYS = tuple(Dem().to_dict())
 EDMD_KEYS = tuple(Edmd().to_dict())
 CONTACT_KEYS = ("k", "gamma")
@@ -395,6 +395,7 @@ def _output(raw) -> Output:
     return Output(
         path=_output_name(base["path"]),
         every_phase=_bool(base["every_phase"], "output.every_phase", "write every output phase"),
+        plots=_bool(base.get("plots", True), "output.plots", "write the default PNGs into OUTDIR"),
     )
 
 

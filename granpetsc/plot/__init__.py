@@ -1,0 +1,26 @@
+"""Figures of runs and sweeps (``granpetsc plot``); see :mod:`granpetsc.plot.figures`.
+
+Importing this package imports neither matplotlib nor h5py: :func:`default_plots` does, when called.
+"""
+
+
+def default_plots(run_dir):
+    """Write the default PNGs of a finished run into ``run_dir``; returns their paths."""
+    from .figures import default_plots as _default_plots
+
+    return _default_plots(run_dir)
+
+
+def run_default_plots(scene, outdir):
+    """After a run: :func:`default_plots` unless the scene says ``output.plots: false``.  A
+    failure is a warning in run.log, never a failed run."""
+    import logging
+
+    if not getattr(scene.output, "plots", True):
+        return []
+    try:
+        return default_plots(outdir)
+    except Exception as exc:  # noqa: BLE001 - plotting must never fail a finished run
+        logging.getLogger("granpetsc").warning("default plots not written: %s: %s",
+                                               type(exc).__name__, exc)
+        return []

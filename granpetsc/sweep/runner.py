@@ -1,0 +1,430 @@
+"""Running the points of a sweep: local subprocesses, groups of an MPI allocation, one point, SLURM.
+
+- :func:`run_local` (``granpetsc sweep SWEEP.yaml -o DIR --jobs N``): up to N concurrent
+  ``granpetsc run`` subprocesses (``mpiexec -n ranks_per_run`` in front when it is > 1), each in
+  its own session, with ``PR_SET_PDEATHSIG`` so that a kill -9 of the sweep ends them too (with
+  SIGTERM: they save their state).  A point whose OUTDIR has a checkpoint.h5 is continued with
+  ``granpetsc run ... --resume`` when this granpetsc has that option, else it is rerun with
+  ``--overwrite`` (as is any point without a complete summary).
+- :func:`run_groups` (``mpiexec -n K granpetsc sweep ...``): COMM_WORLD split into K /
+  ranks_per_run groups; group g runs the points g, g + G, ... of the to-do list in this process,
+  its PETSc objects on the group's communicator (:func:`run_point_here`).
+- :func:`run_point_here` also serves ``--point I`` (on COMM_WORLD).
+- :func:`write_sbatch` (``--slurm``): DIR/sweep.sbatch, a job array of ``--point I`` tasks.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import shlex
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from granpetsc.errors import GranpetscError, InputError, Interrupted
+
+from . import state
+
+log = logging.getLogger("granpetsc")
+
+
+# ----------------------------------------------------------------------------- commands
+
+
+def resume_supported() -> bool:
+    """Whether ``granpetsc run`` has ``--resume`` (being added alongside this module)."""
+    from granpetsc.petsc_options import RUN_OPTIONS
+
+    return "--resume" in RUN_OPTIONS
+
+
+def granpetsc_command() -> list:
+    """How to start ``granpetsc`` from here: the console script beside the interpreter if there
+    is one, else ``python -m granpetsc.cli``."""
+    exe = Path(sys.executable).with_name("granpetsc")
+    if exe.exists():
+        return [str(exe)]
+    return [sys.executable, "-m", "granpetsc.cli"]
+
+
+def run_command(sweep, point, outdir, resume=False, mpiexec="mpiexec") -> list:
+    """The ``[mpiexec -n R] granpetsc run SCENE -o OUTDIR --set ... (--resume|--overwrite)`` of a point."""
+    cmd = [*granpetsc_command(), "run", str(sweep.scene), "-o", str(outdir)]
+    for s in point.overrides:
+        cmd += ["--set", s]
+    cmd.append("--resume" if resume else "--overwrite")
+    if sweep.ranks_per_run > 1:
+        cmd = [mpiexec, "-n", str(sweep.ranks_per_run), *cmd]
+    return cmd
+
+
+def _child_env() -> dict:
+    """This environment without an MPI launcher's variables (a child is its own MPI job)."""
+    drop = ("OMPI_", "PMIX_", "PMI_", "MV2_", "HYDRA_", "I_MPI_")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(drop)}
+    env.setdefault("OMP_NUM_THREADS", "1")
+    return env
+
+
+def _die_with_parent():
+    """preexec_fn: SIGTERM this child when the sweep process dies (Linux prctl)."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except Exception:
+        pass
+
+
+# ----------------------------------------------------------------------------- progress
+
+
+def _clock(seconds) -> str:
+    seconds = int(round(max(seconds, 0)))
+    h, rem = divmod(seconds, 3600)
+    m, s = divmod(rem, 60)
+    return f"{h}:{m:02d}:{s:02d}" if h else f"{m}:{s:02d}"
+
+
+class Progress:
+    """A one-line progress bar on stderr (redrawn in place on a terminal, else a line per event)."""
+
+    WIDTH = 24
+
+    def __init__(self, total, done=0, failed=0, jobs=1, stream=None):
+        self.total, self.done, self.failed, self.jobs = total, done, failed, jobs
+        self.running = 0
+        self.start = time.perf_counter()
+        self.finished_here = 0
+        self.stream = stream or sys.stderr
+        self.tty = self.stream.isatty()
+        self.run_times = []
+
+    def line(self) -> str:
+        finished = self.done + self.failed
+        filled = int(self.WIDTH * finished / self.total) if self.total else self.WIDTH
+        elapsed = time.perf_counter() - self.start
+        left = self.total - finished
+        if self.run_times:
+            mean = sum(self.run_times) / len(self.run_times)
+            eta = f"ETA {_clock(mean * left / max(self.jobs, 1))}"
+        else:
+            eta = "ETA ?"
+        return (f"sweep [{'#' * filled}{'.' * (self.WIDTH - filled)}] {finished}/{self.total} "
+                f"({self.done} done, {self.failed} failed, {self.running} running)  "
+                f"elapsed {_clock(elapsed)}  {eta if left else 'finished'}")
+
+    def show(self, note=None):
+        if self.tty:
+            self.stream.write("\r\033[K" + self.line())
+            if note:
+                self.stream.write("\n" + note + "\n")
+        else:
+            if note:
+                self.stream.write(note + "\n")
+            self.stream.write(self.line() + "\n")
+        self.stream.flush()
+
+    def close(self):
+        if self.tty:
+            self.stream.write("\n")
+            self.stream.flush()
+
+
+# ----------------------------------------------------------------------------- selection
+
+
+def select(sweep, directory, retry_failed=False, only=None):
+    """(to run, states) of the sweep's points: done and running ones are skipped, failed ones too
+    unless ``retry_failed``.  ``only``: a list of point indices."""
+    found = state.states(directory, sweep.points)
+    todo = []
+    for p in sweep.points:
+        if only is not None and p.index not in only:
+            continue
+        st, _ = found[p.index]
+        if st == "todo" or (st == "failed" and retry_failed):
+            todo.append(p)
+    return todo, found
+
+
+# ----------------------------------------------------------------------------- local
+
+
+class _Interrupt:
+    signum = 0
+
+    @classmethod
+    def handler(cls, signum, frame):
+        cls.signum = signum
+
+
+def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
+    """Run the points to do as subprocesses, ``jobs`` at a time; returns the timing record."""
+    directory = Path(directory)
+    todo, found = select(sweep, directory, retry_failed)
+    counts = _count(found)
+    resume_ok = resume_supported()
+    progress = Progress(len(sweep.points), done=counts["done"],
+                        failed=counts["failed"] if not retry_failed else 0, jobs=jobs, stream=stream)
+    if counts["done"] or counts["running"]:
+        progress.show(f"{counts['done']} point(s) already done, {counts['running']} running elsewhere, "
+                      f"{len(todo)} to run")
+    start = time.perf_counter()
+    running = {}  # Popen -> (point, started, logfile)
+    pending = list(todo)
+    run_walls = []
+    previous = {s: signal.signal(s, _Interrupt.handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    _Interrupt.signum = 0
+    try:
+        while (pending or running) and not _Interrupt.signum:
+            while pending and len(running) < jobs and not _Interrupt.signum:
+                p = pending.pop(0)
+                outdir = directory / p.dirname
+                resume = resume_ok and (outdir / "checkpoint.h5").is_file()
+                outdir.mkdir(parents=True, exist_ok=True)
+                logfile = open(outdir / "sweep_run.log", "w", encoding="utf-8")
+                proc = subprocess.Popen(
+                    run_command(sweep, p, outdir, resume=resume), stdin=subprocess.DEVNULL,
+                    stdout=logfile, stderr=subprocess.STDOUT, env=_child_env(),
+                    start_new_session=True, preexec_fn=_die_with_parent)
+                running[proc] = (p, time.perf_counter(), logfile, resume)
+                progress.running = len(running)
+            ended = [proc for proc in running if proc.poll() is not None]
+            if not ended:
+                time.sleep(0.02)
+                continue
+            for proc in ended:
+                p, t0, logfile, resumed = running.pop(proc)
+                logfile.close()
+                wall = time.perf_counter() - t0
+                outdir = directory / p.dirname
+                ok = proc.returncode in (0, 4) and state.summary_complete(outdir) is not None
+                if proc.returncode in (130, 143) or proc.returncode < 0:
+                    status = "interrupted"
+                else:
+                    status = "done" if ok else "failed"
+                state.write_record(outdir, p, status, exit_code=proc.returncode, wall_s=wall,
+                                   resumed=resumed, mode="local")
+                run_walls.append(wall)
+                progress.running = len(running)
+                note = None
+                if status == "done":
+                    progress.done += 1
+                    progress.run_times.append(wall)
+                elif status == "failed":
+                    progress.failed += 1
+                    note = (f"point {p.index} ({p.label()}) failed with exit code {proc.returncode}: "
+                            f"see {outdir / 'sweep_run.log'}")
+                progress.show(note)
+    finally:
+        if running:  # interrupted: stop the runs in flight (they save their state), wait for them
+            for proc in running:
+                _signal_group(proc, signal.SIGTERM)
+            deadline = time.time() + 60
+            for proc, (p, t0, logfile, resumed) in running.items():
+                try:
+                    proc.wait(timeout=max(deadline - time.time(), 0.1))
+                except subprocess.TimeoutExpired:
+                    _signal_group(proc, signal.SIGKILL)
+                    proc.wait()
+                logfile.close()
+                state.write_record(directory / p.dirname, p, "interrupted", exit_code=proc.returncode,
+                                   wall_s=time.perf_counter() - t0, mode="local")
+        for s, h in previous.items():
+            signal.signal(s, h)
+        progress.close()
+    if _Interrupt.signum:
+        raise Interrupted(_Interrupt.signum)
+    return {"wall_s": time.perf_counter() - start, "run_walls_s": run_walls, "jobs": jobs,
+            "ran": len(run_walls), "failed": progress.failed, "resume_supported": resume_ok}
+
+
+def _signal_group(proc, signum):
+    try:
+        os.killpg(proc.pid, signum)
+    except (ProcessLookupError, PermissionError):
+        pass
+
+
+def _count(found) -> dict:
+    counts = dict.fromkeys(state.STATES, 0)
+    for st, _ in found.values():
+        counts[st] += 1
+    return counts
+
+
+# ----------------------------------------------------------------------------- in this process
+
+
+class _PetscOptionsScope:
+    """Restore PETSc's options database after a point (a model's defaults must not leak into the
+    next point run in the same process)."""
+
+    def __enter__(self):
+        from petsc4py import PETSc
+
+        self.opts = PETSc.Options()
+        self.before = dict(self.opts.getAll())
+        return self
+
+    def __exit__(self, *exc):
+        after = dict(self.opts.getAll())
+        for name in after:
+            if name not in self.before:
+                self.opts.delValue(name)
+        for name, value in self.before.items():
+            if after.get(name) != value:
+                self.opts.setValue(name, value)
+        return False
+
+
+def run_point_here(sweep, point, directory, comm) -> dict:
+    """Run ``point`` in this process on mpi4py communicator ``comm`` (every rank of it calls this),
+    as ``granpetsc run`` would: OUTDIR locked and overwritten, scene.yaml, run.log, summary.json
+    and the default plots.  Returns the point's record; a failure is recorded, not raised
+    (Interrupted is raised)."""
+    from granpetsc.cli import _agree, _FILE_ONLY
+    from granpetsc.config import load_scene
+    from granpetsc.config.preflight import preflight
+    from granpetsc.io.atomic import atomic_write_text, write_json
+    from granpetsc.io.outdir import OutputDir
+    from granpetsc.petsc_options import apply_scene_options
+    from granpetsc.ranks import run_model
+
+    outdir = Path(directory) / point.dirname
+    t0 = time.perf_counter()
+    scene = _agree(comm, lambda: load_scene(sweep.scene, point.overrides))
+    model_cls = _agree(comm, lambda: preflight(scene, (), ranks=comm.size, ranks_on_node=comm.size))
+    out = OutputDir(outdir, scene.output.path, comm).open(overwrite=True)
+    handler = None
+    level, propagate = log.level, log.propagate
+    record = None
+    try:
+        if comm.rank == 0:
+            handler = logging.FileHandler(outdir / "run.log", mode="w", encoding="utf-8")
+            handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)-7s %(name)s: %(message)s"))
+            handler.setLevel(logging.DEBUG)
+            log.addHandler(handler)
+            log.setLevel(logging.DEBUG)
+            log.propagate = False
+            atomic_write_text(outdir / "scene.yaml", scene.to_yaml())
+        log.info("granpetsc sweep point %d (%s) of %s on %d rank(s) -> %s", point.index,
+                 point.label(), sweep.path, comm.size, outdir)
+        with _PetscOptionsScope():
+            apply_scene_options(scene.numerics.petsc)
+            start = time.perf_counter()
+            try:
+                summary = dict(run_model(model_cls, scene, comm, outdir) or {})
+            except Interrupted:
+                raise
+            except (GranpetscError, Exception) as exc:
+                log.error("point failed: %s", exc, extra=_FILE_ONLY)
+                record = {"status": "failed", "exit_code": getattr(exc, "exit_code", 1),
+                          "error": f"{type(exc).__name__}: {exc}"}
+        if record is None:
+            wall = time.perf_counter() - start
+            summary.setdefault("model", scene.model_name)
+            summary.setdefault("closure", scene.closure.name if scene.closure is not None else None)
+            summary.setdefault("ranks", comm.size)
+            summary.setdefault("wall_time_s", wall)
+            if comm.rank == 0:
+                write_json(outdir / "summary.json", summary)
+                from granpetsc.plot import run_default_plots
+
+                run_default_plots(scene, outdir)
+            log.info("done in %.1f s (status %s)", wall, summary.get("status", "?"))
+            record = {"status": "done", "exit_code": 0}
+    finally:
+        if handler is not None:
+            log.removeHandler(handler)
+            handler.close()
+            log.setLevel(level)
+            log.propagate = propagate
+        out.release()
+    record.update(wall_s=time.perf_counter() - t0, ranks=comm.size, mode="mpi")
+    if comm.rank == 0:
+        state.write_record(outdir, point, record.pop("status"), **record)
+        record["status"] = state.point_state(directory, point.hash)[0]
+    return record
+
+
+def run_groups(sweep, directory, comm, retry_failed=False, stream=None) -> dict:
+    """Run the points to do on groups of ``ranks_per_run`` ranks of ``comm`` (in this process)."""
+    from mpi4py import MPI
+
+    rpr = sweep.ranks_per_run
+    if comm.size % rpr:
+        raise InputError(f"mpiexec -n {comm.size} cannot be split into groups of ranks_per_run = "
+                         f"{rpr} ranks. Launch a multiple of {rpr} ranks, or change ranks_per_run.",
+                         key="ranks_per_run")
+    groups = comm.size // rpr
+    todo = None
+    if comm.rank == 0:
+        todo, _ = select(sweep, directory, retry_failed)
+        todo = [p.index for p in todo]
+    todo = comm.bcast(todo, root=0)
+    color = comm.rank // rpr
+    sub = comm.Split(color, comm.rank)
+    stream = stream or sys.stderr
+    start = time.perf_counter()
+    mine = [sweep.points[i] for i in todo[color::groups]]
+    results = []
+    try:
+        for p in mine:
+            rec = run_point_here(sweep, p, directory, sub)
+            results.append((p.index, rec.get("status", "?"), rec.get("wall_s", 0.0)))
+            if sub.rank == 0:
+                stream.write(f"[group {color}] point {p.index} ({p.label()}): {rec.get('status')} in "
+                             f"{rec.get('wall_s', 0.0):.1f} s\n")
+                stream.flush()
+    finally:
+        sub.Free()
+    gathered = comm.gather(results if (comm.rank % rpr) == 0 else [], root=0)
+    wall = time.perf_counter() - start
+    if comm.rank != 0:
+        return {}
+    flat = [r for part in gathered for r in part]
+    failed = sum(1 for _, st, _ in flat if st == "failed")
+    return {"wall_s": wall, "run_walls_s": [w for _, _, w in flat], "jobs": groups,
+            "ran": len(flat), "failed": failed, "resume_supported": False}
+
+
+# ----------------------------------------------------------------------------- SLURM
+
+
+def write_sbatch(sweep, directory, sweep_file) -> Path:
+    """DIR/sweep.sbatch: a job array with one task per point, each ``granpetsc sweep SWEEP -o DIR
+    --point $SLURM_ARRAY_TASK_ID`` on ``ranks_per_run`` tasks (srun)."""
+    from granpetsc.io.atomic import atomic_write_text
+
+    directory = Path(directory).resolve()
+    n = len(sweep.points)
+    rpr = sweep.ranks_per_run
+    exe = " ".join(shlex.quote(c) for c in granpetsc_command())
+    cmd = (f"{exe} sweep {shlex.quote(str(Path(sweep_file).resolve()))} -o "
+           f"{shlex.quote(str(directory))} --point \"$SLURM_ARRAY_TASK_ID\"")
+    if rpr > 1:
+        cmd = f"srun -n {rpr} {cmd}"
+    text = "\n".join([
+        "#!/bin/bash",
+        f"# granpetsc sweep of {sweep.path} ({n} points, {rpr} rank(s) each); written by",
+        "# `granpetsc sweep --slurm`. Submit with: sbatch " + shlex.quote(str(directory / "sweep.sbatch")),
+        f"#SBATCH --job-name=granpetsc-sweep-{Path(sweep_file).stem}",
+        f"#SBATCH --array=0-{n - 1}",
+        f"#SBATCH --ntasks={rpr}",
+        "#SBATCH --cpus-per-task=1",
+        f"#SBATCH --output={directory}/slurm-%A_%a.out",
+        "set -euo pipefail",
+        f"cd {shlex.quote(str(Path.cwd()))}",
+        "export OMP_NUM_THREADS=1",
+        cmd,
+        "",
+    ])
+    path = directory / "sweep.sbatch"
+    atomic_write_text(path, text)
+    os.chmod(path, 0o755)
+    return path
