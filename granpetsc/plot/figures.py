@@ -207,7 +207,6 @@ def fields(run_dir, path=None, phase=None):
         phase = 0
     name, a = f.group(phase)
     rs, zs = f.r / f.d, f.z / f.d
-    extent = None
     panels = [("phi", "φ", a.get("phi")), ("T_star", "T*", a.get("T_star"))]
     u, v = a.get("u"), a.get("v")
     fig, axes = _figure(4, 1, size=(2.8, 5.0))
@@ -226,8 +225,9 @@ def fields(run_dir, path=None, phase=None):
         speed = np.hypot(u, v) / scale
         m = ax_u.pcolormesh(rs, zs, speed, shading="nearest", cmap="Greys")
         fig.colorbar(m, ax=ax_u, label="|u|/√(gd)")
-        R, Z = np.meshgrid(rs, zs)
-        ax_u.quiver(R, Z, u / scale, v / scale, color="tab:red", pivot="mid")
+        if np.nanmax(speed) > 0:
+            R, Z = np.meshgrid(rs, zs)
+            ax_u.quiver(R, Z, u / scale, v / scale, color="tab:red", pivot="mid")
         ax_u.set(xlabel="r*", ylabel="z*", title="velocity")
         w = vorticity_star(f, u, v)
         lim = float(np.nanmax(np.abs(w))) or 1.0
@@ -241,7 +241,6 @@ def fields(run_dir, path=None, phase=None):
     when = (f"phase {np.degrees(attrs['phase_rad']):.0f}°" if "phase_rad" in attrs
             else name.replace("_", " "))
     fig.suptitle(f"{run_dir.name}: {when}", fontsize=9)
-    del extent
     return save(fig, path or run_dir / DEFAULT_PLOTS["fields"])
 
 

@@ -425,6 +425,7 @@ def write_sbatch(sweep, directory, sweep_file) -> Path:
         "",
     ])
     path = directory / "sweep.sbatch"
+    directory.mkdir(parents=True, exist_ok=True)
     atomic_write_text(path, text)
     os.chmod(path, 0o755)
     return path
