@@ -38,7 +38,16 @@ def resume_supported() -> bool:
     """Whether ``granpetsc run`` has ``--resume`` (being added alongside this module)."""
     from granpetsc.petsc_options import RUN_OPTIONS
 
-    return "--resume" in RUN_OPTIONS
+    if "--resume" in RUN_OPTIONS:
+        return True
+    try:
+        from granpetsc.cli import build_parser
+
+        sub = next(a for a in build_parser()._actions if getattr(a, "choices", None)
+                   and "run" in a.choices)
+        return "--resume" in sub.choices["run"]._option_string_actions
+    except Exception:
+        return False
 
 
 def granpetsc_command() -> list:
@@ -177,6 +186,7 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
     running = {}  # Popen -> (point, started, logfile)
     pending = list(todo)
     run_walls = []
+    no_resume = set()
     previous = {s: signal.signal(s, _Interrupt.handler) for s in (signal.SIGINT, signal.SIGTERM)}
     _Interrupt.signum = 0
     try:
@@ -184,7 +194,8 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
             while pending and len(running) < jobs and not _Interrupt.signum:
                 p = pending.pop(0)
                 outdir = directory / p.dirname
-                resume = resume_ok and (outdir / "checkpoint.h5").is_file()
+                resume = (resume_ok and p.index not in no_resume
+                          and (outdir / "checkpoint.h5").is_file())
                 outdir.mkdir(parents=True, exist_ok=True)
                 logfile = open(outdir / "sweep_run.log", "w", encoding="utf-8")
                 proc = subprocess.Popen(
@@ -202,6 +213,10 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
                 logfile.close()
                 wall = time.perf_counter() - t0
                 outdir = directory / p.dirname
+                if resumed and proc.returncode == 2 and not _Interrupt.signum:
+                    no_resume.add(p.index)  # the checkpoint could not be resumed: run afresh
+                    pending.insert(0, p)
+                    continue
                 ok = proc.returncode in (0, 4) and state.summary_complete(outdir) is not None
                 if proc.returncode in (130, 143) or proc.returncode < 0:
                     status = "interrupted"
