@@ -13,6 +13,7 @@ export OMP_NUM_THREADS := 1
 DEBIAN_PACKAGES := python3 python3-venv python3-pip python3-setuptools python3-wheel \
   python3-numpy python3-yaml python3-pytest python3-scipy python3-matplotlib python3-sympy \
   python3-petsc4py python3-petsc4py-real python3-mpi4py python3-h5py-mpi python3-numba \
+  python3-xarray python3-netcdf4 \
   petsc-dev libpetsc-real-dev openmpi-bin libopenmpi-dev
 SCENE ?= configs/nmr_38hz.yaml
 OUT ?= out/nmr_38hz

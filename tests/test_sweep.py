@@ -233,3 +233,10 @@ def test_failed_points_are_retried_only_when_asked(tmp_path):
     assert again.returncode == 3 and "run(s)" not in again.stdout   # not retried
     retry = run_sweep(sweep, "-o", tmp_path / "out", "--retry-failed", check=False)
     assert "run(s)" in retry.stdout
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "configs" / "sweeps").glob("*.yaml")), ids=lambda p: p.stem)
+def test_bundled_sweep_files_validate(path):
+    s = load_sweep(path)
+    validate_points(s)
+    assert s.points and all(p.hash for p in s.points)

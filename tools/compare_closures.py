@@ -7,6 +7,9 @@ output phase, and prints a table of the summary figures (mean sound speed, base 
 cycles to the periodic state). Writes OUT/compare_closures.png, .md and .json.
 
     .venv/bin/python tools/compare_closures.py --out out/compare
+
+The figures are :mod:`granpetsc.plot.figures` (``compare_closures``, ``phase_profiles``); the same
+comparison as a sweep: ``granpetsc sweep configs/sweeps/nmr_38hz_closures.yaml -o DIR``.
 """
 
 from __future__ import annotations
@@ -19,47 +22,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _simrun  # noqa: E402
 
+from granpetsc.plot import figures  # noqa: E402
+
 DEFAULT_SCENES = [_simrun.REPO / "configs" / "nmr_38hz.yaml",
                   _simrun.REPO / "configs" / "nmr_38hz_garzo.yaml"]
 
 
 def phase_profiles(h5_path):
     """{phase_rad: (z*, radially averaged T*)} of the phase groups of a result.h5."""
-    import h5py
-
-    out = {}
-    with h5py.File(h5_path, "r") as h5:
-        r = h5["grid/r"][...]
-        d = float(h5.attrs["diameter_m"])
-        z_star = h5["grid/z"][...] / d
-        weights = r / r.sum()
-        for name in sorted(g for g in h5 if g.startswith("phase_")):
-            out[float(h5[name].attrs["phase_rad"])] = (z_star, h5[name]["T_star"][...] @ weights)
-    return out
+    return figures.phase_profiles(h5_path)
 
 
 def plot(runs, path):
     """Cycle averages (left) and phase-resolved T*(z*) (one panel per closure) to ``path``."""
-    plt = _simrun.pyplot()
-    import numpy as np
-
-    fig, axes = plt.subplots(1, 2 + len(runs), figsize=(4.2 * (2 + len(runs)), 4.5))
-    for label, run in runs.items():
-        prof = run["summary"]["profiles"]
-        axes[0].plot(prof["T_star"], prof["z_star"], label=label)
-        axes[1].plot(prof["phi"], prof["z_star"], label=label)
-    axes[0].set(xlabel="T* (cycle average)", ylabel="z*", title="temperature")
-    axes[1].set(xlabel="φ (cycle average)", ylabel="z*", title="packing fraction")
-    for ax in axes[:2]:
-        ax.legend()
-    for ax, (label, run) in zip(axes[2:], runs.items()):
-        phases = run["phases"]
-        colours = plt.cm.twilight(np.linspace(0.0, 1.0, max(len(phases), 1), endpoint=False))
-        for colour, (phase, (z, T)) in zip(colours, sorted(phases.items())):
-            ax.plot(T, z, color=colour, label=f"{np.degrees(phase):.0f}°")
-        ax.set(xlabel="T* (radial average)", ylabel="z*", title=f"{label}: phases")
-        ax.legend(fontsize=7, ncol=2)
-    _simrun.save_figure(fig, path)
+    figures.compare_closures(runs, path)
 
 
 def main(argv=None) -> int:

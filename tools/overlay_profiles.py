@@ -7,6 +7,8 @@ block, so any mix of run directories can be compared:
     .venv/bin/python tools/overlay_profiles.py out/dem11k out/hf_steady -o out/overlay.png
 
 Prints a table of the base values and writes the PNG (temperature left, packing fraction right).
+A thin wrapper: the figure and the table are :mod:`granpetsc.plot.figures` (``overlay``,
+``base_table``), as is every other figure (``granpetsc plot``).
 """
 
 from __future__ import annotations
@@ -16,9 +18,7 @@ import json
 import sys
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-import _simrun  # noqa: E402
+from granpetsc.plot import figures
 
 
 def load_run(run_dir):
@@ -32,35 +32,15 @@ def load_run(run_dir):
 
 def profile(summary, key):
     """(z*, values) of a profile with null entries dropped."""
-    z = summary["profiles"]["z_star"]
-    values = summary["profiles"][key]
-    pairs = [(a, b) for a, b in zip(z, values) if b is not None]
-    return [a for a, _ in pairs], [b for _, b in pairs]
+    return figures._profile(summary, key)
 
 
-def base_table(runs):
-    """Markdown table of status and base values of each run."""
-    lines = ["| run | status | base T* | base φ | base heat flux W/m² |", "|---|---|---|---|---|"]
-    for label, s in runs:
-        b = s.get("base", {})
-        cells = [f"{b.get(k):.4g}" if isinstance(b.get(k), (int, float)) else "—"
-                 for k in ("T_star", "phi", "heat_flux")]
-        lines.append(f"| {label} | {s.get('status')} | " + " | ".join(cells) + " |")
-    return "\n".join(lines)
+base_table = figures.base_table
 
 
 def plot(runs, path):
-    plt = _simrun.pyplot()
-
-    fig, axes = plt.subplots(1, 2, figsize=(9, 4.5), sharey=True)
-    for label, s in runs:
-        for ax, key in zip(axes, ("T_star", "phi")):
-            z, values = profile(s, key)
-            ax.plot(values, z, marker="." if s.get("model") == "dem" else None, label=label)
-    axes[0].set(xlabel="T* (radial average)", ylabel="z*")
-    axes[1].set(xlabel="φ (radial average)")
-    axes[0].legend(fontsize=8)
-    _simrun.save_figure(fig, path)
+    """Temperature (left) and packing fraction (right) of every run: :func:`granpetsc.plot.figures.overlay`."""
+    figures.overlay(runs, path)
 
 
 def main(argv=None) -> int:

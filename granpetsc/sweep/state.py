@@ -95,6 +95,22 @@ def scene_hash_of(outdir: Path):
         return None
 
 
+def _scene_stamp(outdir: Path):
+    try:
+        st = (Path(outdir) / "scene.yaml").stat()
+    except OSError:
+        return None
+    return [st.st_mtime_ns, st.st_size]
+
+
+def _recorded_hash(outdir, record):
+    """The hash the driver recorded for OUTDIR/scene.yaml, if that file has not changed since."""
+    stamp = record.get("scene_stamp")
+    if stamp and stamp == _scene_stamp(outdir):
+        return record.get("scene_hash")
+    return None
+
+
 def point_state(directory, point_hash) -> tuple[str, dict]:
     """(state, details) of the point with scene hash ``point_hash`` under sweep dir ``directory``."""
     outdir = Path(directory) / point_hash
@@ -107,7 +123,7 @@ def point_state(directory, point_hash) -> tuple[str, dict]:
     info["record"] = record
     summary = summary_complete(outdir)
     if summary is not None:
-        if scene_hash_of(outdir) == point_hash:
+        if _recorded_hash(outdir, record) == point_hash or scene_hash_of(outdir) == point_hash:
             info["summary"] = summary
             return "done", info
         info["stale"] = True
@@ -124,11 +140,26 @@ def write_record(outdir, point, status, **extra) -> None:
     previous = _json(Path(outdir) / POINT_RECORD) or {}
     record = {"index": point.index, "hash": point.hash, "values": point.values, "status": status,
               "attempts": int(previous.get("attempts", 0)) + 1, **extra}
+    stamp = _scene_stamp(outdir)
+    if stamp is not None:  # so that a later status check need not re-validate scene.yaml
+        from .spec import plugins_cached
+
+        with plugins_cached():
+            scene_hash = scene_hash_of(Path(outdir))
+        if scene_hash is not None:
+            record.update(scene_stamp=stamp, scene_hash=scene_hash)
     write_json(Path(outdir) / POINT_RECORD, record)
 
 
 def states(directory, points) -> dict:
     """{index: (state, details)} of ``points`` (objects or manifest entries with hash/index)."""
+    from .spec import plugins_cached
+
+    with plugins_cached():
+        return _states(directory, points)
+
+
+def _states(directory, points) -> dict:
     out = {}
     for p in points:
         h = p["hash"] if isinstance(p, dict) else p.hash
