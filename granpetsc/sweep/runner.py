@@ -78,14 +78,23 @@ def _child_env() -> dict:
     return env
 
 
-def _die_with_parent():
-    """preexec_fn: SIGTERM this child when the sweep process dies (Linux prctl)."""
+def _load_prctl():
     try:
         import ctypes
 
-        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
-    except Exception:
-        pass
+        return ctypes.CDLL("libc.so.6", use_errno=True).prctl
+    except Exception:  # not Linux/glibc: children outlive a killed sweep
+        return None
+
+
+#: libc's prctl, resolved in the parent so that the child after fork imports nothing.
+_PRCTL = _load_prctl()
+
+
+def _die_with_parent():
+    """preexec_fn: SIGTERM this child when the sweep process dies (PR_SET_PDEATHSIG)."""
+    if _PRCTL is not None:
+        _PRCTL(1, signal.SIGTERM)
 
 
 # ----------------------------------------------------------------------------- progress
@@ -204,6 +213,8 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
                     start_new_session=True, preexec_fn=_die_with_parent)
                 running[proc] = (p, time.perf_counter(), logfile, resume)
                 progress.running = len(running)
+            if not pending and len(running) < jobs:
+                _prefetch_collect()  # a core is idle for the last runs: load what collect needs
             ended = [proc for proc in running if proc.poll() is not None]
             if not ended:
                 time.sleep(0.02)
@@ -256,6 +267,27 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
         raise Interrupted(_Interrupt.signum)
     return {"wall_s": time.perf_counter() - start, "run_walls_s": run_walls, "jobs": jobs,
             "ran": len(run_walls), "failed": progress.failed, "resume_supported": resume_ok}
+
+
+_PREFETCH = []
+
+
+def _prefetch_collect():
+    """Import xarray and netCDF4 (≈1 s) in a thread, once: sweep.nc is written after the runs."""
+    if _PREFETCH:
+        return
+    import threading
+
+    def load():
+        try:
+            import netCDF4  # noqa: F401
+            import xarray  # noqa: F401
+        except ImportError:
+            pass
+
+    thread = threading.Thread(target=load, name="granpetsc-sweep-prefetch", daemon=True)
+    _PREFETCH.append(thread)
+    thread.start()
 
 
 def _signal_group(proc, signum):
