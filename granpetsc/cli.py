@@ -581,6 +581,10 @@ def cmd_run(args, petsc_args) -> int:
                                                ranks_on_node=_ranks_on_node(comm)))
     _agree(comm, lambda: _check_inputs_outside(args.scene, scene, outdir))
     out = OutputDir(outdir, scene.output.path, comm).open(overwrite=args.overwrite)
+    if args.overwrite and comm.rank == 0:
+        from granpetsc.plot import remove_default_plots
+
+        remove_default_plots(outdir)
     interrupt.install()
     handlers = []
     try:

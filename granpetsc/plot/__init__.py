@@ -24,3 +24,16 @@ def run_default_plots(scene, outdir):
         logging.getLogger("granpetsc").warning("default plots not written: %s: %s",
                                                type(exc).__name__, exc)
         return []
+
+
+def remove_default_plots(outdir):
+    """Delete the default PNGs a previous run left in ``outdir`` (for ``--overwrite``: a run that
+    then fails must not leave another run's figures beside its own files)."""
+    import contextlib
+    from pathlib import Path
+
+    from .figures import DEFAULT_PLOTS
+
+    for name in DEFAULT_PLOTS.values():
+        with contextlib.suppress(FileNotFoundError):
+            (Path(outdir) / name).unlink()

@@ -347,6 +347,10 @@ def run_point_here(sweep, point, directory, comm) -> dict:
     scene = _agree(comm, lambda: load_scene(sweep.scene, point.overrides))
     model_cls = _agree(comm, lambda: preflight(scene, (), ranks=comm.size, ranks_on_node=comm.size))
     out = OutputDir(outdir, scene.output.path, comm).open(overwrite=True)
+    if comm.rank == 0:
+        from granpetsc.plot import remove_default_plots
+
+        remove_default_plots(outdir)
     handler = None
     level, propagate = log.level, log.propagate
     record = None
