@@ -240,3 +240,14 @@ def test_bundled_sweep_files_validate(path):
     s = load_sweep(path)
     validate_points(s)
     assert s.points and all(p.hash for p in s.points)
+
+
+def test_interrupted_points_resume_when_run_has_resume(tmp_path, monkeypatch):
+    from granpetsc import petsc_options
+
+    s = load_sweep(write_sweep(tmp_path / "a.yaml", {"grains.restitution": [0.6]}))
+    assert runner.run_command(s, s.points[0], tmp_path / "p")[-1] == "--overwrite"
+    monkeypatch.setitem(petsc_options.RUN_OPTIONS, "--resume", 0)
+    assert runner.resume_supported()
+    cmd = runner.run_command(s, s.points[0], tmp_path / "p", resume=True)
+    assert cmd[-1] == "--resume" and cmd[cmd.index("-o") + 1] == str(tmp_path / "p")
