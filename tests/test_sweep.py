@@ -251,3 +251,13 @@ def test_interrupted_points_resume_when_run_has_resume(tmp_path, monkeypatch):
     assert runner.resume_supported()
     cmd = runner.run_command(s, s.points[0], tmp_path / "p", resume=True)
     assert cmd[-1] == "--resume" and cmd[cmd.index("-o") + 1] == str(tmp_path / "p")
+
+
+def test_child_environment_drops_the_launchers_rank_variables(monkeypatch):
+    monkeypatch.setenv("OMPI_COMM_WORLD_SIZE", "2")
+    monkeypatch.setenv("PMIX_RANK", "0")
+    monkeypatch.setenv("OMPI_ALLOW_RUN_AS_ROOT", "1")
+    monkeypatch.setenv("OMPI_MCA_rmaps_base_oversubscribe", "1")
+    env = runner._child_env()
+    assert "OMPI_COMM_WORLD_SIZE" not in env and "PMIX_RANK" not in env
+    assert env["OMPI_ALLOW_RUN_AS_ROOT"] == "1" and env["OMPI_MCA_rmaps_base_oversubscribe"] == "1"

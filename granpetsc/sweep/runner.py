@@ -71,8 +71,13 @@ def run_command(sweep, point, outdir, resume=False, mpiexec="mpiexec") -> list:
 
 
 def _child_env() -> dict:
-    """This environment without an MPI launcher's variables (a child is its own MPI job)."""
-    drop = ("OMPI_", "PMIX_", "PMI_", "MV2_", "HYDRA_", "I_MPI_")
+    """This environment without the variables an MPI launcher sets for its ranks (a child is its
+    own MPI job, also when the sweep runs under ``mpiexec -n 1``); the user's settings such as
+    OMPI_ALLOW_RUN_AS_ROOT or OMPI_MCA_rmaps_base_oversubscribe are kept."""
+    drop = ("PMIX_", "PMI_", "HYDRA_", "MPI_LOCALNRANKS", "MPI_LOCALRANKID", "OMPI_COMM_WORLD",
+            "OMPI_UNIVERSE", "OMPI_FIRST_RANKS", "OMPI_APP_CTX", "OMPI_NUM_APP_CTX",
+            "OMPI_FILE_LOCATION", "OMPI_ARGV", "OMPI_COMMAND", "OMPI_MCA_ess", "OMPI_MCA_orte",
+            "OMPI_MCA_pmix", "OMPI_MCA_initial_wdir", "OMPI_MCA_shmem_RUNTIME", "OMPI_MCA_mpi_yield")
     env = {k: v for k, v in os.environ.items() if not k.startswith(drop)}
     env.setdefault("OMP_NUM_THREADS", "1")
     return env
