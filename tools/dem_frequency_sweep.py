@@ -15,6 +15,12 @@ goes into the contact's damping, not into the grains; the base work is tabulated
 
   tools/dem_frequency_sweep.py --out out/dem_sweep
   tools/dem_frequency_sweep.py --out /tmp/sw --freqs 2 20 --warmup 0.01 --duration 0.01   # quick
+
+The same frequencies as a resumable, parallel sweep (any number of ranks or a SLURM array) with a
+collect step: ``granpetsc sweep configs/sweeps/dem_frequency.yaml -o DIR``, then
+``granpetsc sweep collect DIR`` (table.csv: base.heat_flux, base.heat_flux_richman,
+base.heat_flux_over_richman, base.base_work_flux per frequency) and
+``granpetsc plot DIR --y base.heat_flux_over_richman``.  This tool adds the continuum reference.
 """
 
 from __future__ import annotations
