@@ -42,11 +42,15 @@ def main(args, out=print) -> int:
     elif what == "all":
         if args.output:
             raise InputError("-o names one PNG: choose one figure with --what profiles|fields|timeseries.")
-        written = [figures.profiles(directory), figures.fields(directory, phase=args.phase)]
-        try:
-            written.append(figures.timeseries(directory))
-        except InputError:
-            pass
+        written, problems = [], []
+        for draw in (figures.profiles, lambda d: figures.fields(d, phase=args.phase),
+                     figures.timeseries):
+            try:  # the figures that apply to this model's result
+                written.append(draw(directory))
+            except InputError as exc:
+                problems.append(exc)
+        if not written:
+            raise problems[0]
     elif what == "fields":
         written = [figures.fields(directory, args.output, phase=args.phase)]
     else:

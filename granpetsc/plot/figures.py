@@ -201,8 +201,9 @@ def fields(run_dir, path=None, phase=None):
     first phase if any, else the cycle average)."""
     run_dir = Path(run_dir)
     f = Fields(result_path(run_dir))
-    if f.r is None:
-        raise InputError(f"{str(f.path)!r} has no r–z grid: nothing to map.")
+    if f.r is None or f.z is None or len(f.r) < 2:
+        raise InputError(f"{str(f.path)!r} has no r–z grid (a 1-D model?): nothing to map; "
+                         "plot its profiles with --what profiles.")
     if phase is None and f.phases:
         phase = 0
     name, a = f.group(phase)
