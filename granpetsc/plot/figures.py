@@ -226,9 +226,11 @@ def fields(run_dir, path=None, phase=None):
         speed = np.hypot(u, v) / scale
         m = ax_u.pcolormesh(rs, zs, speed, shading="nearest", cmap="Greys")
         fig.colorbar(m, ax=ax_u, label="|u|/√(gd)")
-        if np.nanmax(speed) > 0:
-            R, Z = np.meshgrid(rs, zs)
-            ax_u.quiver(R, Z, u / scale, v / scale, color="tab:red", pivot="mid")
+        if np.nanmax(speed) > 0:  # at most ~16 x 32 arrows, whatever the grid
+            sr, sz = max(1, len(rs) // 16), max(1, len(zs) // 32)
+            R, Z = np.meshgrid(rs[::sr], zs[::sz])
+            ax_u.quiver(R, Z, u[::sz, ::sr] / scale, v[::sz, ::sr] / scale, color="tab:red",
+                        pivot="mid")
         ax_u.set(xlabel="r*", ylabel="z*", title="velocity")
         w = vorticity_star(f, u, v)
         lim = float(np.nanmax(np.abs(w))) or 1.0

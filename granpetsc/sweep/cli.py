@@ -26,6 +26,14 @@ def _world_size() -> int:
     return 1
 
 
+def _cores() -> int:
+    """The cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def add_parser(sub, parser_class):
     """The ``sweep`` sub-command of the granpetsc parser."""
     p = sub.add_parser(
@@ -129,7 +137,7 @@ def run_sweep(sweep_file, directory, jobs=None, point=None, slurm=False, retry_f
         timing = runner.run_groups(sweep, directory, comm, retry_failed=retry_failed, stream=err)
     else:
         if jobs is None:
-            jobs = max(1, (os.cpu_count() or 1) // sweep.ranks_per_run)
+            jobs = max(1, _cores() // sweep.ranks_per_run)
         try:
             timing = runner.run_local(sweep, directory, jobs, retry_failed=retry_failed, stream=err)
         except Interrupted as exc:
