@@ -409,9 +409,8 @@ def run_point_here(sweep, point, directory, comm) -> dict:
 
 
 def run_groups(sweep, directory, comm, retry_failed=False, stream=None) -> dict:
-    """Run the points to do on groups of ``ranks_per_run`` ranks of ``comm`` (in this process)."""
-    from mpi4py import MPI
-
+    """Run the points to do on groups of ``ranks_per_run`` ranks of ``comm`` (in this process);
+    group g takes the points g, g + G, ... of the to-do list (a static deal)."""
     rpr = sweep.ranks_per_run
     if comm.size % rpr:
         raise InputError(f"mpiexec -n {comm.size} cannot be split into groups of ranks_per_run = "
