@@ -1,4 +1,5 @@
-"""The ``granpetsc`` command: run | check | plugins | doctor, and the commands plugins add (DESIGN §11).
+"""The ``granpetsc`` command: run | check | sweep | plot | plugins | doctor, and the commands plugins add
+(DESIGN §11).
 
 Exit codes: 0 success, 1 missing dependency or internal error, 2 invalid input (nothing written),
 3 solver failure (or out of memory during the run), 130/143 interrupted by SIGINT/SIGTERM (the
@@ -124,6 +125,11 @@ def build_parser(command=None) -> argparse.ArgumentParser:
 
     sub.add_parser("plugins", help="list installed plugins", description="List every installed plugin.")
     sub.add_parser("doctor", help="check the installation", description="Check that the dependencies import.")
+    from granpetsc.plot.cli import add_parser as add_plot_parser
+    from granpetsc.sweep.cli import add_parser as add_sweep_parser
+
+    add_sweep_parser(sub, _Parser)
+    add_plot_parser(sub, _Parser)
     _add_plugin_commands(sub, command)
     return parser
 
@@ -180,6 +186,10 @@ def main(argv=None) -> int:
             return cmd_plugins(args)
         if getattr(args, "plugin_command", None) is not None:
             return args.plugin_command.run(args, _print)
+        if args.command in ("sweep", "plot"):
+            from importlib import import_module
+
+            return import_module(f"granpetsc.{args.command}.cli").main(args)
         if args.command == "doctor":
             import io
 
@@ -555,6 +565,10 @@ def cmd_run(args, petsc_args) -> int:
                                                ranks_on_node=_ranks_on_node(comm)))
     _agree(comm, lambda: _check_inputs_outside(args.scene, scene, outdir))
     out = OutputDir(outdir, scene.output.path, comm).open(overwrite=args.overwrite)
+    if args.overwrite and comm.rank == 0:
+        from granpetsc.plot import remove_default_plots
+
+        remove_default_plots(outdir)
     interrupt.install()
     handlers = []
     try:
@@ -600,6 +614,9 @@ def cmd_run(args, petsc_args) -> int:
         summary.setdefault("wall_time_s", wall)
         if comm.rank == 0:
             _write_json(outdir / "summary.json", summary)
+            from granpetsc.plot import run_default_plots
+
+            run_default_plots(scene, outdir)
         _warn_unused(scene, petsc_args)
         log.info("done in %.1f s (status %s); wrote %s", wall, summary.get("status", "?"), outdir)
         if summary.get("status") == "truncated":

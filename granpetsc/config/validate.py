@@ -33,7 +33,7 @@ NUMERICS_KEYS = tuple(Numerics().to_dict())
 #: numerics.periodic_acceleration and numerics.steady_solver values (the first is the default)
 PERIODIC_ACCELERATIONS = ("anderson", "none")
 STEADY_SOLVERS = ("newton", "march")
-OUTPUT_KEYS = ("path", "every_phase")
+OUTPUT_KEYS = ("path", "every_phase", "plots")
 EDMD_KEYS = tuple(Edmd().to_dict())
 COLUMN_KEYS = tuple(Column().to_dict())
 #: The model that reads the ``column`` section (a scene with it has no cell).
@@ -291,6 +291,7 @@ def _output(raw) -> Output:
     return Output(
         path=_output_name(base["path"]),
         every_phase=_bool(base["every_phase"], "output.every_phase", "write every output phase"),
+        plots=_bool(base.get("plots", True), "output.plots", "write the default PNGs into OUTDIR"),
     )
 
 
