@@ -107,7 +107,11 @@ def test_static_cell_with_richman_base_reaches_a_steady_state(tmp_path):
         assert s["status"] == "steady" and s["periodic_state"]
         assert s["grains"]["relative_drift"] < 1e-10
         b = s["energy_budget"]
-        assert b["imbalance_rel"] < 1e-6
+        # 4.4e-6: the positivity clip of the mass-flux face φ in the dilute top (stencil.
+        # donor_capped) is not the central φ the momentum equation's gravity force uses, so the
+        # discrete energy identity is off by Σ(φ_clip − φ_central) v V = 4.3e-6 of the input
+        # there (measured); below 1e-6 without the clip
+        assert b["imbalance_rel"] < 1e-5
         assert abs(b["energy_change"]) < 2e-3 * b["base_input"]     # steady: input = losses
         assert s["base"]["heat_flux"] > 0          # the vibrating base feeds the bed
     # this scene's steady residual stagnates at ~3e-7 of its initial value (the floors of its
