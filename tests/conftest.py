@@ -137,3 +137,16 @@ def run_granpetsc(scene, outdir, ranks=1, extra=()):
                           cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
     return json.loads((Path(outdir) / "summary.json").read_text())
+
+
+def shared_dir(tmp_path, name=None) -> Path:
+    """Rank 0's ``tmp_path`` (or its subdirectory ``name``, created) on every rank: the models
+    write their outputs from rank 0, so every rank must look in the same place."""
+    from mpi4py import MPI
+
+    comm = MPI.COMM_WORLD
+    path = Path(comm.bcast(str(tmp_path if name is None else tmp_path / name), root=0))
+    if comm.rank == 0:
+        path.mkdir(parents=True, exist_ok=True)
+    comm.barrier()
+    return path

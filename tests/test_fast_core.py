@@ -8,7 +8,7 @@ import copy
 import numpy as np
 import pytest
 
-from conftest import SCENE_38HZ
+from conftest import SCENE_38HZ, shared_dir
 from granpetsc.config import scene_from_dict
 from granpetsc.errors import InputError, SolverError
 from granpetsc.hydro.model import KineticRZModel
@@ -40,24 +40,11 @@ def run(d, tmp_path, name, options=()):
         opts.setValue(key, value)
     try:
         model = KineticRZModel(scene_from_dict(d))
-        summary = model.run(_shared_dir(tmp_path, name))
+        summary = model.run(str(shared_dir(tmp_path, name)))
     finally:
         for key, _ in options:
             opts.delValue(key)
     return model, summary
-
-
-def _shared_dir(tmp_path, name):
-    """One output directory name on every rank (rank 0's tmp_path)."""
-    from mpi4py import MPI
-
-    path = MPI.COMM_WORLD.bcast(str(tmp_path / name), root=0)
-    if MPI.COMM_WORLD.rank == 0:
-        import os
-
-        os.makedirs(path, exist_ok=True)
-    MPI.COMM_WORLD.barrier()
-    return path
 
 
 def cycle_average(model):
@@ -188,7 +175,7 @@ def test_small_problem_solves_on_one_rank_and_shares_the_outcome(tmp_path):
 
     comm = MPI.COMM_WORLD
     scene = scene_from_dict(copy.deepcopy(SCENE_38HZ))
-    summary = run_model(KineticRZModel, scene, comm, _shared_dir(tmp_path, "small"))
+    summary = run_model(KineticRZModel, scene, comm, str(shared_dir(tmp_path, "small")))
     assert summary["ranks"] == comm.size
     assert summary.get("solved_on_ranks", 1) == 1
     assert comm.allgather(summary["base"]["T_star"]) == [summary["base"]["T_star"]] * comm.size
@@ -198,7 +185,7 @@ def test_small_problem_solves_on_one_rank_and_shares_the_outcome(tmp_path):
     try:
         with pytest.raises(SolverError):
             run_model(KineticRZModel, scene_from_dict(copy.deepcopy(STEADY_COLUMN)), comm,
-                      _shared_dir(tmp_path, "failing"))
+                      str(shared_dir(tmp_path, "failing")))
     finally:
         PETSc.Options().delValue("snes_max_it")
 
@@ -220,7 +207,7 @@ def test_one_and_all_ranks_agree_with_a_fixed_step(tmp_path):
     comm = MPI.COMM_WORLD
     try:
         model = KineticRZModel(scene_from_dict(d), comm=PETSc.COMM_WORLD)
-        model.run(_shared_dir(tmp_path, "all"))
+        model.run(str(shared_dir(tmp_path, "all")))
         everyone = gather_owned(model, model.tracker.last_cycle["average"])
         alone = None
         if comm.rank == 0:

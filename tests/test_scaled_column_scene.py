@@ -2,7 +2,6 @@
 
 import json
 import subprocess
-from pathlib import Path
 
 import h5py
 import numpy as np
@@ -14,7 +13,7 @@ from granpetsc.config import Column, load_scene, scene_from_dict
 from granpetsc.errors import InputError
 from granpetsc.io.hdf5 import read_result
 
-from conftest import ROOT, mpi_env, run_granpetsc, write_scene
+from conftest import ROOT, mpi_env, run_granpetsc, shared_dir, write_scene
 
 COLUMN = {"model": "scaled_column",
           "column": {"N_star": 1.0, "Fr": 4.0, "restitution": 0.85, "gravity": "physical",
@@ -105,17 +104,12 @@ def test_bundled_ch7_scenes(path):
     assert scene.column.gravity == "physical" and scene.column.collisional_conductivity == "printed"
 
 
-def _shared_dir(tmp_path):
-    """Rank 0's tmp_path on every rank (the model writes from rank 0)."""
-    return Path(MPI.COMM_WORLD.bcast(str(tmp_path), root=0))
-
-
 def test_model_in_process_every_rank_gets_the_summary(tmp_path):
     """Serial and under mpiexec -n 2: the solve runs on rank 0, every rank gets the same summary."""
     from granpetsc_column.model import ScaledColumnModel
 
     comm = MPI.COMM_WORLD
-    out = _shared_dir(tmp_path)
+    out = shared_dir(tmp_path)
     scene = load_scene(ROOT / "configs" / "ch7_column_N3_Fr36.yaml")
     summary = ScaledColumnModel(scene, comm).run(out)
     every = comm.allgather(json.dumps(summary, sort_keys=True))

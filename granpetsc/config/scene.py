@@ -152,12 +152,18 @@ class Output:
     path: str = "result.h5"
     every_phase: bool = True
     plots: bool = True
+    #: radii r* = r/d of the extra T*(z*), φ(z*) profiles in summary.json (the PEPT figures'
+    #: r* = 0.72 and 13.5, thesis Figs. 3.2–3.6)
+    profiles_at_r_star: tuple = ()
 
     def to_dict(self) -> dict:
-        """Plain dict (``plots`` only when off, so that scenes without it resolve as before)."""
+        """Plain dict (``plots`` only when off and ``profiles_at_r_star`` only when given, so
+        that scenes without them resolve as before)."""
         out = {"path": self.path, "every_phase": self.every_phase}
         if not self.plots:
             out["plots"] = False
+        if self.profiles_at_r_star:
+            out["profiles_at_r_star"] = list(self.profiles_at_r_star)
         return out
 
 

@@ -33,7 +33,7 @@ NUMERICS_KEYS = tuple(Numerics().to_dict())
 #: numerics.periodic_acceleration and numerics.steady_solver values (the first is the default)
 PERIODIC_ACCELERATIONS = ("anderson", "none")
 STEADY_SOLVERS = ("newton", "march")
-OUTPUT_KEYS = ("path", "every_phase", "plots")
+OUTPUT_KEYS = ("path", "every_phase", "plots", "profiles_at_r_star")
 EDMD_KEYS = tuple(Edmd().to_dict())
 COLUMN_KEYS = tuple(Column().to_dict())
 #: The model that reads the ``column`` section (a scene with it has no cell).
@@ -292,7 +292,17 @@ def _output(raw) -> Output:
         path=_output_name(base["path"]),
         every_phase=_bool(base["every_phase"], "output.every_phase", "write every output phase"),
         plots=_bool(base.get("plots", True), "output.plots", "write the default PNGs into OUTDIR"),
+        profiles_at_r_star=_radii(base.get("profiles_at_r_star", ())),
     )
+
+
+def _radii(value) -> tuple:
+    """``output.profiles_at_r_star``: a list of radii r/d ≥ 0 (checked against the cell later)."""
+    key = "output.profiles_at_r_star"
+    if not isinstance(value, (list, tuple)):
+        raise InputError(f"expected a list of radii r* = r/d, e.g. [0.72, 13.5], got "
+                         f"{_show(value)}.", key=key)
+    return tuple(_number(v, key, "radius r* = r/d", minimum=0.0, exclusive=False) for v in value)
 
 
 def _top_keys() -> tuple:
@@ -465,6 +475,11 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
         edmd=_edmd(d.get("edmd")),
         source_path=Path(source_path) if source_path is not None else None,
     )
+    r_max = cell.radius / grains.diameter
+    for r_star in scene.output.profiles_at_r_star:
+        if r_star > r_max:
+            raise InputError(f"r* = {r_star:g} is outside the cell (R/d = {r_max:.4g}); give "
+                             "radii between 0 and R/d.", key="output.profiles_at_r_star")
     if check_plugins:
         validate_plugins(scene)
     return scene

@@ -57,3 +57,27 @@ def vorticity(u_face, v_face, dr, dz):
     """Cell-centred Ω* = ½(∂u/∂z − ∂v/∂r) from staggered velocities (thesis §4.4)."""
     u_c, v_c = face_to_centre(u_face, v_face)
     return 0.5 * (np.gradient(u_c, dz, axis=0) - np.gradient(v_c, dr, axis=1))
+
+
+def radial_cumulative_gradient(T, r, rows):
+    """∫₀^R |∂T*/∂r*| dr* (scaled) averaged over the heights ``rows`` (a boolean mask over z):
+    the total radial variation of the temperature, the quantity of thesis Fig. 4.7."""
+    T = np.asarray(T)[rows]
+    if T.shape[0] == 0 or T.shape[1] < 2:
+        return 0.0
+    return float(np.mean(np.sum(np.abs(np.diff(T, axis=1)), axis=1)))
+
+
+def axis_wall_ratio(T, rows):
+    """T* of the axis column over T* of the wall column, each averaged over the heights ``rows``
+    (thesis §4.4: ≈ 1.4 at phase π on the 38.2 Hz cell)."""
+    T = np.asarray(T)[rows]
+    wall = float(np.mean(T[:, -1])) if T.size else 0.0
+    return float(np.mean(T[:, 0])) / wall if wall > 0 else float("nan")
+
+
+def at_radius(field, r, r_star):
+    """The (nz,) profile of an (nz, nr) field at radius ``r_star`` (linear in r between cell
+    centres, the end cells' values beyond them)."""
+    field = np.asarray(field)
+    return np.array([np.interp(r_star, r, row) for row in field])

@@ -31,9 +31,10 @@ def si_fields(model, state):
     phi, theta = state[..., PHI], state[..., THETA]
     u_c, v_c = profiles.face_to_centre(state[..., U], state[..., V])
     p = model.disc.pressure(phi, theta) * s.pressure
+    vorticity = profiles.vorticity(state[..., U], state[..., V], model.grid.dr, model.grid.dz)
     return {"phi": phi, "theta": theta * s.theta, "T_star": theta, "u": u_c * s.velocity,
             "v": v_c * s.velocity, "p": p, "u_face": state[..., U] * s.velocity,
-            "v_face": state[..., V] * s.velocity}
+            "v_face": state[..., V] * s.velocity, "vorticity_star": vorticity}
 
 
 def gathered_states(model, tracker, X):
@@ -41,6 +42,35 @@ def gathered_states(model, tracker, X):
     last = tracker.last_cycle
     average = gather_owned(model, last["average"]) if last is not None else None
     return model.grid.gather_fields(X), average
+
+
+def gathered_phases(model, tracker):
+    """{phase k: natural-order state on rank 0 (None elsewhere)} of the last cycle (collective;
+    empty for a steady run or without ``output.every_phase``)."""
+    last = tracker.last_cycle
+    if last is None or not model.scene.output.every_phase or tracker.steady:
+        return {}
+    return {k: gather_owned(model, last["phases"][k]) for k in sorted(last["phases"])}
+
+
+def phase_diagnostics(model, phases, n, r, z):
+    """Per phase of the last cycle (rank 0): the figures of thesis §4.4 — continuum-limit height
+    z* (Fig. 4.10's band), axis/wall T* ratio and radial cumulative T* gradient over the
+    continuum region (Fig. 4.7), peak |Ω*| (Fig. 4.8); ``n`` phases per cycle."""
+    out = []
+    for k, state in phases.items():
+        phi, T = state[..., PHI], state[..., THETA]
+        z_cont = profiles.continuum_limit_height(z, profiles.radial_average(phi, r),
+                                                 profiles.radial_average(T, r))
+        rows = z < z_cont
+        if not np.any(rows):
+            rows[:] = True
+        omega = profiles.vorticity(state[..., U], state[..., V], model.grid.dr, model.grid.dz)
+        out.append({"phase_rad": 2.0 * math.pi * k / n, "continuum_limit_z_star": z_cont,
+                    "axis_wall_T_ratio": profiles.axis_wall_ratio(T, rows),
+                    "radial_cumulative_T_gradient": profiles.radial_cumulative_gradient(T, r, rows),
+                    "vorticity_star_peak": float(np.max(np.abs(omega)))})
+    return out
 
 
 def build_summary(model, tracker, steps, t_end, final, average):
@@ -54,6 +84,7 @@ def build_summary(model, tracker, steps, t_end, final, average):
     last = tracker.last_cycle
     source = "cycle_average" if last is not None else "final_state"
     state = average if last is not None else final
+    phases = gathered_phases(model, tracker)
     out = None
     if comm.rank == 0:
         r, z = grid.global_r(), grid.global_z()
@@ -76,6 +107,13 @@ def build_summary(model, tracker, steps, t_end, final, average):
                          "sound_speed_general_star": c_general.tolist()},
             "sound_speed_star_mean": float(np.mean(c_dilute[continuum])),
             "sound_speed_general_star_mean": float(np.mean(c_general[continuum])),
+            "sound_speed_star_mean_column": float(np.mean(c_dilute)),
+            "sound_speed_general_star_mean_column": float(np.mean(c_general)),
+            "profiles_at_r_star": [
+                {"r_star": r_star, "T_star": profiles.at_radius(state[..., THETA], r, r_star).tolist(),
+                 "phi": profiles.at_radius(state[..., PHI], r, r_star).tolist()}
+                for r_star in model.scene.output.profiles_at_r_star],
+            "phases": phase_diagnostics(model, phases, max(tracker.phases, 1), r, z),
             "continuum_limit_z_star": z_cont,
             "warnings": state_warnings(state, final, r, z, phi_prof),
         }
@@ -165,10 +203,7 @@ def write_outputs(model, outdir, tracker, final, average, failed):
     grid = model.grid
     s = model.scales
     last = tracker.last_cycle
-    phase_states = {}
-    if last is not None and model.scene.output.every_phase and not tracker.steady:
-        for k in sorted(last["phases"]):
-            phase_states[k] = gather_owned(model, last["phases"][k])
+    phase_states = gathered_phases(model, tracker)
     if grid.comm.getRank() != 0:
         return
     groups = {"final": si_fields(model, final)}
