@@ -382,7 +382,7 @@ def test_missing_file(tmp_path):
 
 
 def test_unknown_plugin_lists_installed(scene_dict):
-    scene_dict["walls"]["side"]["model"] = "warr_huntley"
+    scene_dict["walls"]["side"]["model"] = "no_such_wall"   # (warr_huntley, once unknown, is a built-in now)
     with pytest.raises(InputError) as info:
         scene_from_dict(scene_dict)
     msg = str(info.value)

@@ -21,6 +21,8 @@ KIT_PARAMS = {
     ("granpetsc.walls", "jenkins_louge"): {"restitution": 0.9},
     ("granpetsc.walls", "adiabatic"): {},
     ("granpetsc.walls", "richman"): {"restitution": 0.9, "rms_velocity": 0.3},
+    ("granpetsc.walls", "warr_huntley"): {"restitution": 0.7, "rms_velocity": 0.26},
+    ("granpetsc.walls", "kumaran"): {"restitution": 0.7, "rms_velocity": 0.26},
     ("granpetsc.forcing", "sine"): {"frequency": 38.2, "acceleration": 4.0},
     ("granpetsc.forcing", "none"): {},
     ("granpetsc.forcing", "square_am"): {"frequency": 200.0, "modulation_frequency": 10.0,

@@ -3,7 +3,11 @@
 - closure: ``Closure(restitution=grains.restitution, diameter=grains.diameter,
   particle_density=grains.density, **closure.params)``
 - forcing: ``Forcing(**forcing.params)``
-- wall:    ``Wall(grains=scene.grains, forcing=<forcing instance>, **walls[name].params)``
+- wall:    ``Wall(grains=scene.grains, forcing=<forcing instance>, **walls[name].params)``, and
+  ``cell=scene.cell`` (the :class:`~granpetsc.config.scene.Cell`: radius, height [m]) and
+  ``boundary=name`` (``"base"``, ``"side"`` or ``"lid"``) to a wall whose constructor names them
+  (optional: :data:`OPTIONAL_SUPPLIED`; e.g. the Richman base's ``base_pressure: weight`` needs
+  the cell radius, Eq. 3.35)
 
 Any problem is an :class:`~granpetsc.errors.InputError` whose key is the scene path at fault.
 """
@@ -45,6 +49,26 @@ SUPPLIED = {
     "walls": {"grains": "grains", "forcing": "forcing"},
 }
 
+#: Arguments granpetsc passes only to plugins whose constructor names them (scene key they come
+#: from): a wall may ask for the ``cell`` (scene.cell) and for its ``boundary`` (its name under
+#: ``walls``). Like :data:`SUPPLIED`, they are never scene parameters.
+OPTIONAL_SUPPLIED = {
+    "forcing": {},
+    "closure": {},
+    "walls": {"cell": "cell", "boundary": "walls.<name>"},
+}
+
+
+def _optional_values(cls, section: str, values: dict) -> tuple[dict, dict]:
+    """(supplied keys, values) of :data:`OPTIONAL_SUPPLIED` that ``cls``'s constructor names."""
+    sig = _signature(cls)
+    optional = OPTIONAL_SUPPLIED[section.split(".")[0]]
+    if sig is None:
+        return {}, {}
+    named = {n for n, p in sig.parameters.items() if p.kind in _POSITIONAL_OR_KW}
+    keys = {n: optional[n] for n in optional if n in named}
+    return keys, {n: values[n] for n in keys}
+
 
 def default_params(cls, section: str) -> dict:
     """Keyword defaults of ``cls``'s constructor that are plain YAML scalars (None excluded).
@@ -54,7 +78,7 @@ def default_params(cls, section: str) -> dict:
     sig = _signature(cls)
     if sig is None:
         return {}
-    supplied = SUPPLIED[section.split(".")[0]]
+    supplied = {**SUPPLIED[section.split(".")[0]], **OPTIONAL_SUPPLIED[section.split(".")[0]]}
     return {
         n: p.default
         for n, p in sig.parameters.items()
@@ -158,7 +182,8 @@ def build_closure(scene):
 
 
 def build_wall(scene, name: str, forcing=None):
-    """The wall ``name`` (base, side, lid): ``Wall(grains=..., forcing=..., **params)``.
+    """The wall ``name`` (base, side, lid): ``Wall(grains=..., forcing=..., **params)``, plus
+    ``cell=scene.cell`` and ``boundary=name`` where the constructor names them.
 
     ``forcing`` defaults to a fresh :func:`build_forcing` instance.
     """
@@ -169,8 +194,14 @@ def build_wall(scene, name: str, forcing=None):
     spec = scene.walls[name]
     section = f"walls.{name}"
     cls = plugin_class("granpetsc.walls", spec, section)
-    supplied = SUPPLIED["walls"]
-    values = {"grains": scene.grains, "forcing": forcing}
+    optional, extra = _optional_values(cls, section, {"cell": scene.cell, "boundary": name})
+    supplied = {**SUPPLIED["walls"], **optional}
+    values = {"grains": scene.grains, "forcing": forcing, **extra}
+    for key in OPTIONAL_SUPPLIED["walls"]:
+        if key in spec.params and key not in optional:
+            raise InputError(f"{key!r} is not a wall parameter: granpetsc passes it (from "
+                             f"{OPTIONAL_SUPPLIED['walls'][key]}) to the walls that ask for it.",
+                             key=f"{section}.{key}")
     wall = construct(cls, section, spec.params, supplied, values)
     velocity_condition(wall, name)
     return wall

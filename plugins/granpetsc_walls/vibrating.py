@@ -1,0 +1,135 @@
+"""Flat vibrating walls: the pressure their flux is taken with (the bed's weight, thesis Eq. 3.35,
+or the local wall pressure) and their shared energy-integral form (Eq. 5.3), :class:`VibratingBaseWall`.
+
+The thesis's steady model (SSM, §3.4) fixes the base pressure by the weight of the bed,
+
+    P = N_g m g / (π R²)   [Pa]                                             (Eq. 3.35)
+
+so that the base "supports the total number of grains N_g" (thesis line 542), while its side wall
+(Eq. 3.36, "P(R, z) is the pressure, p, at the side wall calculated through Eq. 3.4", line 552)
+and every wall of the time-dependent model (ch. 4, Eq. 4.1 with the local p) use the local
+pressure. ``base_pressure`` chooses:
+
+- ``weight``: Eq. 3.35 (needs the cell radius and the grains: N_g, m; g = standard gravity);
+- ``local``: the wall pressure p the model extrapolates to the wall (2nd order);
+- ``auto`` (the default): ``weight`` for the base (``boundary == "base"``) of a steady scene (a
+  static frame: a forcing without a period, e.g. ``none`` with the wall's ``rms_velocity``), else
+  ``local`` (side walls, lids, the shaking-frame time-dependent model, and a wall built without
+  knowing its boundary or cell).
+
+When they differ: in a laterally uniform steady column whose lid carries no load the two agree to
+the discretisation error (the base pressure is the weight, dp/dz = −ρ_p φ g). They differ when
+something else carries part of the weight: a lid the bed presses on (the 16 d lid on the PEPT
+column: T0* 7.8 % apart, thesis-weight hotter), side-wall friction or a convection roll that piles
+grains at the wall (the local base pressure then varies with r, the weight is one number).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from granpetsc.constants import GRAVITY
+from granpetsc.contracts import forcing_traits
+from granpetsc.errors import ParameterError
+from granpetsc.parameters import positive_finite
+from granpetsc.parameters import restitution as restitution_value
+
+BASE_PRESSURE_CHOICES = ("auto", "weight", "local")
+
+
+def resolve_base_pressure(choice, *, grains, forcing, cell, boundary):
+    """(mode, weight pressure [Pa] or None) for ``base_pressure`` = ``choice`` (see module doc)."""
+    if choice not in BASE_PRESSURE_CHOICES:
+        raise ParameterError("base_pressure", f"base_pressure must be one of "
+                             f"{', '.join(BASE_PRESSURE_CHOICES)}, got {choice!r}")
+    if choice == "auto":
+        steady_base = boundary == "base" and forcing_traits(forcing).period is None
+        choice = "weight" if steady_base and cell is not None and grains is not None else "local"
+    if choice == "local":
+        return "local", None
+    if boundary not in (None, "base"):
+        raise ParameterError("base_pressure", f"base_pressure: weight (Eq. 3.35) is the base's "
+                             f"pressure; the {boundary} wall takes the local one (local or auto)")
+    if cell is None or grains is None:
+        raise ParameterError("base_pressure", "base_pressure: weight needs the cell radius and "
+                             "the grains (N_g m g/(π R²), Eq. 3.35); granpetsc supplies them")
+    return "weight", weight_pressure(grains, cell.radius)
+
+
+def weight_pressure(grains, radius):
+    """N_g m g/(π R²) [Pa], thesis Eq. 3.35."""
+    return grains.count * grains.mass * GRAVITY / (math.pi * radius ** 2)
+
+
+def wall_pressure(mode, weight, p):
+    """The pressure [Pa] a flux law uses: ``p`` (local) or the weight broadcast like ``p``; where
+    p is 0 or NaN (no gas at the wall) the weight keeps it (p = 0: no flux)."""
+    p = np.asarray(p, dtype=float)
+    if mode == "local":
+        return p
+    return np.where(p > 0.0, weight, p)
+
+
+# ------------------------------------------------------------------ vibrating-base walls
+#: 4√(2π): J = P I_e/(4√(2π) θ^{3/2}), the pressure form of the thesis's Eq. 5.3.
+ENERGY_INTEGRAL_FACTOR = 4.0 * math.sqrt(2.0 * math.pi)
+
+
+class VibratingBaseWall:
+    """What the flat vibrating walls (Richman Eq. 3.34, Warr–Huntley Eq. 5.3, Kumaran Eq. 5.4)
+    share: the particle–wall restitution e_w, the wall's rms velocity V [m/s] (``rms_velocity``,
+    else the forcing's; V² is the mean-square normal velocity of the wall, V_b* = V/√(g d)), the
+    pressure P (``base_pressure``, above), no-slip, and the flux in energy-integral form
+
+        J = P I_e / (4√(2π) θ^{3/2})   [W/m²],   I_e* = I_e/(g d)²,   T* = θ/(g d),
+
+    which is the thesis's Eq. 5.3, J_b = 3 m η G/(d³ (2π)^{3/2}) (m/T)^{1/2} I_e, with T = m θ the
+    energy temperature, η the packing fraction φ, "G" the pair distribution χ (the thesis's
+    Eq. 3.5 names χ G; η G is φ χ, not φ²χ, else a dilute gas would get no flux) and its
+    3 m φ χ/d³ = (π/2) ρ_p φ χ written through the kinetic wall pressure P = ρ_p φ χ θ: the three
+    walls then differ only in I_e (Fig. 5.15). Subclasses give :meth:`energy_integral` (I_e
+    [m⁴/s⁴] of θ [m²/s²]).
+    """
+
+    velocity_condition = "no_slip"
+    label = "vibrating"
+
+    def __init__(self, grains, forcing=None, *, restitution, rms_velocity=None,
+                 base_pressure="auto", cell=None, boundary=None):
+        self.grains = grains
+        self.forcing = forcing
+        self.restitution = restitution_value(restitution, symbol="e_w")
+        if rms_velocity is None:
+            rms_velocity = forcing_traits(forcing).rms_velocity
+            if not rms_velocity:
+                raise ParameterError("rms_velocity", f"the {self.label} wall needs the rms "
+                                     "velocity of the wall: give rms_velocity [m/s] (0 for a "
+                                     "static wall) or a vibrating forcing")
+        elif rms_velocity != 0:
+            rms_velocity = positive_finite("rms_velocity", rms_velocity, "rms wall velocity in m/s")
+        self.rms_velocity = float(rms_velocity)
+        self.base_pressure, self.weight_pressure = resolve_base_pressure(
+            base_pressure, grains=grains, forcing=forcing, cell=cell, boundary=boundary)
+
+    def __repr__(self):
+        return (f"{type(self).__name__}(restitution={self.restitution!r}, "
+                f"rms_velocity={self.rms_velocity!r}, base_pressure={self.base_pressure!r})")
+
+    def _inputs(self, phi, theta, p):
+        """(θ, P) broadcast: P the pressure the flux is taken with (``base_pressure``)."""
+        phi, theta, p = np.broadcast_arrays(
+            np.asarray(phi, dtype=float), np.asarray(theta, dtype=float), np.asarray(p, dtype=float))
+        return theta, wall_pressure(self.base_pressure, self.weight_pressure, p)
+
+    def energy_integral(self, theta):
+        raise NotImplementedError
+
+    def heat_flux(self, phi, theta, p, t):
+        """Energy flux into the gas [W/m²], J = P I_e/(4√(2π) θ^{3/2}); θ [m²/s²], p [Pa] the local
+        wall pressure (``base_pressure: weight`` takes Eq. 3.35's instead). No gas (P = 0): 0."""
+        theta, pressure = self._inputs(phi, theta, p)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            flux = pressure * self.energy_integral(theta) / (ENERGY_INTEGRAL_FACTOR * theta ** 1.5)
+        return np.where(pressure == 0.0, 0.0, flux)
