@@ -19,9 +19,11 @@ pressure. ``base_pressure`` chooses:
 
 When they differ: in a laterally uniform steady column whose lid carries no load the two agree to
 the discretisation error (the base pressure is the weight, dp/dz = −ρ_p φ g). They differ when
-something else carries part of the weight: a lid the bed presses on (the 16 d lid on the PEPT
-column: T0* 7.8 % apart, thesis-weight hotter), side-wall friction or a convection roll that piles
-grains at the wall (the local base pressure then varies with r, the weight is one number).
+something else carries part of the weight or the bed is not uniform: a lid the bed presses on
+(the PEPT column, configs/pept_steady.yaml with a slip side wall, under a 16 d lid: T0* = 7.523
+with the weight, 8.107 with the local pressure, weight plus the lid's load: 7.8 % apart,
+tests/test_base_pressure_column.py), or a convection roll that piles grains at the side wall
+(the local base pressure then varies with r; the weight is one number).
 """
 
 from __future__ import annotations
