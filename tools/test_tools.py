@@ -255,3 +255,18 @@ def test_am_response_phases_average_on_the_circle_and_tabulate():
     text = dem_am_response.table(summary)
     assert "| 0.40 | 2 | 0.300 ± 0.050 | 1.10 ± 0.10 | 8.8 |" in text and "| 2.55 |" in text
     assert "| 0.20 | 1 |" in text and "| – |" in text
+
+
+def test_fig5_15_table_sign_changes_are_the_closed_forms(tmp_path):
+    import fig5_15_wall_flux as fig
+
+    vb, e = 1.74, 0.70
+    rows, zeros = fig.table(vb, e, [0.01, 1.0, 100.0])
+    assert zeros["richman"] == pytest.approx(vb ** 2 * (1 + e) / (1 - e), rel=1e-10)
+    assert zeros["kumaran"] == pytest.approx(2 * (1 + e) * vb ** 2 / (1 - e), rel=1e-10)
+    assert 0.9 < zeros["warr_huntley"] / zeros["richman"] < 1.0
+    assert rows[0]["warr_huntley"] > rows[0]["kumaran"] > rows[0]["richman"] > 0
+    assert all(r < 0 for r in (rows[-1]["richman"], rows[-1]["warr_huntley"], rows[-1]["kumaran"]))
+    assert fig.main(["--points", "3", "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "fig5_15.json").read_text())
+    assert data["V_b_star"] == vb and len(data["rows"]) == 3
