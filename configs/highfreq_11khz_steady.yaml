@@ -6,6 +6,8 @@
 # to Jenkins–Louge Eq. 4.2), an adiabatic lid at 40d as in the DEM scene dem_highfreq_11khz.yaml.
 # The run stops at the steady state (status "steady"); base.heat_flux in summary.json is the
 # frequency-independent hard-sphere prediction that tools/dem_frequency_sweep.py sets beside the DEM.
+# The base pressure is the bed's weight (Eq. 3.35, base_pressure auto = weight on a steady base;
+# before issue 11 the local wall pressure: T0* 2.070, now 2.084).
 model: kinetic_rz
 grains: {count: 40, diameter: 2.3e-3, mass: 6.47e-6, restitution: 0.66}
 cell: {radius: 7.0e-3, height: 40d}

@@ -5,6 +5,8 @@
 # Richman-type side wall with V_h = 0 (Eq. 3.36; e_w = 0.68, identical to Jenkins–Louge), J = 0 at
 # the top. The thesis's checks: profiles at r* = 0.72 and a convection roll that appears only with
 # an inelastic side wall.
+# The base flux takes the bed's weight as its pressure, P = N_g m g/(π R²) (Eq. 3.35; base_pressure
+# auto = weight on a steady base; `local` was the only choice before issue 11).
 model: kinetic_rz
 grains: {count: 700, diameter: 5.0e-3, density: 2500.0, restitution: 0.91}
 cell: {radius: 70.0e-3, height: 300.0e-3}
