@@ -81,6 +81,9 @@ class WallPlugin(Protocol):
     Required: ``heat_flux(phi, theta, p, t)`` → energy flux into the gas [W/m²] of the wall values
     φ, θ [m²/s²], p [Pa] (numpy arrays, broadcast) at time t [s]; ``velocity_condition``, one of
     :class:`VelocityCondition`'s values (``"no_slip"`` or ``"slip"``).
+    Optional constructor arguments, passed only to a constructor that names them
+    (:data:`granpetsc.config.build.OPTIONAL_SUPPLIED`): ``cell`` (the scene's cell: ``radius``,
+    ``height`` [m]) and ``boundary`` (``"base"``, ``"side"`` or ``"lid"``).
     """
 
     velocity_condition: str

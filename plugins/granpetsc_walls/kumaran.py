@@ -19,12 +19,14 @@ class KumaranWall(VibratingBaseWall):
     Thesis typo (line 941): Eq. 5.4 prints the second term as 2(e² − 1)T_0; I_e* = I_e/(g d)² is
     of order (velocity)⁴, so it is 2(e² − 1)T_0² (with T_0 alone the wall law would depend on g).
     At e_w = 1 the input term is the small-V limit of Richman and Warr–Huntley (16 θ V²); the
-    corrected loss term is half the static-wall loss of the kinetic theory in the same
-    normalisation (Warr–Huntley at V = 0: −4(1 − e_w²)θ², :mod:`granpetsc_walls.warr_huntley`),
-    as printed in the thesis.
+    corrected loss term, kept with the thesis's coefficient 2, is half the static-wall loss of the
+    kinetic theory in the same normalisation (Warr–Huntley at V = 0: −4(1 − e_w²)θ²,
+    :mod:`granpetsc_walls.warr_huntley`); the thesis's Fig. 5.15 text gives no values to tell
+    which it plotted.
 
     The law is an expansion for V ≪ √θ: it removes energy (I_e < 0) once
-    θ > 2(1 + e_w)V²/(1 − e_w), as the thesis warns (line 944), and diverges as θ → 0 (J ∝ P/√θ).
+    θ > 2(1 + e_w)V²/(1 − e_w), as the thesis warns (line 944; line 315 says the opposite), and
+    diverges as θ → 0 (J ∝ P/√θ).
     Parameters: ``restitution`` e_w, ``rms_velocity`` V (else the forcing's), ``base_pressure``.
     """
 

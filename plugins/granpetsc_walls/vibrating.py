@@ -66,8 +66,8 @@ def weight_pressure(grains, radius):
 
 
 def wall_pressure(mode, weight, p):
-    """The pressure [Pa] a flux law uses: ``p`` (local) or the weight broadcast like ``p``; where
-    p is 0 or NaN (no gas at the wall) the weight keeps it (p = 0: no flux)."""
+    """The pressure [Pa] a flux law uses: ``p`` (local) or the weight broadcast like ``p``, except
+    where p is 0 or NaN (no gas at the wall), which stay (p = 0: no flux)."""
     p = np.asarray(p, dtype=float)
     if mode == "local":
         return p
