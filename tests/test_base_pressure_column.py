@@ -15,23 +15,13 @@ from conftest import run_granpetsc, write_scene
 from granpetsc.constants import GRAVITY
 from granpetsc_closures.jenkins_richman import JenkinsRichman
 from granpetsc_walls.richman import RichmanWall
+from test_fast_core import STEADY_COLUMN
 
 D = 5.0e-3
-#: The PEPT bed of configs/pept_steady.yaml as a laterally uniform column, lid at 16 d.
-COLUMN = {
-    "model": "kinetic_rz",
-    "grains": {"count": 700, "diameter": D, "density": 2500.0, "restitution": 0.91},
-    "cell": {"radius": 70.0e-3, "height": "16d"},
-    "walls": {
-        "base": {"model": "richman", "restitution": 0.91, "rms_velocity": 0.341},
-        "side": {"model": "adiabatic", "slip": True},
-        "lid": {"model": "adiabatic"},
-    },
-    "forcing": {"model": "none"},
-    "closure": {"model": "jenkins_richman"},
-    "numerics": {"grid": [2, 16], "cycles": 400, "min_cycles": 4, "periodic_tol": 1e-10,
-                 "initial_temperature": 0.05},
-}
+#: The laterally uniform PEPT column of test_fast_core (configs/pept_steady.yaml's grains, drive
+#: and base, a slip adiabatic side wall) with the lid at 16 d.
+COLUMN = copy.deepcopy(STEADY_COLUMN)
+COLUMN["cell"]["height"] = "16d"
 
 
 def shooting(pressure, guess=(0.37, 0.067)):

@@ -111,11 +111,13 @@ def test_static_cell_with_richman_base_reaches_a_steady_state(tmp_path):
         assert abs(b["energy_change"]) < 2e-3 * b["base_input"]     # steady: input = losses
         assert s["base"]["heat_flux"] > 0          # the vibrating base feeds the bed
     # this scene's steady residual stagnates at ~3e-7 of its initial value (the floors of its
-    # dilute top; summary steady_stagnated), so 1 and 2 ranks agree to that accuracy, not 1e-8
+    # dilute top; summary steady_stagnated), so 1 and 2 ranks agree to that accuracy, not 1e-8.
+    # Since its base takes the bed's weight (issue 11, Eq. 3.35; it took the local pressure
+    # before) it stagnates at ~4e-7 and T*(z*) on 1 and 2 ranks differ by up to 1.2e-4 (was < 1e-4)
     for s in (one, two):
         assert s["steady_residual"] <= 1e-6 * s["steady_residual_initial"]
     assert two["base"]["heat_flux"] == pytest.approx(one["base"]["heat_flux"], rel=1e-4)
-    np.testing.assert_allclose(two["profiles"]["T_star"], one["profiles"]["T_star"], rtol=1e-4)
+    np.testing.assert_allclose(two["profiles"]["T_star"], one["profiles"]["T_star"], rtol=2.5e-4)
     with h5py.File(tmp_path / "n1" / "result.h5", "r") as h5:
         assert not [g for g in h5 if g.startswith("phase_")]   # no phases without a drive period
 
