@@ -87,10 +87,12 @@ class VibratingBaseWall:
 
         J = P I_e / (4√(2π) θ^{3/2})   [W/m²],   I_e* = I_e/(g d)²,   T* = θ/(g d),
 
-    which is the thesis's Eq. 5.3, J_b = 3 m η G/(d³ (2π)^{3/2}) (m/T)^{1/2} I_e, with T = m θ the
-    energy temperature, η the packing fraction φ, "G" the pair distribution χ (the thesis's
-    Eq. 3.5 names χ G; η G is φ χ, not φ²χ, else a dilute gas would get no flux) and its
-    3 m φ χ/d³ = (π/2) ρ_p φ χ written through the kinetic wall pressure P = ρ_p φ χ θ: the three
+    which is the thesis's Eq. 5.3 (line 936), J_b = 3 m η G/(d³ (2π)^{3/2}) (m/T)^{1/2} I_e, with
+    T = m θ the energy temperature, η the packing fraction φ, "G" the pair distribution χ (the
+    thesis's Eq. 3.5 names χ G; η G read as φ χ, not φ²χ, else a dilute gas would get no flux),
+    and its 3 m φ χ/d³ = (π/2) ρ_p φ χ written through the kinetic wall pressure P = ρ_p φ χ θ,
+    which P here replaces (the weight, or the closure's wall pressure: that is ρ_p φ θ too in the
+    dilute limit; in a dense gas Jenkins–Richman's p = ρ_p φ θ[1 + 2(1 + e)φχ] is larger). The three
     walls then differ only in I_e (Fig. 5.15). Subclasses give :meth:`energy_integral` (I_e
     [m⁴/s⁴] of θ [m²/s²]).
     """
