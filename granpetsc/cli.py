@@ -280,7 +280,8 @@ def format_summary(scene) -> str:
         "  walls     " + "; ".join(f"{name}: {_params(spec)}" for name, spec in scene.walls.items()),
         f"  forcing   {_params(scene.forcing)}",
         f"  closure   {_params(scene.closure)}",
-        f"  numerics  grid {n.grid[0]} x {n.grid[1]} (r x z), cycles {n.min_cycles}..{n.cycles}, "
+        f"  numerics  grid {' x '.join(map(str, n.grid))} ({'r x z' if len(n.grid) == 2 else 'z'}), "
+        f"cycles {n.min_cycles}..{n.cycles}, "
         f"{n.output_phases} phases/cycle"
         + (f", end_time {n.end_time:g} s" if n.end_time is not None else "")
         + (f", petsc: {' '.join(f'-{k} {v}'.strip() for k, v in n.petsc.items())}" if n.petsc else ""),

@@ -95,6 +95,18 @@ class Grid:
         """Owned block of global vector ``X`` as an (ny, nx, 4) view."""
         return X.getArray(readonly=readonly).reshape(self.ny, self.nx, 4)
 
+    def rest_state(self, phi_column, theta):
+        """Global Vec at rest: φ = ``phi_column`` (length nz) in every column, uniform θ,
+        u = v = 0."""
+        X = self.da.createGlobalVec()
+        with X as a:
+            x = a.reshape(self.ny, self.nx, 4)
+            x[..., PHI] = np.asarray(phi_column)[self.ys:self.ye, None]
+            x[..., THETA] = theta
+            x[..., U] = 0.0
+            x[..., V] = 0.0
+        return X
+
     # --------------------------------------------------------------- geometry
     def cell_volumes(self):
         """Owned cell volumes 2π r_i Δr Δz (exact annulus volumes), shape (ny, nx)."""

@@ -39,6 +39,10 @@ COLUMN_KEYS = tuple(Column().to_dict())
 #: The model that reads the ``column`` section (a scene with it has no cell).
 COLUMN_MODEL = "scaled_column"
 
+#: The 1-D column of the continuum model: ``numerics.grid`` is [nz], no side wall (adiabatic slip).
+COLUMN_Z_MODEL = "kinetic_z"
+COLUMN_Z_SIDE_WALL = {"model": "adiabatic", "slip": True}
+
 DEFAULT_MODEL = "kinetic_rz"
 DEFAULT_CLOSURE = {"model": "jenkins_richman"}
 DEFAULT_WALLS = {"lid": {"model": "adiabatic"}}
@@ -261,22 +265,27 @@ def _plugin_spec(raw, section: str, group: str, grains: Grains, default_model=No
     return PluginSpec(model=model, params=params)
 
 
-def _walls(raw, grains: Grains) -> dict:
+def _walls(raw, grains: Grains, column_z: bool = False) -> dict:
     d = dict(DEFAULT_WALLS)
+    if column_z:  # a 1-D column has no side wall: the adiabatic slip wall stands for none
+        d["side"] = dict(COLUMN_Z_SIDE_WALL)
     if raw is None:
         raw = {}
     user = _mapping(raw, "walls", "wall names (base, side, lid) to wall models")
-    _check_keys(user, "walls", WALL_NAMES, required=("base", "side"))
+    _check_keys(user, "walls", WALL_NAMES, required=("base",) if column_z else ("base", "side"))
     d.update(user)
     return {
         name: _plugin_spec(d[name], f"walls.{name}", "granpetsc.walls", grains) for name in WALL_NAMES
     }
 
 
-def _grid(value) -> tuple:
+def _grid(value, dims: int = 2) -> tuple:
     key = "numerics.grid"
     msg = "grid must be two integers [nr, nz] >= 2 (cells in r and in z), e.g. [16, 64]"
-    if not isinstance(value, (list, tuple)) or len(value) != 2:
+    if dims == 1:
+        msg = (f"model {COLUMN_Z_MODEL} is a 1-D column: grid must be one integer [nz] >= 2 "
+               f"(cells in z), e.g. [120]")
+    if not isinstance(value, (list, tuple)) or len(value) != dims:
         raise InputError(f"{msg}; got {_show(value) if not isinstance(value, list) else value}.", key=key)
     out = []
     for n in value:
@@ -306,10 +315,12 @@ def _petsc(value) -> dict:
     return out
 
 
-def _numerics(raw) -> Numerics:
+def _numerics(raw, grid_dims: int = 2) -> Numerics:
     d = _mapping(raw if raw is not None else {}, "numerics", "numerical settings")
     _check_keys(d, "numerics", NUMERICS_KEYS)
     base = Numerics().to_dict()
+    if grid_dims == 1:
+        base["grid"] = base["grid"][1:]   # the default grid's nz
     base.update(d)
     k = "numerics."
     cycles = _integer(base["cycles"], k + "cycles", "maximum number of drive cycles", minimum=1)
@@ -319,7 +330,7 @@ def _numerics(raw) -> Numerics:
             f"min_cycles ({min_cycles}) must not exceed cycles ({cycles}).", key=k + "min_cycles"
         )
     return Numerics(
-        grid=_grid(base["grid"]),
+        grid=_grid(base["grid"], grid_dims),
         cycles=cycles,
         min_cycles=min_cycles,
         periodic_tol=_number(
@@ -539,6 +550,21 @@ def _model(raw):
     return name
 
 
+def _is_column_z(model) -> bool:
+    """True for the 1-D column model (by name, or a model class named so)."""
+    return (model if isinstance(model, str) else getattr(model, "name", None)) == COLUMN_Z_MODEL
+
+
+def check_column_z_side_wall(side: PluginSpec) -> None:
+    """A 1-D column stands for a laterally uniform cell: refuse a side wall it would ignore."""
+    if side.model != COLUMN_Z_SIDE_WALL["model"] or side.params.get("slip") is not True:
+        raise InputError(
+            f"model {COLUMN_Z_MODEL} is a laterally uniform 1-D column: it has no side wall (no "
+            f"side losses, no wall friction), so walls.side must be left out or be {{model: "
+            f"adiabatic, slip: true}}; got {side.to_dict()}. Use model kinetic_rz for a cell "
+            f"whose side wall matters.", key="walls.side")
+
+
 def _edmd(raw):
     """The optional ``edmd`` section (event-driven hard-sphere MD); None when absent."""
     if raw is None:
@@ -592,7 +618,10 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
     grains = _grains(d["grains"])
     cell = _cell(d["cell"], grains)
     forcing = _plugin_spec(d["forcing"], "forcing", "granpetsc.forcing", grains)
-    walls = _walls(d["walls"], grains)
+    column_z = _is_column_z(model)
+    walls = _walls(d["walls"], grains, column_z)
+    if column_z:
+        check_column_z_side_wall(walls["side"])
     closure = _plugin_spec(
         d.get("closure"), "closure", "granpetsc.closures", grains, default_model=DEFAULT_CLOSURE["model"]
     )
@@ -603,7 +632,7 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
         walls=walls,
         forcing=forcing,
         closure=closure,
-        numerics=_numerics(d.get("numerics")),
+        numerics=_numerics(d.get("numerics"), 1 if column_z else 2),
         output=_output(d.get("output")),
         dem=_dem(d.get("dem"), grains),
         edmd=_edmd(d.get("edmd")),

@@ -17,7 +17,7 @@ from petsc4py import PETSc
 from granpetsc.config.build import build_closure, build_forcing, build_walls
 from granpetsc.diagnostics.cycles import STEADY_WINDOW, CycleTracker
 from granpetsc.errors import SolverError
-from granpetsc.grid import PHI, THETA, U, V, Grid
+from granpetsc.grid import PHI, THETA, Grid
 from granpetsc.hydro.discretisation import PHI_MAX, RZDiscretisation
 from granpetsc.hydro.hydrostatic import hydrostatic_column
 from granpetsc.hydro.output import build_summary, gathered_states, write_outputs
@@ -39,6 +39,8 @@ class KineticRZModel:
     """r–z granular Navier–Stokes model of one scene on communicator ``comm`` (petsc4py or mpi4py)."""
 
     name = "kinetic_rz"
+    #: the discretisation on :meth:`make_grid`'s grid (a subclass may solve on another grid)
+    discretisation_class = RZDiscretisation
 
     def __init__(self, scene, comm=None):
         if comm is None:
@@ -54,8 +56,7 @@ class KineticRZModel:
         g = scene.grains
         self.scales = Scales(diameter=g.diameter, particle_density=g.density)
         s = self.scales
-        nr, nz = scene.numerics.grid
-        self.grid = Grid(comm, nr, nz, scene.cell.radius / s.length, scene.cell.height / s.length)
+        self.grid = self.make_grid(comm)
         period = getattr(self.forcing, "period", None)
         self.period = None if period is None else period / s.time
         periods = getattr(self.forcing, "periods", None) or ((period,) if period else ())
@@ -65,10 +66,16 @@ class KineticRZModel:
         self.accelerator = None
         #: "ksp+pc" of the last solve
         self.linear_solver = None
-        self.disc = RZDiscretisation(
+        self.disc = self.discretisation_class(
             self.grid, s, self.closure, self.walls, self.frame_acceleration,
             phi_floor=scene.numerics.phi_floor,
             theta_floor=scene.numerics.theta_floor / s.theta)
+
+    def make_grid(self, comm):
+        """The scaled grid of the scene's ``numerics.grid`` on ``comm``."""
+        nr, nz = self.scene.numerics.grid
+        return Grid(comm, nr, nz, self.scene.cell.radius / self.scales.length,
+                    self.scene.cell.height / self.scales.length)
 
     @staticmethod
     def useful_ranks(scene, size):
@@ -103,14 +110,7 @@ class KineticRZModel:
         gravity = 1.0 if self.period else 1.0 + self.frame_acceleration(0.0)
         column = hydrostatic_column(theta, g.dz, g.nz, self.solid_height(),
                                     self.disc.pressure, gravity=gravity)
-        X = g.da.createGlobalVec()
-        with X as a:
-            x = a.reshape(g.ny, g.nx, 4)
-            x[..., PHI] = column[g.ys:g.ye, None]
-            x[..., THETA] = theta
-            x[..., U] = 0.0
-            x[..., V] = 0.0
-        return X
+        return g.rest_state(column, theta)
 
     # ------------------------------------------------------------------- solver
     def set_default_options(self, steady=False):

@@ -49,7 +49,7 @@ class PeriodAccelerator:
         self._x = self.grid.owned(X).copy()
 
     def _weights(self, g):
-        ss = np.array([np.sum(g[..., c] ** 2) for c in range(4)])
+        ss = np.array([np.sum(g[..., c] ** 2) for c in range(g.shape[-1])])
         total = self.comm.allreduce(ss)
         n = self.comm.allreduce(g[..., 0].size)
         rms = np.sqrt(total / max(n, 1))
