@@ -45,10 +45,12 @@ def coloured_blocks(P0, unknown, origin, K0, dK_dphi, dK_dtheta, walls, owns, re
     fill_ghosts(Pf, owns, reflections)
     h = np.zeros((NY, NX, 4))
     colour = np.empty((NY, NX), dtype=np.int64)
+    used = np.zeros(9, dtype=np.bool_)   # colours with an unknown (a one-cell-wide patch has 3)
     for J in range(NY):
         for I in range(NX):
             colour[J, I] = (origin[1] + I) % 3 + 3 * ((origin[0] + J) % 3)
             if unknown[J, I]:
+                used[colour[J, I]] = True
                 for c in range(4):
                     h[J, I, c] = RELATIVE_STEP * max(abs(P0[J, I, c]), 1e-2)
     values = np.empty((3, max(nx, ny)))
@@ -83,6 +85,8 @@ def coloured_blocks(P0, unknown, origin, K0, dK_dphi, dK_dtheta, walls, owns, re
     blocks[:] = 0.0
     K = K0.copy()
     for cc in range(9):
+        if not used[cc]:
+            continue
         for comp in range(4):
             P = P0.copy()
             for J in range(NY):
