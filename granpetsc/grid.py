@@ -61,6 +61,11 @@ class Grid:
         self.da = da
         (self.xs, self.xe), (self.ys, self.ye) = da.getRanges()
         (self.gxs, self.gxe), (self.gys, self.gye) = da.getGhostRanges()
+        self._patch_geometry()
+
+    def _patch_geometry(self):
+        """Owned sizes, boundary flags, padded coordinates and work arrays of the owned block
+        from the ranges (xs, xe, ys, ye) and ghost ranges (gxs, gxe, gys, gye)."""
         self.nx, self.ny = self.xe - self.xs, self.ye - self.ys
         self.bounds = PatchBounds(axis=self.xs == 0, side=self.xe == self.nr,
                                   base=self.ys == 0, lid=self.ye == self.nz)
@@ -70,7 +75,7 @@ class Grid:
         self.r_east = (ip + 1.0) * self.dr
         self.z_centre = (jp + 0.5) * self.dz
         self.z_north = (jp + 1.0) * self.dz
-        self._local = da.createLocalVec()
+        self._local = self.da.createLocalVec()
         self._padded = np.zeros((self.ny + 2, self.nx + 2, 4))
         self._off_y = self.gys - (self.ys - 1)
         self._off_x = self.gxs - (self.xs - 1)

@@ -232,28 +232,28 @@ def test_hydrostatic_column_stays_at_rest():
     assert volume(before) == pytest.approx(volume(after), rel=1e-12, abs=0.0)
 
 
+def cycle_average_on(comm, d, outdir):
+    """Natural-order cycle average of the last cycle of column scene ``d`` run on ``comm``
+    (rank 0 of ``comm``; None elsewhere)."""
+    model = KineticZModel(scene_from_dict(d), comm=comm)
+    model.run(outdir)
+    return gather_owned(model, model.tracker.last_cycle["average"])
+
+
 def test_one_and_all_ranks_agree_with_a_fixed_step(tmp_path):
     """The column decomposed over every rank of COMM_WORLD equals the one-rank column to 1e-10
     (cycle average of one cycle, fixed step)."""
-    from mpi4py import MPI
     from petsc4py import PETSc
 
     d = vibrating_column()
     d["numerics"].update(cycles=1, min_cycles=1)
-    comm = MPI.COMM_WORLD
+    rank = PETSc.COMM_WORLD.getRank()
     with petsc_options(FIXED_STEP):
-        model = KineticZModel(scene_from_dict(d), comm=PETSc.COMM_WORLD)
-        model.run(_shared_dir(tmp_path, "all"))
-        everyone = gather_owned(model, model.tracker.last_cycle["average"])
-        alone = None
-        if comm.rank == 0:
-            single = KineticZModel(scene_from_dict(d), comm=PETSc.COMM_SELF)
-            (tmp_path / "one").mkdir()
-            single.run(str(tmp_path / "one"))
-            alone = gather_owned(single, single.tracker.last_cycle["average"])
-        comm.barrier()
-    if comm.rank == 0:
-        assert np.max(np.abs(everyone - alone)) <= 1e-10 * np.max(np.abs(alone))
+        everyone = cycle_average_on(PETSc.COMM_WORLD, d, _shared_dir(tmp_path, "all"))
+        alone = cycle_average_on(PETSc.COMM_SELF, d, str(tmp_path)) if rank == 0 else None
+        PETSc.COMM_WORLD.barrier()
+    everyone, alone = bcast(everyone), bcast(alone)
+    assert np.max(np.abs(everyone - alone)) <= 1e-10 * np.max(np.abs(alone))
 
 
 # ---------------------------------------------------------------------------- validation

@@ -25,7 +25,7 @@ from petsc4py import PETSc
 
 from granpetsc.config.validate import check_column_z_side_wall
 from granpetsc.errors import InputError
-from granpetsc.grid import PHI, THETA, V, Grid, PatchBounds
+from granpetsc.grid import PHI, THETA, V, Grid
 from granpetsc.hydro.discretisation import RZDiscretisation
 from granpetsc.hydro.model import KineticRZModel
 
@@ -67,19 +67,8 @@ class ColumnGrid(Grid):
         self.da = da
         (self.ys, self.ye), = da.getRanges()
         (self.gys, self.gye), = da.getGhostRanges()
-        self.xs, self.xe, self.gxs, self.gxe = 0, 1, 0, 1
-        self.nx, self.ny = 1, self.ye - self.ys
-        self.bounds = PatchBounds(axis=True, side=True, base=self.ys == 0, lid=self.ye == self.nz)
-        ip = np.arange(-1, 2, dtype=float)
-        jp = np.arange(self.ys - 1, self.ye + 1, dtype=float)
-        self.r_centre = (ip + 0.5) * self.dr
-        self.r_east = (ip + 1.0) * self.dr
-        self.z_centre = (jp + 0.5) * self.dz
-        self.z_north = (jp + 1.0) * self.dz
-        self._local = da.createLocalVec()
-        self._padded = np.zeros((self.ny + 2, 3, 4))
-        self._off_y = self.gys - (self.ys - 1)
-        self._to_zero = None
+        self.xs, self.xe, self.gxs, self.gxe = 0, 1, 0, 1   # one radial cell, no neighbours
+        self._patch_geometry()
 
     # ------------------------------------------------------------------ patches
     def padded_patch(self, X):

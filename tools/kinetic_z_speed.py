@@ -1,0 +1,140 @@
+#!/usr/bin/env python3
+"""Wall time of the 1-D column ``kinetic_z`` against the 2-D model on the same column.
+
+Two columns, each run in-process as the 1-D model and as the 2-D model of the laterally uniform
+cell (side wall adiabatic and slip) on the same nz, with nr = 2 (the narrowest 2-D column) and
+with the radial resolution of the thesis scene:
+
+- ``steady``: the PEPT bed (configs/column_1d_steady.yaml, lid at 60 d, 120 cells; 2-D nr = 14 as
+  in configs/pept_steady.yaml), the Newton/pseudo-transient steady solve;
+- ``vibrating``: the 38.2 Hz cell (configs/column_1d_38hz.yaml, 32 cells, 8d; 2-D nr = 8 as in
+  configs/nmr_38hz.yaml), BDF2 over ``--cycles`` drive cycles.
+
+Every run is timed whole (model set-up and ``model.run``: initial state, solve, outputs) and
+without its initial state (``hydrostatic_state()``, the same 1-D computation in both models, timed
+inside the run); the
+models run one right after the other, ``--repeat`` times after an untimed warm-up, and the table
+gives the medians and the 2-D/1-D ratios, with the load (``uptime``) before and after.
+
+    .venv/bin/python tools/kinetic_z_speed.py [--cases steady vibrating] [--repeat 3]
+"""
+
+import argparse
+import copy
+import os
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+CASES = {
+    "steady": ("configs/column_1d_steady.yaml", 14),
+    "vibrating": ("configs/column_1d_38hz.yaml", 8),
+}
+
+
+def load(path):
+    return yaml.safe_load((ROOT / path).read_text(encoding="utf-8"))
+
+
+def as_2d(d, nr):
+    """The 2-D scene of column scene ``d``: ``nr`` radial cells, an adiabatic slip side wall."""
+    d = copy.deepcopy(d)
+    d["model"] = "kinetic_rz"
+    d["walls"]["side"] = {"model": "adiabatic", "slip": True}
+    d["numerics"]["grid"] = [nr, d["numerics"]["grid"][0]]
+    return d
+
+
+def timed_run(d, outdir):
+    """(total s, initial state s, summary) of one in-process run of scene mapping ``d``."""
+    from granpetsc import plugins
+    from granpetsc.config import scene_from_dict
+    from granpetsc.petsc_options import apply_scene_options
+
+    scene = scene_from_dict(d)
+    cls = plugins.load("granpetsc.models", scene.model)
+    applied = apply_scene_options(scene.numerics.petsc)
+    try:
+        t0 = time.perf_counter()
+        model = cls(scene)
+        start = model.hydrostatic_state
+        init = []
+
+        def timed_start(*args, **kwargs):   # the run's own initial state, timed
+            t = time.perf_counter()
+            X = start(*args, **kwargs)
+            init.append(time.perf_counter() - t)
+            return X
+
+        model.hydrostatic_state = timed_start
+        summary = model.run(outdir)
+        total = time.perf_counter() - t0
+    finally:
+        from petsc4py import PETSc
+
+        for key in applied:
+            PETSc.Options().delValue(key)
+    return total, sum(init), summary
+
+
+def load_average():
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
+    parser.add_argument("--repeat", type=int, default=3, help="timed repeats (median)")
+    parser.add_argument("--cycles", type=int, default=4, help="drive cycles of the vibrating case")
+    args = parser.parse_args(argv)
+    import petsc4py
+
+    petsc4py.init(sys.argv[:1])
+    rows = []
+    print(f"load average before: {load_average()}  (2 cores shared; ratios of back-to-back runs)")
+    with tempfile.TemporaryDirectory() as tmp:
+        for case in args.cases:
+            path, nr_scene = CASES[case]
+            column = load(path)
+            if case == "vibrating":
+                column["numerics"].update(cycles=args.cycles, min_cycles=args.cycles)
+            nz = column["numerics"]["grid"][0]
+            variants = [(f"1-D [{nz}]", column), (f"2-D [2, {nz}]", as_2d(column, 2)),
+                        (f"2-D [{nr_scene}, {nz}]", as_2d(column, nr_scene))]
+            times = {name: ([], []) for name, _ in variants}
+            steps = {}
+            for rep in range(args.repeat + 1):          # the first round warms up (numba, caches)
+                for k, (name, d) in enumerate(variants):
+                    out = Path(tmp) / f"{case}_{k}_{rep}"
+                    out.mkdir()
+                    total, init, summary = timed_run(d, str(out))
+                    steps[name] = (summary["steps"], summary["function_evaluations"],
+                                   summary["jacobian_evaluations"], summary["status"])
+                    if rep:
+                        times[name][0].append(total)
+                        times[name][1].append(total - init)
+            ref = variants[0][0]
+            med = {name: (statistics.median(t), statistics.median(s))
+                   for name, (t, s) in times.items()}
+            for name, _ in variants:
+                total, solve = med[name]
+                rows.append((case, name, *steps[name], total, solve,
+                             total / med[ref][0], solve / med[ref][1]))
+    print(f"load average after:  {load_average()}")
+    header = ("case", "model [grid]", "steps", "F evals", "J evals", "status", "run s",
+              "run − init s", "run ×1-D", "run − init ×1-D")
+    print("| " + " | ".join(header) + " |")
+    print("|" + "---|" * len(header))
+    for case, name, st, nf, nj, status, total, solve, r_total, r_solve in rows:
+        print(f"| {case} | {name} | {st} | {nf} | {nj} | {status} | {total:.3f} | {solve:.3f} | "
+              f"{r_total:.2f} | {r_solve:.2f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
