@@ -561,8 +561,9 @@ def check_column_z_side_wall(side: PluginSpec) -> None:
         raise InputError(
             f"model {COLUMN_Z_MODEL} is a laterally uniform 1-D column: it has no side wall (no "
             f"side losses, no wall friction), so walls.side must be left out or be {{model: "
-            f"adiabatic, slip: true}}; got {side.to_dict()}. Use model kinetic_rz for a cell "
-            f"whose side wall matters.", key="walls.side")
+            f"adiabatic, slip: true}} (--set walls.side=adiabatic --set walls.side.slip=true); "
+            f"got {side.to_dict()}. Use model kinetic_rz for a cell whose side wall matters.",
+            key="walls.side")
 
 
 def _edmd(raw):
