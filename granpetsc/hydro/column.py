@@ -120,8 +120,16 @@ class ColumnDiscretisation(RZDiscretisation):
     embedded column, restricted to the column's unknowns (φ, θ, v) for PETSc.
 
     :meth:`residual_arrays` keeps the 2-D layout (ny, 1, 4) (its u row is the algebraic side-wall
-    row u = 0, zero for every column state) and accepts Ẋ in either layout.
+    row u = 0, zero for every column state) and accepts Ẋ in either layout. The column has no
+    side wall: whatever the side-wall plugin, its ghost velocity is the slip one and its heat
+    flux zero (no plugin call), the adiabatic slip wall that scene validation asks for.
     """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        side = self.boundaries.side
+        side.reflection = self.boundaries.reflections[0] = 1.0
+        side.heat_flux = _no_side_flux
 
     def residual_arrays(self, t, X, Xdot_owned, out=None):
         if Xdot_owned.shape[-1] == len(COLUMN_COMPONENTS):
@@ -151,6 +159,11 @@ class ColumnDiscretisation(RZDiscretisation):
         Pmat.assemble()
         if J != Pmat:
             J.assemble()
+
+
+def _no_side_flux(values, t):
+    """The heat flux through a column's side: none."""
+    return np.zeros(values.shape[1:])
 
 
 class KineticZModel(KineticRZModel):
@@ -188,6 +201,8 @@ class KineticZModel(KineticRZModel):
         return total / max(ranks, 1), f"the column of {nz} cells has {unknowns:,} unknowns, which"
 
     def run(self, outdir):
+        """:meth:`KineticRZModel.run`; summary ``grid`` is [nz] and ``side_wall`` says there is
+        none. result.h5/xdmf hold the fields on a 1 × nz r–z grid (u = 0), as the 2-D model's."""
         summary = super().run(outdir)
         summary["grid"] = [self.grid.nz]
         summary["side_wall"] = ("none: a laterally uniform 1-D column (no side losses, slip); "
