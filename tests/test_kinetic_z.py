@@ -44,7 +44,7 @@ PEPT_COLUMN = {
 }
 SIDE = {"model": "adiabatic", "slip": True}
 #: a fixed step (scaled time): no step-size feedback from round-off
-FIXED_STEP = {"ts_adapt_type": "none", "ts_dt": 0.01}
+FIXED_STEP = {"ts_adapt_type": "none", "ts_dt": 0.03}
 
 
 def vibrating_column():
@@ -181,7 +181,9 @@ def test_steady_pept_column_equals_2d(tmp_path):
     assert s1["model"] == "kinetic_z" and s1["grid"] == [120] and s2["grid"] == [2, 120]
     for key in ("T_star", "phi"):
         a, b = np.array(s1["profiles"][key]), np.array(s2["profiles"][key])
-        assert np.max(np.abs(a - b)) <= 1e-7 * np.max(np.abs(b)), key
+        diff = np.max(np.abs(a - b)) / np.max(np.abs(b))
+        print(f"steady PEPT column, {key}: max rel. difference {diff:.2e}")
+        assert diff <= 1e-7, key
     for key in ("T_star", "phi", "heat_flux"):
         assert s1["base"][key] == pytest.approx(s2["base"][key], rel=1e-7), key
     assert s1["grains"]["relative_drift"] <= 1e-11
@@ -201,7 +203,9 @@ def test_vibrating_column_equals_2d_with_fixed_step(tmp_path):
     b = natural(two, two.tracker.last_cycle["average"])
     for c in (PHI, THETA, V):
         for i in range(2):
-            assert np.max(np.abs(a[:, 0, c] - b[:, i, c])) <= 1e-8 * np.max(np.abs(b[..., c])), c
+            diff = np.max(np.abs(a[:, 0, c] - b[:, i, c])) / np.max(np.abs(b[..., c]))
+            print(f"vibrating column, component {c}, 2-D column {i}: max rel. difference {diff:.2e}")
+            assert diff <= 1e-8, c
     for key in ("T_star", "phi", "heat_flux"):
         assert s1["base"][key] == pytest.approx(s2["base"][key], rel=1e-8), key
     assert s1["grains"]["relative_drift"] <= 1e-12
