@@ -71,3 +71,25 @@ def test_positive_step_keeps_phi_theta_and_the_grain_count():
     assert np.all(new[..., THETA] >= 0.1 * x[..., THETA] * (1 - 1e-15))
     assert solid(new) == pytest.approx(solid(new_before), rel=1e-13)
     np.testing.assert_array_equal(new[..., V], new_before[..., V])
+
+
+@pytest.mark.serial_only
+def test_dilute_high_frequency_bed_stays_positive(tmp_path):
+    """Issue 9's reproducer: highfreq_11khz_steady.yaml with 60 grains and a 0.17575 m/s base
+    ended with the radially averaged φ at −0.011 (exit 0), later stalled (exit 3). Now it reaches
+    its steady state with φ ≥ 0 everywhere and no negative-value warning (here on a 4 × 20 grid
+    to keep the test short; the scene's 7 × 40 grid also ended positive when measured)."""
+    import h5py
+
+    from conftest import ROOT
+    from granpetsc.config import load_scene
+
+    scene = load_scene(ROOT / "configs" / "highfreq_11khz_steady.yaml",
+                       ["grains.count=60", "walls.base.rms_velocity=0.17575",
+                        "numerics.grid=[4,20]"])
+    summary = KineticRZModel(scene).run(str(tmp_path))
+    assert summary["status"] == "steady"
+    assert min(summary["profiles"]["phi"]) >= 0.0
+    assert not [w for w in summary["warnings"] if "negative" in w]
+    with h5py.File(tmp_path / "result.h5", "r") as h5:
+        assert h5["final/phi"][...].min() >= 0.0 and h5["final/T_star"][...].min() > 0.0
