@@ -102,7 +102,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="run a scene",
         description="Run SCENE.yaml; writes OUTDIR/result.h5, summary.json, scene.yaml and run.log. "
         "OUTDIR is locked while the run lasts; one holding another run's files is refused unless "
-        "--overwrite. SIGINT/SIGTERM save the model's state (if it can) and exit 130/143. "
+        "--overwrite. SIGINT/SIGTERM save the model's state (if it can) and exit 130/143; "
+        "--resume continues from OUTDIR/checkpoint.h5. "
         "Any other option starting with '-' (e.g. -ts_type bdf -snes_monitor) is passed to PETSc and "
         "overrides numerics.petsc in the scene.",
     )
@@ -110,6 +111,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("-o", "--outdir", help="output directory (default out/<scene file stem>)")
     run.add_argument("--overwrite", action="store_true",
                      help="delete the files of a previous run in OUTDIR first (else the run is refused)")
+    run.add_argument("--resume", action="store_true",
+                     help="continue the run of this scene whose checkpoint.h5 is in OUTDIR (written "
+                     "every drive cycle and on SIGINT/SIGTERM); refused for another scene's")
     _add_set(run)
 
     check = sub.add_parser(
@@ -386,8 +390,9 @@ def _not_file_only(record) -> bool:
     return not getattr(record, "file_only", False)
 
 
-def _setup_logging(outdir: Path, rank: int) -> list[logging.Handler]:
-    """granpetsc logger: rank-0 console (INFO) and OUTDIR/run.log; other ranks warnings to stderr."""
+def _setup_logging(outdir: Path, rank: int, append: bool = False) -> list[logging.Handler]:
+    """granpetsc logger: rank-0 console (INFO) and OUTDIR/run.log (continued if ``append``);
+    other ranks warnings to stderr."""
     handlers: list[logging.Handler] = []
     if rank == 0:
         console = logging.StreamHandler(sys.stdout)
@@ -395,7 +400,8 @@ def _setup_logging(outdir: Path, rank: int) -> list[logging.Handler]:
         console.setFormatter(_ConsoleFormatter())
         console.addFilter(_not_file_only)
         handlers.append(console)
-        logfile = logging.FileHandler(outdir / "run.log", mode="w", encoding="utf-8")
+        logfile = logging.FileHandler(outdir / "run.log", mode="a" if append else "w",
+                                      encoding="utf-8")
         logfile.setLevel(logging.DEBUG)
         logfile.setFormatter(logging.Formatter("%(asctime)s %(levelname)-7s %(name)s: %(message)s"))
         handlers.append(logfile)
@@ -480,6 +486,19 @@ def _check_inputs_outside(scene_file, scene, outdir: Path) -> None:
                 f"the {what} {str(path)!r} is in the output directory, where this run writes its "
                 f"own {path.name}: it would be overwritten. Run into another directory, e.g. "
                 f"-o {outdir.resolve()}_run.", key=key)
+
+
+def _check_resume(args, scene, model_cls, outdir: Path):
+    """``--resume``: OUTDIR's checkpoint.h5 must be one this scene's model continues."""
+    if args.overwrite:
+        raise InputError("--resume continues the run in OUTDIR and --overwrite deletes it: give "
+                         "one of them.")
+    check = getattr(model_cls, "check_resume", None)
+    if check is None:
+        raise InputError(f"--resume: model {scene.model_name} cannot continue from a checkpoint. "
+                         "Run it again without --resume (with --overwrite to replace OUTDIR's "
+                         "files).")
+    check(scene, outdir / "checkpoint.h5")
 
 
 def _ranks_on_node(comm) -> int:
@@ -571,11 +590,14 @@ def cmd_run(args, petsc_args) -> int:
     model_cls = _agree(comm, lambda: preflight(scene, petsc_args, ranks=comm.size,
                                                ranks_on_node=_ranks_on_node(comm)))
     _agree(comm, lambda: _check_inputs_outside(args.scene, scene, outdir))
-    out = OutputDir(outdir, scene.output.path, comm).open(overwrite=args.overwrite)
+    if args.resume:
+        _agree(comm, lambda: _check_resume(args, scene, model_cls, outdir))
+    out = OutputDir(outdir, scene.output.path, comm).open(overwrite=args.overwrite,
+                                                          resume=args.resume)
     interrupt.install()
     handlers = []
     try:
-        handlers = _setup_logging(outdir, comm.rank)
+        handlers = _setup_logging(outdir, comm.rank, append=args.resume)
         applied = apply_scene_options(scene.numerics.petsc)
         log.info("granpetsc %s: %s on %d rank(s) -> %s", __version__, args.scene, comm.size, outdir)
         if petsc_args:
@@ -586,7 +608,8 @@ def cmd_run(args, petsc_args) -> int:
             _write_text(outdir / "scene.yaml", scene.to_yaml())
         start = time.perf_counter()
         try:
-            summary = run_model(model_cls, scene, comm, outdir)
+            summary = run_model(model_cls, scene, comm, outdir,
+                                resume=outdir / "checkpoint.h5" if args.resume else None)
         except SolverError as exc:
             if _is_out_of_memory(exc.__cause__):  # PETSc error 55 inside the solver
                 exc = _out_of_memory(scene, model_cls, comm)

@@ -68,7 +68,8 @@ def _is_number(token: str) -> bool:
 
 
 #: Options of ``granpetsc run`` (number of values each takes); the default of :func:`split_petsc_args`.
-RUN_OPTIONS = {"-o": 1, "--outdir": 1, "--set": 1, "--overwrite": 0, "-h": 0, "--help": 0}
+RUN_OPTIONS = {"-o": 1, "--outdir": 1, "--set": 1, "--overwrite": 0, "--resume": 0, "-h": 0,
+               "--help": 0}
 #: Options of ``granpetsc check``.
 CHECK_OPTIONS = {"--set": 1, "--dump": 0, "-h": 0, "--help": 0}
 

@@ -5,10 +5,16 @@ plugin (numpy) overhead on each rank, the ghost exchanges and reductions add lat
 Open MPI busy-polls while it waits. A model class may say how many ranks a scene can use
 (``useful_ranks(scene, size)``); the command runs it on a sub-communicator of that many ranks
 and the remaining ranks wait without spinning (a non-blocking barrier polled with sleeps), then
-share the outcome: the summary, or the error that the working ranks raised.
+share the outcome: the summary, or the error that the working ranks raised. The waiting ranks
+take SIGINT/SIGTERM deferred (:func:`granpetsc.io.interrupt.deferred`): the working ranks stop
+collectively and save their state, and every rank then raises the same
+:class:`~granpetsc.errors.Interrupted` (with the working ranks' ``state_path``).
 """
 
 import time
+
+from granpetsc.errors import Interrupted
+from granpetsc.io import interrupt
 
 POLL_SECONDS = 0.01
 
@@ -27,16 +33,22 @@ def _wait(request):
         time.sleep(POLL_SECONDS)
 
 
-def run_model(model_cls, scene, comm, outdir):
-    """``model_cls(scene, comm=...).run(outdir)`` on the useful ranks of mpi4py ``comm``.
+def _run(model_cls, scene, comm, outdir, resume):
+    model = model_cls(scene, comm=comm)
+    return model.run(outdir) if resume is None else model.run(outdir, resume=resume)
+
+
+def run_model(model_cls, scene, comm, outdir, resume=None):
+    """``model_cls(scene, comm=...).run(outdir[, resume=resume])`` on the useful ranks of mpi4py
+    ``comm``.
 
     Returns the summary on every rank (``solved_on_ranks`` added when fewer ranks worked) and
-    re-raises on every rank an error the working ranks raised.
+    re-raises on every rank an error (or the interruption) the working ranks raised.
     """
     useful = getattr(model_cls, "useful_ranks", None)
     ranks = comm.size if useful is None else max(1, min(comm.size, int(useful(scene, comm.size))))
     if ranks == comm.size:
-        return model_cls(scene, comm=comm).run(outdir)
+        return _run(model_cls, scene, comm, outdir, resume)
     from mpi4py import MPI
 
     working = comm.rank < ranks
@@ -45,19 +57,28 @@ def run_model(model_cls, scene, comm, outdir):
     try:
         if working:
             try:
-                summary = dict(model_cls(scene, comm=sub).run(outdir) or {})
+                summary = dict(_run(model_cls, scene, sub, outdir, resume) or {})
                 summary["ranks"] = comm.size
                 summary["solved_on_ranks"] = ranks
                 outcome = ("ok", summary)
+            except Interrupted as exc:
+                outcome = ("interrupted", (exc.signum, exc.state_path, exc.time_s))
+                raise
             except Exception as exc:  # shared with the sleeping ranks, then raised here too
                 outcome = ("error", exc)
                 raise
     finally:
-        _wait(comm.Ibarrier())
+        with interrupt.deferred():
+            _wait(comm.Ibarrier())
         outcome = comm.bcast(outcome, root=0)
         if sub != MPI.COMM_NULL:
             sub.Free()
     kind, value = outcome
     if kind == "error":
         raise value
+    if kind == "interrupted":
+        signum, state_path, time_s = value
+        exc = Interrupted(signum, state_path=state_path)
+        exc.time_s = time_s
+        raise exc
     return value

@@ -144,14 +144,18 @@ class Numerics:
 
 @dataclass(frozen=True)
 class Output:
-    """Output file ``path`` (relative to the run's output directory) and ``every_phase`` writing."""
+    """Output file ``path`` (relative to the run's output directory), ``every_phase`` writing
+    and ``checkpoint_interval_s``: wall seconds between extra checkpoints within a drive cycle
+    (None: a continuum run checkpoints at the end of every cycle, and on SIGINT/SIGTERM, only)."""
 
     path: str = "result.h5"
     every_phase: bool = True
+    checkpoint_interval_s: float | None = None
 
     def to_dict(self) -> dict:
         """Plain dict."""
-        return {"path": self.path, "every_phase": self.every_phase}
+        return {"path": self.path, "every_phase": self.every_phase,
+                "checkpoint_interval_s": self.checkpoint_interval_s}
 
 
 #: Kuwabara–Kono coefficients (k [N m^-3/2], γ [N s m^-3/2]) of thesis Table 5-2 (mustard seeds).

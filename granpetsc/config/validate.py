@@ -31,7 +31,7 @@ NUMERICS_KEYS = tuple(Numerics().to_dict())
 #: numerics.periodic_acceleration and numerics.steady_solver values (the first is the default)
 PERIODIC_ACCELERATIONS = ("anderson", "none")
 STEADY_SOLVERS = ("newton", "march")
-OUTPUT_KEYS = ("path", "every_phase")
+OUTPUT_KEYS = ("path", "every_phase", "checkpoint_interval_s")
 DEM_KEYS = tuple(Dem().to_dict())
 EDMD_KEYS = tuple(Edmd().to_dict())
 CONTACT_KEYS = ("k", "gamma")
@@ -395,6 +395,8 @@ def _output(raw) -> Output:
     return Output(
         path=_output_name(base["path"]),
         every_phase=_bool(base["every_phase"], "output.every_phase", "write every output phase"),
+        checkpoint_interval_s=_number(base["checkpoint_interval_s"], "output.checkpoint_interval_s",
+                                      "wall seconds between checkpoints", minimum=0.0, null=True),
     )
 
 

@@ -58,6 +58,9 @@ class CycleTracker:
         self._next_event = 0
         self._tiny_steps = 0
         self.collapsed = False
+        #: Newton iterations of the time steppers of earlier segments (each drive cycle is
+        #: integrated by a fresh TS, whose counter starts at zero): added to ``snes_iterations``.
+        self.newton_offset = 0
 
     # ----------------------------------------------------------------- events
     def _event_time(self, k):
@@ -115,7 +118,7 @@ class CycleTracker:
     def start(self, ts, X):
         """Record the initial state (call once before ``TS.solve``)."""
         x0, i0 = self.grid.owned(X).copy(), integrals(self.disc, ts.getTime(), X)
-        self._record(ts.getTime(), ts.getTimeStep(), ts.getSNESIterations(), i0)
+        self._record(ts.getTime(), ts.getTimeStep(), self.newton_offset + ts.getSNESIterations(), i0)
         self._prev = (ts.getTime(), x0, i0)
         self._energy_start = i0["energy"]
         if self.period:
@@ -160,7 +163,7 @@ class CycleTracker:
             ts.setConvergedReason(PETSc.TS.ConvergedReason.DIVERGED_STEP_REJECTED)
             return
         x1, i1 = self.grid.owned(X).copy(), integrals(self.disc, t, X)
-        self._record(t, ts.getTimeStep(), ts.getSNESIterations(), i1)
+        self._record(t, ts.getTimeStep(), self.newton_offset + ts.getSNESIterations(), i1)
         t0, x0, i0 = self._prev
         if self.period:
             while self._event_time(self._next_event) <= t * (1.0 + 1e-12) + 1e-14:
@@ -200,7 +203,81 @@ class CycleTracker:
         log.log(logging.INFO if phase == 0 else logging.DEBUG,
                 "cycle %d phase %d/%d  t* = %.4g  dt* = %.3g  steps %d  Newton its %d  "
                 "change %s  elapsed %.1f s  ETA ≤ %.0f s", self.cycles_run, phase, self.phases, t,
-                ts.getTimeStep(), ts.getStepNumber(), ts.getSNESIterations(), change, elapsed, eta)
+                ts.getTimeStep(), ts.getStepNumber(), self.newton_offset + ts.getSNESIterations(),
+                change, elapsed, eta)
+
+    # ------------------------------------------------------------- checkpoint
+    def save(self, fields):
+        """Put the whole bookkeeping into ``fields`` (a :class:`granpetsc.hydro.checkpoint.Fields`;
+        collective: owned arrays are gathered)."""
+        g = "tracker"
+        for k, v in self.series.items():
+            fields.plain(f"{g}/series/{k}", v)
+        fields.plain(f"{g}/changes", self.changes)
+        for name, value in (("cycles_run", self.cycles_run), ("periodic", self.periodic),
+                            ("cycle_change", self.cycle_change), ("next_event", self._next_event),
+                            ("tiny_steps", self._tiny_steps), ("collapsed", self.collapsed),
+                            ("span", self._span), ("energy_start", self._energy_start),
+                            ("has_avg", self._avg is not None), ("has_prev", self._prev is not None),
+                            ("has_last", self.last_cycle is not None),
+                            ("phase_keys", sorted(self._phase_states) or [-1])):
+            fields.attr(g, name, value)
+        if self._avg is not None:
+            fields.array(f"{g}/avg", self._avg)
+        for k, v in self._budget.items():
+            fields.attr(f"{g}/budget", k, v)
+        for k, x in self._phase_states.items():
+            fields.array(f"{g}/phase/{k}", x)
+        if self._prev is not None:
+            t, x, ints = self._prev
+            fields.array(f"{g}/prev_x", x)
+            fields.attr(f"{g}/prev", "t", t)
+            for k, v in ints.items():
+                fields.attr(f"{g}/prev", k, v)
+        last = self.last_cycle
+        if last is not None:
+            fields.array(f"{g}/last/average", last["average"])
+            for k, x in last["phases"].items():
+                fields.array(f"{g}/last/phase/{k}", x)
+            fields.attr(f"{g}/last", "t_start", last["t_start"])
+            fields.attr(f"{g}/last", "t_end", last["t_end"])
+            fields.attr(f"{g}/last", "phase_keys", sorted(last["phases"]) or [-1])
+            for k, v in last["budget"].items():
+                fields.attr(f"{g}/last_budget", k, v)
+
+    def load(self, loaded):
+        """Restore the state :meth:`save` stored (a :class:`granpetsc.hydro.checkpoint.Loaded`;
+        collective). Replaces :meth:`start`."""
+        g = "tracker"
+        a = loaded.group(g)
+        self.series = {k: loaded.plain(f"{g}/series/{k}").tolist() for k in self.series}
+        self.changes = loaded.plain(f"{g}/changes").tolist()
+        self.cycles_run = int(a["cycles_run"])
+        self.periodic = bool(a["periodic"])
+        self.cycle_change = a["cycle_change"]
+        self._next_event = int(a["next_event"])
+        self._tiny_steps = int(a["tiny_steps"])
+        self.collapsed = bool(a["collapsed"])
+        self._span = float(a["span"])
+        self._energy_start = a["energy_start"]
+        self._avg = loaded.owned(f"{g}/avg") if a["has_avg"] else None
+        self._budget = {k: float(v) for k, v in loaded.group(f"{g}/budget").items()}
+        self._phase_states = {int(k): loaded.owned(f"{g}/phase/{int(k)}")
+                              for k in np.atleast_1d(a["phase_keys"]) if int(k) >= 0}
+        self._prev = None
+        if a["has_prev"]:
+            p = loaded.group(f"{g}/prev")
+            t = float(p.pop("t"))
+            self._prev = (t, loaded.owned(f"{g}/prev_x"), {k: float(v) for k, v in p.items()})
+        self.last_cycle = None
+        if a["has_last"]:
+            last = loaded.group(f"{g}/last")
+            self.last_cycle = {
+                "average": loaded.owned(f"{g}/last/average"),
+                "phases": {int(k): loaded.owned(f"{g}/last/phase/{int(k)}")
+                           for k in np.atleast_1d(last["phase_keys"]) if int(k) >= 0},
+                "budget": {k: float(v) for k, v in loaded.group(f"{g}/last_budget").items()},
+                "t_start": float(last["t_start"]), "t_end": float(last["t_end"])}
 
     # ---------------------------------------------------------------- results
     def series_arrays(self):

@@ -96,6 +96,37 @@ class PeriodAccelerator:
         self.updates += 1
         return True
 
+    def save(self, fields):
+        """Put the history into ``fields`` (:class:`granpetsc.hydro.checkpoint.Fields`; collective)."""
+        g = "anderson"
+        fields.attr(g, "depth", self.depth)
+        fields.attr(g, "updates", self.updates)
+        fields.attr(g, "fallbacks", self.fallbacks)
+        fields.attr(g, "history", len(self._f))
+        fields.attr(g, "has_x", self._x is not None)
+        fields.attr(g, "has_w", self._w is not None)
+        if self._x is not None:
+            fields.array(f"{g}/x", self._x)
+        if self._w is not None:
+            fields.plain(f"{g}/w", self._w)
+        for i, (f, gi) in enumerate(zip(self._f, self._g)):
+            fields.array(f"{g}/f/{i}", f)
+            fields.array(f"{g}/g/{i}", gi)
+
+    def load(self, loaded):
+        """Restore what :meth:`save` stored (:class:`granpetsc.hydro.checkpoint.Loaded`)."""
+        g = "anderson"
+        a = loaded.group(g)
+        if not a:
+            raise KeyError("the checkpoint has no Anderson history")
+        self.depth = int(a["depth"])
+        self.updates, self.fallbacks = int(a["updates"]), int(a["fallbacks"])
+        self._x = loaded.owned(f"{g}/x") if a["has_x"] else None
+        self._w = loaded.plain(f"{g}/w") if a["has_w"] else None
+        n = int(a["history"])
+        self._f = [loaded.owned(f"{g}/f/{i}") for i in range(n)]
+        self._g = [loaded.owned(f"{g}/g/{i}") for i in range(n)]
+
 
 def _lor():
     from mpi4py import MPI

@@ -6,8 +6,9 @@ invalid input.
   second run into the same OUTDIR is refused while the first one runs.
 - OUTDIR must not hold another run's files (:data:`RUN_FILES`, the result named by this scene's
   ``output.path`` and by the previous run's scene.yaml, their temporary files): the run is refused
-  unless ``overwrite``, which deletes exactly those files first.  Files granpetsc does not write
-  (e.g. a tool's logs) are left alone.
+  unless ``overwrite``, which deletes exactly those files first, or ``resume`` (``granpetsc run
+  --resume``), which continues that run in place.  Files granpetsc does not write (e.g. a tool's
+  logs) are left alone.
 - :meth:`OutputDir.discard` removes everything this run added (and OUTDIR if this run created it):
   for input errors found after start-up, so that "exit 2, nothing written" holds.
 
@@ -92,12 +93,13 @@ class OutputDir:
 
     # ------------------------------------------------------------------ open / close
 
-    def open(self, overwrite=False):
-        """Create, lock and check OUTDIR (InputError: nothing of it left behind)."""
-        self._collective(lambda: self._open(overwrite))
+    def open(self, overwrite=False, resume=False):
+        """Create, lock and check OUTDIR (InputError: nothing of it left behind); with
+        ``resume`` a previous run's files stay (the run continues them)."""
+        self._collective(lambda: self._open(overwrite, resume))
         return self
 
-    def _open(self, overwrite):
+    def _open(self, overwrite, resume=False):
         where = str(self.path)
         fix = "Choose another directory with -o OUTDIR."
         if self.path.exists() and not self.path.is_dir():
@@ -115,7 +117,8 @@ class OutputDir:
             self._remove_created()
             raise
         try:
-            self._check_files(overwrite)
+            if not resume:
+                self._check_files(overwrite)
         except InputError:
             self.release()
             raise

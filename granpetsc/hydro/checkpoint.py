@@ -1,0 +1,260 @@
+"""Checkpoint and resume of kinetic_rz runs: ``OUTDIR/checkpoint.h5`` (issue 10 §2).
+
+What a checkpoint holds (HDF5, written atomically by rank 0 from fields gathered in natural
+order, so it does not depend on the rank count of the run that wrote it):
+
+- ``state``: the unknowns (nz, nr, 4) in scaled units at scaled time ``t`` (attribute), with the
+  step number ``step``, the time step the stepper proposes next ``dt``, the Newton iterations
+  and residual/Jacobian evaluations so far and the segment (drive cycle) the time is in;
+- ``tracker``: the whole :class:`~granpetsc.diagnostics.cycles.CycleTracker` (time series, the open
+  cycle's running integrals and phase states, the last closed cycle, the cycle changes);
+- ``anderson``: the :class:`~granpetsc.hydro.periodic.PeriodAccelerator` history, if any;
+- ``scene_sha256``: a hash of the resolved scene (:func:`scene_hash`), so that ``--resume`` refuses
+  the checkpoint of another scene.
+
+Exact resume. TSBDF keeps its history (the previous solutions and step sizes) inside PETSc,
+with no interface to read or set it, and SNES's Jacobian lag counter is private too. The model
+therefore integrates each drive cycle (each averaging window of a static cell) with a fresh
+time stepper that starts from the cycle-start state, its time, step number and proposed step:
+a checkpoint at a cycle end holds everything that determines the rest of the run, and a
+resumed run repeats the uninterrupted one operation for operation (equal results, not merely
+close). A checkpoint taken within a cycle (``output.checkpoint_interval_s`` or a signal) holds
+the same data at that step; a run resumed from it restarts the BDF history there, a valid
+integration that differs from the uninterrupted one at the level of the time-step tolerance.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+
+import numpy as np
+from petsc4py import PETSc
+
+from granpetsc.errors import InputError
+
+#: File name of the checkpoint in the output directory (the same as the DEM model's).
+CHECKPOINT = "checkpoint.h5"
+FORMAT = "granpetsc.kinetic_rz.checkpoint"
+VERSION = 1
+#: Scene keys a resumed run may change: they do not enter the hash.
+UNHASHED = (("output", "checkpoint_interval_s"),)
+ATTRS = ("format", "version", "scene_sha256", "t", "dt", "step", "newton_iterations",
+         "function_evaluations", "jacobian_evaluations", "segment", "status")
+
+
+def scene_hash(scene) -> str:
+    """SHA-256 of the resolved scene (``scene.to_dict()``, without :data:`UNHASHED` keys)."""
+    from granpetsc.config.yamlio import dump_yaml
+
+    d = scene.to_dict()
+    for section, key in UNHASHED:
+        if isinstance(d.get(section), dict):
+            d[section] = {k: v for k, v in d[section].items() if k != key}
+    return hashlib.sha256(dump_yaml(d).encode("utf-8")).hexdigest()
+
+
+# ------------------------------------------------------------------ owned <-> natural arrays
+
+def gather(grid, owned):
+    """Natural-order (nz, nr, 4) array on rank 0 (None elsewhere) of a rank's owned block."""
+    work = grid.da.createGlobalVec()
+    with work as a:
+        a.reshape(owned.shape)[...] = owned
+    fields = grid.gather_fields(work)
+    work.destroy()
+    return fields
+
+
+def scatter(grid, natural):
+    """This rank's owned (ny, nx, 4) block of the natural-order array ``natural`` (rank 0)."""
+    vec = grid.da.createNaturalVec()
+    if grid.comm.getRank() == 0:
+        flat = np.ascontiguousarray(natural, dtype=float).ravel()
+        vec.setValues(np.arange(flat.size, dtype=PETSc.IntType), flat)
+    vec.assemblyBegin()
+    vec.assemblyEnd()
+    out = grid.da.createGlobalVec()
+    grid.da.naturalToGlobal(vec, out)
+    owned = grid.owned(out).copy()
+    vec.destroy()
+    out.destroy()
+    return owned
+
+
+class Fields:
+    """Collects named owned arrays (gathered to rank 0) and plain values for one checkpoint."""
+
+    def __init__(self, grid):
+        self.grid = grid
+        self.arrays = {}    # name -> natural array (rank 0) / None
+        self.attrs = {}     # group path -> {name: scalar}
+
+    def array(self, name, owned):
+        """An owned (ny, nx, 4) block, gathered (collective)."""
+        self.arrays[name] = gather(self.grid, owned)
+
+    def plain(self, name, value):
+        """A replicated array (identical on every rank): stored from rank 0 as it is."""
+        self.arrays[name] = np.asarray(value, dtype=float)
+
+    def attr(self, group, name, value):
+        """A scalar (or short list) attribute of ``group`` (None is stored as NaN)."""
+        self.attrs.setdefault(group, {})[name] = value
+
+
+class Loaded:
+    """The datasets and attributes of a checkpoint, owned blocks scattered to this rank."""
+
+    def __init__(self, grid, arrays, attrs):
+        self.grid = grid
+        self._arrays = arrays   # name -> array on rank 0 (natural), replicated names everywhere
+        self.attrs = attrs      # group -> {name: value}, on every rank
+
+    def group(self, name):
+        """The attributes of group ``name`` (the same on every rank; {} if absent)."""
+        return dict(self.attrs.get(name, {}))
+
+    def owned(self, name):
+        """This rank's block of the natural-order dataset ``name`` (collective)."""
+        return scatter(self.grid, self._arrays.get(name))
+
+    def plain(self, name):
+        """A replicated dataset (every rank)."""
+        return np.array(self._arrays[name], dtype=float)
+
+
+# ------------------------------------------------------------------ write / read
+
+def write(path, model, X, t, step, dt, newton_iterations, segment, reason):
+    """Write the checkpoint of ``model`` with state ``X`` (global Vec) at scaled time ``t``;
+    collective over the model's communicator, rank 0 writes ``path`` atomically."""
+    grid = model.grid
+    fields = Fields(grid)
+    fields.array("state", grid.owned(X))
+    model.tracker.save(fields)
+    if model.accelerator is not None:
+        model.accelerator.save(fields)
+    if grid.comm.getRank() != 0:
+        return
+    import h5py
+
+    from granpetsc.io.atomic import atomic_output
+
+    s = model.scales
+    root = {"format": FORMAT, "version": VERSION, "scene_sha256": model.scene_sha256,
+            "model": model.name, "t": float(t), "dt": float(dt), "step": int(step),
+            "newton_iterations": int(newton_iterations),
+            "function_evaluations": int(model.disc.function_evaluations),
+            "jacobian_evaluations": int(model.disc.jacobian_evaluations),
+            "segment": int(segment), "status": "ok", "reason": reason,
+            "t_s": float(t * s.time), "ranks": grid.comm.getSize(), "grid": [grid.nr, grid.nz],
+            "exact_resume": reason == "cycle_end"}
+    with atomic_output(path) as tmp:
+        with h5py.File(tmp, "w") as f:
+            f.attrs.update(root)
+            for name, a in fields.arrays.items():
+                f.create_dataset(name, data=a)
+            for group, values in fields.attrs.items():
+                g = f.require_group(group)
+                for k, v in values.items():
+                    g.attrs[k] = _nan_none(v)
+
+
+def _nan_none(v):
+    return float("nan") if v is None else v
+
+
+def read_attrs(path):
+    """The root attributes of a kinetic_rz checkpoint; InputError (exit 2) if there is none,
+    or it cannot be read, or it is not one."""
+    import h5py
+
+    fix = ("Start the run afresh (without --resume, with --overwrite to replace OUTDIR's files) "
+           "or resume from the output directory of a run of this scene.")
+    if not os.path.exists(path):
+        raise InputError(f"--resume: there is no checkpoint {str(path)!r} to continue from. {fix}")
+    try:
+        with h5py.File(path, "r") as f:
+            attrs = {k: _plain(v) for k, v in f.attrs.items()}
+            missing = [k for k in ATTRS if k not in attrs]
+            if "state" not in f:
+                missing.append("state dataset")
+    except (OSError, KeyError, ValueError) as exc:
+        raise InputError(f"--resume: the checkpoint {str(path)!r} is unreadable (corrupt or not "
+                         f"HDF5: {exc}). {fix}") from None
+    if attrs.get("format") != FORMAT or missing:
+        what = f"lacks {', '.join(missing)}" if missing else f"is a {attrs.get('format')!r} file"
+        raise InputError(f"--resume: {str(path)!r} is not a kinetic_rz checkpoint (it {what}). "
+                         f"{fix}")
+    if int(attrs["version"]) != VERSION:
+        raise InputError(f"--resume: {str(path)!r} has checkpoint format version "
+                         f"{attrs['version']}, this granpetsc reads version {VERSION}. {fix}")
+    if attrs["status"] != "ok":
+        raise InputError(f"--resume: {str(path)!r} holds the state of a failed run. {fix}")
+    return attrs
+
+
+def check(path, scene):
+    """InputError unless ``path`` is a readable checkpoint of ``scene`` (same resolved scene)."""
+    attrs = read_attrs(path)
+    want = scene_hash(scene)
+    if attrs["scene_sha256"] != want:
+        raise InputError(
+            f"--resume: the checkpoint {str(path)!r} was written by a run of another scene (its "
+            f"scene hash {attrs['scene_sha256'][:12]}… differs from this scene's {want[:12]}…; "
+            f"every key counts except output.checkpoint_interval_s). Resume with the scene and "
+            f"--set options of the run that wrote it (OUTDIR/scene.yaml is its resolved scene), "
+            f"or start this scene afresh in another directory.")
+    return attrs
+
+
+def read(path, model):
+    """:class:`Loaded` contents of the checkpoint ``path`` for ``model`` (collective; rank 0
+    reads, the other ranks get the attributes and their owned blocks)."""
+    comm = model.grid.comm.tompi4py()
+    arrays, attrs, problem = {}, None, None
+    if comm.rank == 0:
+        import h5py
+
+        try:
+            check(path, model.scene)
+            with h5py.File(path, "r") as f:
+                attrs = {"/": {k: _plain(v) for k, v in f.attrs.items()}}
+
+                def visit(name, obj):
+                    if isinstance(obj, h5py.Dataset):
+                        arrays[name] = obj[()]
+                    elif obj.attrs:
+                        attrs[name] = {k: _plain(v) for k, v in obj.attrs.items()}
+
+                f.visititems(visit)
+            state = arrays["state"]
+            grid = model.grid
+            if tuple(np.shape(state)) != (grid.nz, grid.nr, 4) or not np.all(np.isfinite(state)):
+                raise InputError(f"--resume: the state in {str(path)!r} is not a finite "
+                                 f"{grid.nz} x {grid.nr} x 4 array; the checkpoint is corrupt.")
+        except InputError as exc:
+            problem = exc
+        except (OSError, KeyError, ValueError) as exc:
+            problem = InputError(f"--resume: cannot read the checkpoint {str(path)!r} ({exc}).")
+    problem, attrs = comm.bcast((problem, attrs), root=0)
+    if problem is not None:
+        raise problem
+    replicated = {k: v for k, v in arrays.items() if k.startswith("tracker/series/")
+                  or k in ("tracker/changes", "anderson/w")}
+    replicated = comm.bcast(replicated, root=0)
+    if comm.rank != 0:
+        arrays = dict(replicated)
+    return Loaded(model.grid, arrays, attrs)
+
+
+def _plain(v):
+    if isinstance(v, bytes):
+        return v.decode("utf-8")
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and math.isnan(v):
+        return None
+    return v
