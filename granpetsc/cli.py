@@ -1,8 +1,9 @@
 """The ``granpetsc`` command: run | check | plugins | doctor | dem-restitution (DESIGN §11).
 
 Exit codes: 0 success, 1 missing dependency or internal error, 2 invalid input (nothing written),
-3 solver failure (or out of memory during the run), 130/143 interrupted by SIGINT/SIGTERM (the
-model's state written, see :mod:`granpetsc.io.interrupt`).  ``check`` makes every check ``run``
+3 solver failure (or out of memory during the run), 4 truncated by a PETSc option, 130/143
+interrupted by SIGINT/SIGTERM (the model's state written, see :mod:`granpetsc.io.interrupt`);
+``run --resume`` continues from OUTDIR/checkpoint.h5 (:mod:`granpetsc.hydro.checkpoint`).  ``check`` makes every check ``run``
 makes before it writes anything (:mod:`granpetsc.config.preflight`).  Errors are one paragraph on
 stderr from rank 0; set
 ``GRANPETSC_DEBUG=1`` for a traceback.  Only the standard library is imported at module level so

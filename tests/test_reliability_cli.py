@@ -295,8 +295,8 @@ def test_dem_interrupt_two_ranks(granpetsc_exe, tmp_path):
 
 
 def test_continuum_interrupt_exit_code_and_log(granpetsc_exe, tmp_path):
-    """kinetic_rz does not save its state yet (the core must catch Interrupted): the CLI still
-    exits 143 with one line and records it in run.log."""
+    """kinetic_rz saves its state on SIGTERM: exit 143, one line naming checkpoint.h5 (the state
+    after the last completed step), recorded in run.log; the checkpoint is a valid --resume."""
     out = tmp_path / "o"
     proc = _start(granpetsc_exe, "run", SMOKE, "-o", out, "--set", "numerics.cycles=50", cwd=tmp_path)
     _wait_for(out / "run.log", proc)
@@ -304,5 +304,15 @@ def test_continuum_interrupt_exit_code_and_log(granpetsc_exe, tmp_path):
     os.kill(proc.pid, signal.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 143, stderr
-    assert stderr.startswith("granpetsc: interrupted by SIGTERM") and "Traceback" not in stderr
-    assert "interrupted by SIGTERM" in (out / "run.log").read_text()
+    assert stderr.startswith("granpetsc: interrupted by SIGTERM at t = ") and "Traceback" not in stderr
+    assert stderr.strip().splitlines() == [stderr.strip()]
+    assert f"the state is in {out / 'checkpoint.h5'}" in stderr
+    log = (out / "run.log").read_text()
+    assert "interrupted by SIGTERM" in log and "state written to" in log
+    assert not (out / "summary.json").exists() and not (out / ".granpetsc.lock").exists()
+    from granpetsc.config import load_scene
+    from granpetsc.hydro import checkpoint
+
+    attrs = checkpoint.check(out / "checkpoint.h5",
+                             load_scene(SMOKE, ["numerics.cycles=50"]))
+    assert attrs["reason"] == "signal" and attrs["step"] > 0

@@ -30,6 +30,9 @@ FOUR_CYCLES = ["--set", "numerics.cycles=4", "--set", "numerics.min_cycles=4"]
 RTOL = 1e-10
 #: summary keys that may differ between an uninterrupted and a resumed run
 UNCOMPARED = ("wall_time_s", "resumed_from_step")
+#: summary keys that are round-off residuals (|N1 − N0|/N0 ~ 1e-14): compared absolutely, since
+#: the last bits of a parallel LU (MUMPS schedules dynamically) may differ from run to run
+ROUNDOFF = {"relative_drift": 1e-12}
 
 
 # ----------------------------------------------------------------------------- comparison helpers
@@ -46,6 +49,8 @@ def _close(a, b, where):
             _close(x, y, f"{where}[{i}]")
     elif isinstance(a, (bool, str)) or a is None:
         assert a == b, (where, a, b)
+    elif where.rsplit(".", 1)[-1] in ROUNDOFF:
+        assert abs(a - b) <= ROUNDOFF[where.rsplit(".", 1)[-1]], (where, a, b)
     else:
         assert abs(a - b) <= RTOL * max(abs(a), abs(b)), (where, a, b)
 
@@ -217,27 +222,40 @@ def test_kill9_in_third_cycle_then_resume(tmp_path, ranks):
     assert_results_equal(ref / "result.h5", cut / "result.h5")
 
 
+def _reason(path):
+    try:
+        with h5py.File(path, "r") as f:
+            return str(f.attrs["reason"])
+    except (OSError, KeyError):
+        return None
+
+
 @pytest.mark.serial_only
 def test_sigterm_writes_checkpoint_that_resumes(tmp_path):
-    """SIGTERM: exit 143, one line naming checkpoint.h5, recorded in run.log; --resume from it
-    finishes the run (exit 0, summary.json written)."""
+    """Wall-clock checkpoints within a cycle (output.checkpoint_interval_s); SIGTERM: exit 143,
+    one line naming checkpoint.h5, recorded in run.log; --resume from it (without the interval:
+    that key is not part of the scene hash) finishes the run (exit 0, summary.json written)."""
     out = tmp_path / "o"
-    proc = _start(["run", SMOKE, "-o", out, *FOUR_CYCLES])
+    proc = _start(["run", SMOKE, "-o", out, *FOUR_CYCLES, "--set",
+                   "output.checkpoint_interval_s=0.2"])
     _wait_for_cycles(out / "checkpoint.h5", proc, 1)
-    time.sleep(0.5)  # within cycle 2: the signal is taken after a step, mid-cycle
+    end = time.time() + 120
+    while _reason(out / "checkpoint.h5") != "interval" and time.time() < end:
+        assert proc.poll() is None, proc.communicate()
+        time.sleep(0.05)
+    assert _reason(out / "checkpoint.h5") == "interval"
     os.kill(proc.pid, signal.SIGTERM)
     _, stderr = proc.communicate(timeout=120)
     assert proc.returncode == 143, stderr
     assert stderr.strip().splitlines() == [stderr.strip()], stderr
     assert f"the state is in {out / 'checkpoint.h5'}" in stderr and "Traceback" not in stderr
     assert "interrupted by SIGTERM" in (out / "run.log").read_text()
-    with h5py.File(out / "checkpoint.h5", "r") as f:
-        assert f.attrs["reason"] in ("signal", "cycle_end")
+    assert _reason(out / "checkpoint.h5") == "signal"
     assert not (out / "summary.json").exists() and not (out / ".granpetsc.lock").exists()
     again = _run(["run", SMOKE, "-o", out, "--resume", *FOUR_CYCLES])
     assert again.returncode == 0, again.stderr[-3000:]
     s = _summary(out)
-    assert s["cycles_run"] == 4 and s["status"] == "end_time"
+    assert s["cycles_run"] == 4 and s["status"] == "end_time" and s["resumed_from_step"] > 0
     log = (out / "run.log").read_text()
     assert "interrupted by SIGTERM" in log and "resumed from" in log
 
@@ -278,3 +296,19 @@ def test_resume_refusals_write_nothing(tmp_path):
     _refused(_run(["run", SMOKE, "-o", out, "--resume", "--set", "numerics.cycles=1", "--set",
                    "numerics.min_cycles=1"]), "unreadable", "without --resume")
     assert _listing(out) == before
+
+
+@pytest.mark.parametrize("value", [0, -5.0, "often", True, float("inf")])
+def test_checkpoint_interval_validated(value):
+    """output.checkpoint_interval_s: a positive number of wall seconds, or null."""
+    from granpetsc.config import scene_from_dict
+    from granpetsc.errors import InputError
+
+    d = copy.deepcopy(SCENE_38HZ)
+    d["output"]["checkpoint_interval_s"] = value
+    with pytest.raises(InputError, match="output.checkpoint_interval_s"):
+        scene_from_dict(d)
+    d["output"]["checkpoint_interval_s"] = None
+    assert scene_from_dict(copy.deepcopy(d)).output.checkpoint_interval_s is None
+    d["output"]["checkpoint_interval_s"] = 30
+    assert scene_from_dict(d).output.checkpoint_interval_s == 30.0

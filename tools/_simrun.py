@@ -118,9 +118,14 @@ def split_petsc(text) -> list[str]:
 
 
 def run_command(granpetsc, scene, outdir, sets=(), petsc=(), ranks=1, mpiexec=None, wrapper=()) -> list[str]:
-    """argv of one ``granpetsc run`` under ``mpiexec -n ranks`` (``wrapper`` goes before granpetsc)."""
+    """argv of one ``granpetsc run`` under ``mpiexec -n ranks`` (``wrapper`` goes before granpetsc).
+
+    With ``--overwrite``: the tools re-run into their own directories (:func:`run_simulation`
+    repeats a run whose record does not match), which hold the previous run's files; granpetsc
+    refuses such an OUTDIR without it.
+    """
     cmd = [find_mpiexec(mpiexec), "-n", str(int(ranks)), *wrapper, str(granpetsc), "run", str(scene),
-           "-o", str(outdir)]
+           "-o", str(outdir), "--overwrite"]
     for s in sets:
         cmd += ["--set", s]
     cmd += list(petsc)
