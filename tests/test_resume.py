@@ -260,6 +260,25 @@ def test_sigterm_writes_checkpoint_that_resumes(tmp_path):
     assert "interrupted by SIGTERM" in log and "resumed from" in log
 
 
+@pytest.mark.serial_only
+def test_sigint_two_ranks_one_working(tmp_path):
+    """The smoke grid is solved on one of two ranks; mpiexec turns SIGINT into SIGTERM of both:
+    the working rank saves the state, the waiting one (deferred) raises the same interruption,
+    said once; --resume then finishes on two ranks."""
+    out = tmp_path / "o"
+    proc = _start(["run", SMOKE, "-o", out, *FOUR_CYCLES], ranks=2)
+    _wait_for_cycles(out / "checkpoint.h5", proc, 1)
+    os.kill(proc.pid, signal.SIGINT)  # mpiexec forwards SIGTERM to the ranks
+    _, stderr = proc.communicate(timeout=120)
+    assert stderr.count("interrupted by SIGTERM at t = ") == 1, stderr
+    assert f"the state is in {out / 'checkpoint.h5'}" in stderr and "Traceback" not in stderr
+    assert "interrupted by SIGTERM" in (out / "run.log").read_text()
+    again = _run(["run", SMOKE, "-o", out, "--resume", *FOUR_CYCLES], ranks=2)
+    assert again.returncode == 0, again.stderr[-3000:]
+    s = _summary(out)
+    assert s["cycles_run"] == 4 and s["solved_on_ranks"] == 1 and s["ranks"] == 2
+
+
 def _refused(proc, *needles):
     text = proc.stdout + proc.stderr
     assert proc.returncode == 2, text
