@@ -496,9 +496,11 @@ def _check_resume(args, scene, model_cls, outdir: Path):
                          "one of them.")
     check = getattr(model_cls, "check_resume", None)
     if check is None:
-        raise InputError(f"--resume: model {scene.model_name} cannot continue from a checkpoint. "
-                         "Run it again without --resume (with --overwrite to replace OUTDIR's "
-                         "files).")
+        own = {"dem": " (it continues from its checkpoint with --set dem.restart=FILE into "
+                      "another OUTDIR)", "edmd": " (it continues with --set edmd.restart=RUN_DIR)"}
+        raise InputError(f"--resume: model {scene.model_name} cannot continue from a checkpoint "
+                         f"with --resume{own.get(scene.model_name, '')}. Run it without --resume "
+                         "(with --overwrite to replace OUTDIR's files).")
     check(scene, outdir / "checkpoint.h5")
 
 

@@ -118,7 +118,8 @@ class CycleTracker:
     def start(self, ts, X):
         """Record the initial state (call once before ``TS.solve``)."""
         x0, i0 = self.grid.owned(X).copy(), integrals(self.disc, ts.getTime(), X)
-        self._record(ts.getTime(), ts.getTimeStep(), self.newton_offset + ts.getSNESIterations(), i0)
+        self._record(ts.getTime(), ts.getTimeStep(), self.newton_offset + ts.getSNESIterations(),
+                     i0)
         self._prev = (ts.getTime(), x0, i0)
         self._energy_start = i0["energy"]
         if self.period:

@@ -18,8 +18,8 @@ from petsc4py import PETSc
 from granpetsc.config.build import build_closure, build_forcing, build_walls
 from granpetsc.diagnostics.cycles import STEADY_WINDOW, CycleTracker
 from granpetsc.errors import Interrupted, SolverError
-from granpetsc.hydro import checkpoint
 from granpetsc.grid import PHI, THETA, U, V, Grid
+from granpetsc.hydro import checkpoint
 from granpetsc.hydro.discretisation import PHI_MAX, RZDiscretisation
 from granpetsc.hydro.hydrostatic import hydrostatic_column
 from granpetsc.hydro.output import build_summary, gathered_states, write_outputs
@@ -247,9 +247,11 @@ class KineticRZModel:
                 tracker.start(ts, X)
                 if self.accelerator is not None:
                     self.accelerator.start(X)
+            self._ts = ts
+            if tracker.periodic or t >= t_stop * (1.0 - 1e-12):  # resumed from a run's end
+                return ts
             segment = int(math.floor(t / length * (1.0 + 1e-12) + 1e-9))
             ts.setMaxTime(min((segment + 1) * length, t_stop))
-            self._ts = ts
             self._solve(ts, X, tracker)
             t, step, dt = ts.getTime(), ts.getStepNumber(), ts.getTimeStep()
             done = (ts.getConvergedReason() != PETSc.TS.ConvergedReason.CONVERGED_TIME
