@@ -2,8 +2,9 @@
 (DESIGN §11).
 
 Exit codes: 0 success, 1 missing dependency or internal error, 2 invalid input (nothing written),
-3 solver failure (or out of memory during the run), 130/143 interrupted by SIGINT/SIGTERM (the
-model's state written, see :mod:`granpetsc.io.interrupt`).  ``check`` makes every check ``run``
+3 solver failure (or out of memory during the run), 4 truncated by a PETSc option, 130/143
+interrupted by SIGINT/SIGTERM (the model's state written, see :mod:`granpetsc.io.interrupt`);
+``run --resume`` continues from OUTDIR/checkpoint.h5 (:mod:`granpetsc.hydro.checkpoint`).  ``check`` makes every check ``run``
 makes before it writes anything (:mod:`granpetsc.config.preflight`).  Errors are one paragraph on
 stderr from rank 0; set
 ``GRANPETSC_DEBUG=1`` for a traceback.  Only the standard library is imported at module level so
@@ -104,7 +105,8 @@ def build_parser(command=None) -> argparse.ArgumentParser:
         help="run a scene",
         description="Run SCENE.yaml; writes OUTDIR/result.h5, summary.json, scene.yaml and run.log. "
         "OUTDIR is locked while the run lasts; one holding another run's files is refused unless "
-        "--overwrite. SIGINT/SIGTERM save the model's state (if it can) and exit 130/143. "
+        "--overwrite. SIGINT/SIGTERM save the model's state (if it can) and exit 130/143; "
+        "--resume continues from OUTDIR/checkpoint.h5. "
         "Any other option starting with '-' (e.g. -ts_type bdf -snes_monitor) is passed to PETSc and "
         "overrides numerics.petsc in the scene.",
     )
@@ -112,6 +114,9 @@ def build_parser(command=None) -> argparse.ArgumentParser:
     run.add_argument("-o", "--outdir", help="output directory (default out/<scene file stem>)")
     run.add_argument("--overwrite", action="store_true",
                      help="delete the files of a previous run in OUTDIR first (else the run is refused)")
+    run.add_argument("--resume", action="store_true",
+                     help="continue the run of this scene whose checkpoint.h5 is in OUTDIR (written "
+                     "every drive cycle and on SIGINT/SIGTERM); refused for another scene's")
     add_set_option(run)
 
     check = sub.add_parser(
@@ -380,8 +385,9 @@ def _not_file_only(record) -> bool:
     return not getattr(record, "file_only", False)
 
 
-def _setup_logging(outdir: Path, rank: int) -> list[logging.Handler]:
-    """granpetsc logger: rank-0 console (INFO) and OUTDIR/run.log; other ranks warnings to stderr."""
+def _setup_logging(outdir: Path, rank: int, append: bool = False) -> list[logging.Handler]:
+    """granpetsc logger: rank-0 console (INFO) and OUTDIR/run.log (continued if ``append``);
+    other ranks warnings to stderr."""
     handlers: list[logging.Handler] = []
     if rank == 0:
         console = logging.StreamHandler(sys.stdout)
@@ -389,7 +395,8 @@ def _setup_logging(outdir: Path, rank: int) -> list[logging.Handler]:
         console.setFormatter(_ConsoleFormatter())
         console.addFilter(_not_file_only)
         handlers.append(console)
-        logfile = logging.FileHandler(outdir / "run.log", mode="w", encoding="utf-8")
+        logfile = logging.FileHandler(outdir / "run.log", mode="a" if append else "w",
+                                      encoding="utf-8")
         logfile.setLevel(logging.DEBUG)
         logfile.setFormatter(logging.Formatter("%(asctime)s %(levelname)-7s %(name)s: %(message)s"))
         handlers.append(logfile)
@@ -473,6 +480,21 @@ def _check_inputs_outside(scene_file, scene, outdir: Path) -> None:
                 f"the {what} {str(path)!r} is in the output directory, where this run writes its "
                 f"own {path.name}: it would be overwritten. Run into another directory, e.g. "
                 f"-o {outdir.resolve()}_run.", key=key)
+
+
+def _check_resume(args, scene, model_cls, outdir: Path):
+    """``--resume``: OUTDIR's checkpoint.h5 must be one this scene's model continues."""
+    if args.overwrite:
+        raise InputError("--resume continues the run in OUTDIR and --overwrite deletes it: give "
+                         "one of them.")
+    check = getattr(model_cls, "check_resume", None)
+    if check is None:
+        own = {"dem": " (it continues from its checkpoint with --set dem.restart=FILE into "
+                      "another OUTDIR)", "edmd": " (it continues with --set edmd.restart=RUN_DIR)"}
+        raise InputError(f"--resume: model {scene.model_name} cannot continue from a checkpoint "
+                         f"with --resume{own.get(scene.model_name, '')}. Run it without --resume "
+                         "(with --overwrite to replace OUTDIR's files).")
+    check(scene, outdir / "checkpoint.h5")
 
 
 def _ranks_on_node(comm) -> int:
@@ -564,7 +586,10 @@ def cmd_run(args, petsc_args) -> int:
     model_cls = _agree(comm, lambda: preflight(scene, petsc_args, ranks=comm.size,
                                                ranks_on_node=_ranks_on_node(comm)))
     _agree(comm, lambda: _check_inputs_outside(args.scene, scene, outdir))
-    out = OutputDir(outdir, scene.output.path, comm).open(overwrite=args.overwrite)
+    if args.resume:
+        _agree(comm, lambda: _check_resume(args, scene, model_cls, outdir))
+    out = OutputDir(outdir, scene.output.path, comm).open(overwrite=args.overwrite,
+                                                          resume=args.resume)
     if args.overwrite and comm.rank == 0:
         from granpetsc.plot import remove_default_plots
 
@@ -572,7 +597,7 @@ def cmd_run(args, petsc_args) -> int:
     interrupt.install()
     handlers = []
     try:
-        handlers = _setup_logging(outdir, comm.rank)
+        handlers = _setup_logging(outdir, comm.rank, append=args.resume)
         applied = apply_scene_options(scene.numerics.petsc)
         log.info("granpetsc %s: %s on %d rank(s) -> %s", __version__, args.scene, comm.size, outdir)
         if petsc_args:
@@ -583,7 +608,8 @@ def cmd_run(args, petsc_args) -> int:
             _write_text(outdir / "scene.yaml", scene.to_yaml())
         start = time.perf_counter()
         try:
-            summary = run_model(model_cls, scene, comm, outdir)
+            summary = run_model(model_cls, scene, comm, outdir,
+                                resume=outdir / "checkpoint.h5" if args.resume else None)
         except SolverError as exc:
             if _is_out_of_memory(exc.__cause__):  # PETSc error 55 inside the solver
                 exc = _out_of_memory(scene, model_cls, comm)

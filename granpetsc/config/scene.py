@@ -146,8 +146,10 @@ class Numerics:
 
 @dataclass(frozen=True)
 class Output:
-    """Output file ``path`` (relative to the run's output directory), ``every_phase`` writing and
-    the default PNGs (``plots``, :mod:`granpetsc.plot`)."""
+    """Output file ``path`` (relative to the run's output directory), ``every_phase`` writing,
+    the default PNGs (``plots``, :mod:`granpetsc.plot`) and ``checkpoint_interval_s``: wall
+    seconds between extra checkpoints within a drive cycle (None: a continuum run checkpoints at
+    the end of every cycle, and on SIGINT/SIGTERM, only)."""
 
     path: str = "result.h5"
     every_phase: bool = True
@@ -155,15 +157,18 @@ class Output:
     #: radii r* = r/d of the extra T*(z*), φ(z*) profiles in summary.json (the PEPT figures'
     #: r* = 0.72 and 13.5, thesis Figs. 3.2–3.6)
     profiles_at_r_star: tuple = ()
+    checkpoint_interval_s: float | None = None
 
     def to_dict(self) -> dict:
-        """Plain dict (``plots`` only when off and ``profiles_at_r_star`` only when given, so
-        that scenes without them resolve as before)."""
+        """Plain dict (``plots``, ``profiles_at_r_star`` and ``checkpoint_interval_s`` only when
+        they differ from their defaults, so that scenes without them resolve as before)."""
         out = {"path": self.path, "every_phase": self.every_phase}
         if not self.plots:
             out["plots"] = False
         if self.profiles_at_r_star:
             out["profiles_at_r_star"] = list(self.profiles_at_r_star)
+        if self.checkpoint_interval_s is not None:
+            out["checkpoint_interval_s"] = self.checkpoint_interval_s
         return out
 
 

@@ -33,7 +33,7 @@ NUMERICS_KEYS = tuple(Numerics().to_dict())
 #: numerics.periodic_acceleration and numerics.steady_solver values (the first is the default)
 PERIODIC_ACCELERATIONS = ("anderson", "none")
 STEADY_SOLVERS = ("newton", "march")
-OUTPUT_KEYS = ("path", "every_phase", "plots", "profiles_at_r_star")
+OUTPUT_KEYS = ("path", "every_phase", "plots", "profiles_at_r_star", "checkpoint_interval_s")
 EDMD_KEYS = tuple(Edmd().to_dict())
 COLUMN_KEYS = tuple(Column().to_dict())
 #: The model that reads the ``column`` section (a scene with it has no cell).
@@ -304,6 +304,8 @@ def _output(raw) -> Output:
         every_phase=_bool(base["every_phase"], "output.every_phase", "write every output phase"),
         plots=_bool(base.get("plots", True), "output.plots", "write the default PNGs into OUTDIR"),
         profiles_at_r_star=_radii(base.get("profiles_at_r_star", ())),
+        checkpoint_interval_s=_number(base.get("checkpoint_interval_s"), "output.checkpoint_interval_s",
+                                      "wall seconds between checkpoints", minimum=0.0, null=True),
     )
 
 
