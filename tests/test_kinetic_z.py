@@ -20,14 +20,14 @@ import copy
 import numpy as np
 import pytest
 
-from conftest import SCENE_38HZ
+from conftest import SCENE_38HZ, shared_dir
 from granpetsc.config import scene_from_dict
 from granpetsc.errors import InputError
 from granpetsc.grid import PHI, THETA, U, V
 from granpetsc.hydro.column import COLUMN_COMPONENTS, KineticZModel
 from granpetsc.hydro.model import KineticRZModel
 from granpetsc.hydro.output import gather_owned
-from test_fast_core import _shared_dir
+
 from verification_helpers import bcast, petsc_options, set_owned, still_cell_scene
 
 #: the PEPT bed (thesis §3.6) as a column: Richman base, lid at 60 d (configs/column_1d_steady.yaml)
@@ -70,7 +70,7 @@ def run(cls, d, tmp_path, name, options=None):
     for the run only; returns (model, summary)."""
     with petsc_options(options):
         model = cls(scene_from_dict(d))
-        summary = model.run(_shared_dir(tmp_path, name))
+        summary = model.run(str(shared_dir(tmp_path, name)))
     return model, summary
 
 
@@ -253,7 +253,7 @@ def test_one_and_all_ranks_agree_with_a_fixed_step(tmp_path):
     d["numerics"].update(cycles=1, min_cycles=1)
     rank = PETSc.COMM_WORLD.getRank()
     with petsc_options(FIXED_STEP):
-        everyone = cycle_average_on(PETSc.COMM_WORLD, d, _shared_dir(tmp_path, "all"))
+        everyone = cycle_average_on(PETSc.COMM_WORLD, d, str(shared_dir(tmp_path, "all")))
         alone = cycle_average_on(PETSc.COMM_SELF, d, str(tmp_path)) if rank == 0 else None
         PETSc.COMM_WORLD.barrier()
     everyone, alone = bcast(everyone), bcast(alone)

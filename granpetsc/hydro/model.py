@@ -19,7 +19,7 @@ from granpetsc.config.build import build_closure, build_forcing, build_walls
 from granpetsc.contracts import forcing_traits
 from granpetsc.diagnostics.cycles import STEADY_WINDOW, CycleTracker
 from granpetsc.errors import Interrupted, SolverError
-from granpetsc.grid import PHI, THETA, U, V, Grid
+from granpetsc.grid import PHI, THETA, Grid
 from granpetsc.hydro import checkpoint
 from granpetsc.hydro.discretisation import PHI_MAX, RZDiscretisation
 from granpetsc.hydro.hydrostatic import hydrostatic_column
