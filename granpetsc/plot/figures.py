@@ -184,8 +184,16 @@ def profiles(run_dir, path=None):
     return save(fig, path or run_dir / DEFAULT_PLOTS["profiles"])
 
 
+def _finite_max(values) -> float:
+    """Largest finite value (0 if there is none: e.g. the empty bins of a particle run)."""
+    values = np.asarray(values)
+    finite = values[np.isfinite(values)]
+    return float(finite.max()) if finite.size else 0.0
+
+
 def vorticity_star(f: Fields, u, v):
-    """Ω* = ½(∂u*/∂z* − ∂v*/∂r*) of cell-centre velocities (m/s), scaled by √(g d) and d."""
+    """Ω* = ½(∂u*/∂z* − ∂v*/∂r*) of cell-centre velocities (m/s), scaled by √(g d) and d: for
+    the models whose result.h5 has no ``vorticity_star`` (the particle models' binned fields)."""
     from granpetsc.constants import GRAVITY
 
     scale = np.sqrt(GRAVITY * f.d)
@@ -226,14 +234,16 @@ def fields(run_dir, path=None, phase=None):
         speed = np.hypot(u, v) / scale
         m = ax_u.pcolormesh(rs, zs, speed, shading="nearest", cmap="Greys")
         fig.colorbar(m, ax=ax_u, label="|u|/√(gd)")
-        if np.nanmax(speed) > 0:  # at most ~16 x 32 arrows, whatever the grid
+        if _finite_max(speed) > 0:  # at most ~16 x 32 arrows, whatever the grid
             sr, sz = max(1, len(rs) // 16), max(1, len(zs) // 32)
             R, Z = np.meshgrid(rs[::sr], zs[::sz])
             ax_u.quiver(R, Z, u[::sz, ::sr] / scale, v[::sz, ::sr] / scale, color="tab:red",
                         pivot="mid")
         ax_u.set(xlabel="r*", ylabel="z*", title="velocity")
-        w = vorticity_star(f, u, v)
-        lim = float(np.nanmax(np.abs(w))) or 1.0
+        w = a.get("vorticity_star")          # written by kinetic_rz from its face velocities
+        if w is None:
+            w = vorticity_star(f, u, v)
+        lim = _finite_max(np.abs(w)) or 1.0
         m = ax_w.pcolormesh(rs, zs, w, shading="nearest", cmap="RdBu_r", vmin=-lim, vmax=lim)
         fig.colorbar(m, ax=ax_w, label="Ω*")
         ax_w.set(xlabel="r*", ylabel="z*", title="vorticity Ω*")
