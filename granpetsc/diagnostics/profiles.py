@@ -56,7 +56,9 @@ def general_sound_speed(phi_profile, T_profile, compressibility):
 def vorticity(u_face, v_face, dr, dz):
     """Cell-centred Ω* = ½(∂u/∂z − ∂v/∂r) from staggered velocities (thesis §4.4)."""
     u_c, v_c = face_to_centre(u_face, v_face)
-    return 0.5 * (np.gradient(u_c, dz, axis=0) - np.gradient(v_c, dr, axis=1))
+    dudz = np.gradient(u_c, dz, axis=0) if u_c.shape[0] > 1 else np.zeros_like(u_c)
+    dvdr = np.gradient(v_c, dr, axis=1) if v_c.shape[1] > 1 else np.zeros_like(v_c)   # a column
+    return 0.5 * (dudz - dvdr)
 
 
 def radial_cumulative_gradient(T, r, rows):

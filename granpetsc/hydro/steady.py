@@ -96,8 +96,9 @@ class SteadySolver:
         The correction is the step's mass error, ~1e-11 relative."""
         volume = self.solid_volume(X)
         if volume > 0.0:
+            g = self.grid
             with X as x:
-                x.reshape(self.grid.ny, self.grid.nx, 4)[..., PHI] *= target / volume
+                x.reshape(g.ny, g.nx, -1)[..., PHI] *= target / volume
 
     def steady_residual(self, X):
         """‖F(X, 0)‖₂ and the owned steady residual array."""
