@@ -15,12 +15,11 @@ import pytest
 from mpi4py import MPI
 
 from granpetsc_dem.model import initial_state
+from granpetsc_dem.scene import DEM_CONTACTS as TABLE_5_2   # thesis Table 5-2
 from granpetsc_dem.system import DEMSystem, disc_slab_bounds, make_params
 from granpetsc_forcing.sine import SineForcing
 
 D, M, R, H = 2.3e-3, 6.47e-6, 7e-3, 30e-3
-TABLE_5_2 = {"grain_grain": (5.60e6, 25.0), "grain_wall": (1.45e7, 48.0),
-             "grain_base": (1.47e7, 58.0), "grain_lid": (1.45e7, 48.0)}
 NGRAINS, NSTEPS = 40, 10_000
 
 

@@ -20,11 +20,8 @@ from granpetsc_dem import checks
 from granpetsc_dem import kernels as K
 from granpetsc_dem.collision import collide
 from granpetsc_dem.model import DEMModel, initial_state
+from granpetsc_dem.scene import DEM_CONTACTS as TABLE_5_2   # thesis Table 5-2
 from granpetsc_forcing.sine import SineForcing
-
-TABLE_5_2 = {"grain_grain": (5.60e6, 25.0), "grain_wall": (1.45e7, 48.0),
-             "grain_base": (1.47e7, 58.0), "grain_lid": (1.45e7, 48.0)}
-
 
 #: test_dem_scene's scene, 0.4 ms long.
 DEM_SCENE = json.loads(json.dumps(BASE_SCENE))

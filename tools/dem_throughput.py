@@ -65,8 +65,7 @@ def worker(args):
     from granpetsc_forcing.sine import SineForcing
 
     comm = MPI.COMM_WORLD
-    contacts = {"grain_grain": (5.60e6, 25.0), "grain_wall": (1.45e7, 48.0),
-                "grain_base": (1.47e7, 58.0), "grain_lid": (1.45e7, 48.0)}
+    from granpetsc_dem.scene import DEM_CONTACTS as contacts   # thesis Table 5-2
     forcing = SineForcing(frequency=FREQ, velocity=VPK)
     gid, pos, vel = read_data(args.data)
 

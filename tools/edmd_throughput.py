@@ -63,8 +63,7 @@ def dem_cost(system, steps, simulated):
     from granpetsc_dem.system import DEMSystem, make_params
     from granpetsc_forcing.sine import SineForcing
 
-    contacts = {"grain_grain": (5.60e6, 25.0), "grain_wall": (1.45e7, 48.0),
-                "grain_base": (1.47e7, 58.0), "grain_lid": (1.45e7, 48.0)}
+    from granpetsc_dem.scene import DEM_CONTACTS as contacts   # thesis Table 5-2
     pos, vel = system.snapshot()
     forcing = SineForcing(frequency=FREQ, velocity=VPK)
     P = make_params(diameter=D, mass=M, contacts=contacts, dt=1e-7,
