@@ -3,9 +3,10 @@
 - :func:`run_local` (``granpetsc sweep SWEEP.yaml -o DIR --jobs N``): up to N concurrent
   ``granpetsc run`` subprocesses (``mpiexec -n ranks_per_run`` in front when it is > 1), each in
   its own session, with ``PR_SET_PDEATHSIG`` so that a kill -9 of the sweep ends them too (with
-  SIGTERM: they save their state).  A point whose OUTDIR has a checkpoint.h5 is continued with
-  ``granpetsc run ... --resume`` when this granpetsc has that option, else it is rerun with
-  ``--overwrite`` (as is any point without a complete summary).
+  SIGTERM: they save their state).  A point whose OUTDIR has a cycle-end checkpoint.h5
+  (:func:`exact_checkpoint`) is continued with ``granpetsc run ... --resume``; any other point
+  without a complete summary is rerun with ``--overwrite``, so a killed and rerun sweep gives the
+  table of an uninterrupted one.
 - :func:`run_groups` (``mpiexec -n K granpetsc sweep ...``): COMM_WORLD split into K /
   ranks_per_run groups; group g runs the points g, g + G, ... of the to-do list in this process,
   its PETSc objects on the group's communicator (:func:`run_point_here`).
@@ -32,6 +33,22 @@ log = logging.getLogger("granpetsc")
 
 
 # ----------------------------------------------------------------------------- commands
+
+
+def exact_checkpoint(path) -> bool:
+    """Whether ``path`` is a checkpoint that resumes the same integration: a continuum one taken
+    at a cycle end (attribute ``exact_resume``, :mod:`granpetsc.hydro.checkpoint`). One taken
+    within a cycle (the SIGTERM of a killed sweep) resumes as a valid but different integration,
+    so its point is rerun instead and the sweep's table equals an uninterrupted one."""
+    if not os.path.isfile(path):
+        return False
+    try:
+        import h5py
+
+        with h5py.File(path, "r") as f:
+            return bool(f.attrs.get("exact_resume", False))
+    except OSError:
+        return False
 
 
 def resume_supported() -> bool:
@@ -209,7 +226,7 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
                 p = pending.pop(0)
                 outdir = directory / p.dirname
                 resume = (resume_ok and p.index not in no_resume
-                          and (outdir / "checkpoint.h5").is_file())
+                          and exact_checkpoint(outdir / "checkpoint.h5"))
                 outdir.mkdir(parents=True, exist_ok=True)
                 logfile = open(outdir / "sweep_run.log", "w", encoding="utf-8")
                 proc = subprocess.Popen(
