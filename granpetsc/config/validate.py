@@ -21,7 +21,7 @@ from .scene import (
     PluginSpec, Scene, column_a,
 )
 from .units import _show
-from .yamlio import check_depth, load_yaml, parse_value
+from .yamlio import check_depth, load_yaml_file, parse_value
 
 #: The core's sections; plugins add theirs (entry-point group ``granpetsc.sections``).
 CORE_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output",
@@ -568,13 +568,7 @@ def apply_overrides(d: dict, overrides=()) -> dict:
 def load_scene(path, overrides=()) -> Scene:
     """Read, override (``--set`` strings) and validate the YAML scene file ``path``."""
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"scene file {str(path)!r} not found.") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read scene file {str(path)!r}: {exc}.") from None
-    raw = load_yaml(text, str(path))
+    raw = load_yaml_file(path, "scene file")
     if not isinstance(raw, dict):
         raise InputError(
             f"the top level of scene file {str(path)!r} must be a mapping of sections "

@@ -98,6 +98,18 @@ def load_yaml(text: str, source: str = "<string>"):
         raise InputError(yaml_error_message(exc, source)) from None
 
 
+def load_yaml_file(path, what: str):
+    """:func:`load_yaml` of the file ``path``; InputError naming the ``what`` (e.g. "scene
+    file") when it is missing or unreadable."""
+    try:
+        text = open(path, encoding="utf-8").read()
+    except FileNotFoundError:
+        raise InputError(f"{what} {str(path)!r} not found.") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"cannot read {what} {str(path)!r}: {exc}.") from None
+    return load_yaml(text, str(path))
+
+
 def parse_value(text: str, key: str):
     """A ``--set`` value: a YAML scalar or flow value (``0.7``, ``8d``, ``[8, 32]``, ``null``)."""
     if text.strip() == "":

@@ -168,16 +168,10 @@ def _resolve_scene(path: Path, scene) -> Path:
 
 def load_sweep(path) -> Sweep:
     """Read and expand the sweep file ``path`` (scenes not yet validated: :func:`validate_points`)."""
-    from granpetsc.config.yamlio import load_yaml
+    from granpetsc.config.yamlio import load_yaml_file
 
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InputError(f"sweep file {str(path)!r} not found.") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"cannot read sweep file {str(path)!r}: {exc}.") from None
-    raw = load_yaml(text, str(path))
+    raw = load_yaml_file(path, "sweep file")
     if not isinstance(raw, dict):
         raise _error(path, None, f"the top level must be a mapping with {', '.join(SWEEP_KEYS)}, got "
                      f"{shorten(raw)}.", "See `granpetsc sweep --help` for the format.")
