@@ -43,6 +43,15 @@ def _fail(cls, check, detail):
     raise AssertionError(f"{cls.__name__} fails the {check!r} check: {detail}")
 
 
+def _construct(cls, call, *args, **params):
+    """``cls(*args, **params)``, or the ``construct`` check's failure naming ``call``."""
+    try:
+        return cls(*args, **params)
+    except Exception as exc:  # noqa: BLE001 - reported, with the parameters that caused it
+        _fail(cls, "construct", f"{cls.__name__}({call}**{params!r}) raised "
+              f"{type(exc).__name__}: {exc}")
+
+
 def _kit_forcing():
     from granpetsc_forcing.sine import SineForcing   # a 40 Hz, Γ = 3 drive for walls that ask
     return SineForcing(frequency=40.0, acceleration=3.0)
@@ -62,11 +71,7 @@ def check_wall(wall_cls, *, grains=None, forcing=None, **params) -> PluginReport
     passed = []
     grains = KIT_GRAINS if grains is None else grains
     forcing = _kit_forcing() if forcing is None else forcing
-    try:
-        wall = wall_cls(grains, forcing, **params)
-    except Exception as exc:  # noqa: BLE001 - reported, with the parameters that caused it
-        _fail(wall_cls, "construct", f"{wall_cls.__name__}(grains, forcing, **{params!r}) raised "
-              f"{type(exc).__name__}: {exc}")
+    wall = _construct(wall_cls, "grains, forcing, ", grains, forcing, **params)
     passed.append("construct")
     if not isinstance(wall, WallPlugin):
         _fail(wall_cls, "protocol", "it needs heat_flux(phi, theta, p, t) and velocity_condition")
@@ -138,11 +143,7 @@ def check_forcing(forcing_cls, *, samples=1 << 15, **params) -> PluginReport:
     within ``peak_velocity`` + 2 %); ``static`` (no period: the base does not move).
     """
     passed = []
-    try:
-        forcing = forcing_cls(**params)
-    except Exception as exc:  # noqa: BLE001
-        _fail(forcing_cls, "construct", f"{forcing_cls.__name__}(**{params!r}) raised "
-              f"{type(exc).__name__}: {exc}")
+    forcing = _construct(forcing_cls, "", **params)
     passed.append("construct")
     if not isinstance(forcing, ForcingPlugin):
         _fail(forcing_cls, "protocol", "it needs position(t), velocity(t) and acceleration(t)")
