@@ -433,12 +433,6 @@ def _write_text(path: Path, text: str) -> None:
     atomic_write_text(path, text)
 
 
-def _write_json(path: Path, obj) -> None:
-    from granpetsc.io.atomic import write_json
-
-    write_json(path, obj)
-
-
 def _agree(comm, fn):
     """``fn()`` on every rank; if it raises InputError on any rank, every rank raises the first."""
     result, problem = None, None
@@ -578,7 +572,7 @@ def cmd_run(args, petsc_args) -> int:
 
     from granpetsc.config import load_scene
     from granpetsc.config.preflight import preflight
-    from granpetsc.io.outdir import OutputDir
+    from granpetsc.io.outdir import OutputDir, write_summary
     from granpetsc.petsc_options import apply_scene_options
     from granpetsc.ranks import run_model
 
@@ -633,16 +627,7 @@ def cmd_run(args, petsc_args) -> int:
                 raise error from exc
             raise
         wall = time.perf_counter() - start
-        summary = dict(summary or {})
-        summary.setdefault("model", scene.model_name)
-        summary.setdefault("closure", scene.closure.name if scene.closure is not None else None)
-        summary.setdefault("ranks", comm.size)
-        summary.setdefault("wall_time_s", wall)
-        if comm.rank == 0:
-            _write_json(outdir / "summary.json", summary)
-            from granpetsc.plot import run_default_plots
-
-            run_default_plots(scene, outdir)
+        summary = write_summary(scene, summary, comm, wall, outdir)
         _warn_unused(scene, petsc_args)
         log.info("done in %.1f s (status %s); wrote %s", wall, summary.get("status", "?"), outdir)
         if summary.get("status") == "truncated":

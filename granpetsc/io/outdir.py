@@ -212,3 +212,21 @@ def _read(path) -> str:
         return Path(path).read_text(encoding="utf-8").strip()
     except (OSError, UnicodeDecodeError):
         return ""
+
+
+def write_summary(scene, summary, comm, wall_time_s, outdir) -> dict:
+    """Complete a model's ``summary`` with the keys every summary.json has (DESIGN §11: model,
+    closure, ranks, wall_time_s) where the model left them out, write OUTDIR/summary.json and the
+    default PNGs (:mod:`granpetsc.plot`) on rank 0, and return it."""
+    summary = dict(summary or {})
+    summary.setdefault("model", scene.model_name)
+    summary.setdefault("closure", scene.closure.name if scene.closure is not None else None)
+    summary.setdefault("ranks", comm.size)
+    summary.setdefault("wall_time_s", wall_time_s)
+    if comm.rank == 0:
+        from granpetsc.io.atomic import write_json
+        from granpetsc.plot import run_default_plots
+
+        write_json(Path(outdir) / "summary.json", summary)
+        run_default_plots(scene, outdir)
+    return summary

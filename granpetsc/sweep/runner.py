@@ -359,8 +359,8 @@ def run_point_here(sweep, point, directory, comm) -> dict:
     from granpetsc.cli import _agree, _FILE_ONLY
     from granpetsc.config import load_scene
     from granpetsc.config.preflight import preflight
-    from granpetsc.io.atomic import atomic_write_text, write_json
-    from granpetsc.io.outdir import OutputDir
+    from granpetsc.io.atomic import atomic_write_text
+    from granpetsc.io.outdir import OutputDir, write_summary
     from granpetsc.petsc_options import apply_scene_options
     from granpetsc.ranks import run_model
 
@@ -400,15 +400,7 @@ def run_point_here(sweep, point, directory, comm) -> dict:
                           "error": f"{type(exc).__name__}: {exc}"}
         if record is None:
             wall = time.perf_counter() - start
-            summary.setdefault("model", scene.model_name)
-            summary.setdefault("closure", scene.closure.name if scene.closure is not None else None)
-            summary.setdefault("ranks", comm.size)
-            summary.setdefault("wall_time_s", wall)
-            if comm.rank == 0:
-                write_json(outdir / "summary.json", summary)
-                from granpetsc.plot import run_default_plots
-
-                run_default_plots(scene, outdir)
+            summary = write_summary(scene, summary, comm, wall, outdir)
             log.info("done in %.1f s (status %s)", wall, summary.get("status", "?"))
             record = {"status": "done", "exit_code": 0}
     finally:
