@@ -1,4 +1,4 @@
-"""The assembled IJacobian (batched coloured differences) against directional differences of the residual.
+"""The assembled analytic IJacobian against directional and column-by-column differences of the residual.
 
 Runs serially and under mpiexec -n 2 (the rank-boundary ghost columns are then exercised).
 """
@@ -11,8 +11,23 @@ from granpetsc.config import scene_from_dict
 from granpetsc.hydro.model import KineticRZModel
 
 
-def perturbed_model_state(grid_shape):
-    d = {**SCENE_38HZ, "numerics": {**SCENE_38HZ["numerics"], "grid": list(grid_shape)}}
+#: scene variants that exercise every term group and ghost rule of the analytic Jacobian: the
+#: Garzó–Dufty closure (Dufour term, first-order cooling ζ_U, no derivatives(): differenced
+#: closure), slip walls (even reflections), a vibrating Richman base (a flux depending on p_w)
+VARIANTS = {
+    "jenkins_richman": {},
+    "garzo_dufty_slip_richman": {
+        "closure": {"model": "garzo_dufty", "g0": "carnahan_starling_torquato"},
+        "walls": {"base": {"model": "richman", "restitution": 0.9},
+                  "side": {"model": "adiabatic", "slip": True},
+                  "lid": {"model": "jenkins_louge", "restitution": 0.9}},
+    },
+}
+
+
+def perturbed_model_state(grid_shape, variant="jenkins_richman"):
+    d = {**SCENE_38HZ, "numerics": {**SCENE_38HZ["numerics"], "grid": list(grid_shape)},
+         **VARIANTS[variant]}
     model = KineticRZModel(scene_from_dict(d))
     X = model.hydrostatic_state()
     g = model.grid
@@ -25,9 +40,10 @@ def perturbed_model_state(grid_shape):
     return model, X
 
 
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
 @pytest.mark.parametrize("grid_shape", [(6, 10), (5, 12)])
-def test_jacobian_matches_directional_difference(grid_shape):
-    model, X = perturbed_model_state(grid_shape)
+def test_jacobian_matches_directional_difference(grid_shape, variant):
+    model, X = perturbed_model_state(grid_shape, variant)
     g, disc = model.grid, model.disc
     Xdot = X.duplicate()
     Xdot.set(0.3)
@@ -54,9 +70,10 @@ def test_jacobian_matches_directional_difference(grid_shape):
 
 
 @pytest.mark.serial_only
-def test_jacobian_equals_column_differences():
+@pytest.mark.parametrize("variant", sorted(VARIANTS))
+def test_jacobian_equals_column_differences(variant):
     """Every entry of the assembled matrix against column-by-column differences (tiny grid)."""
-    model, X = perturbed_model_state((4, 6))
+    model, X = perturbed_model_state((4, 6), variant)
     disc = model.disc
     Xdot = X.duplicate()
     Xdot.set(0.3)

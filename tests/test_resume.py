@@ -27,6 +27,9 @@ from conftest import ROOT, SCENE_38HZ, mpi_env
 SMOKE = ROOT / "configs" / "smoke.yaml"
 #: four cycles of the smoke scene (configs/smoke.yaml runs two)
 FOUR_CYCLES = ["--set", "numerics.cycles=4", "--set", "numerics.min_cycles=4"]
+#: the same on a 16 × 64 grid (still solved on one rank), ~1 s a cycle: long enough for a signal
+#: to arrive mid-run (the 4 × 16 smoke grid runs its four cycles in under a second)
+FOUR_SLOW_CYCLES = [*FOUR_CYCLES, "--set", "numerics.grid=[16,64]"]
 RTOL = 1e-10
 #: summary keys that may differ between an uninterrupted and a resumed run
 UNCOMPARED = ("wall_time_s", "resumed_from_step")
@@ -236,7 +239,7 @@ def test_sigterm_writes_checkpoint_that_resumes(tmp_path):
     one line naming checkpoint.h5, recorded in run.log; --resume from it (without the interval:
     that key is not part of the scene hash) finishes the run (exit 0, summary.json written)."""
     out = tmp_path / "o"
-    proc = _start(["run", SMOKE, "-o", out, *FOUR_CYCLES, "--set",
+    proc = _start(["run", SMOKE, "-o", out, *FOUR_SLOW_CYCLES, "--set",
                    "output.checkpoint_interval_s=0.2"])
     _wait_for_cycles(out / "checkpoint.h5", proc, 1)
     end = time.time() + 120
@@ -252,7 +255,7 @@ def test_sigterm_writes_checkpoint_that_resumes(tmp_path):
     assert "interrupted by SIGTERM" in (out / "run.log").read_text()
     assert _reason(out / "checkpoint.h5") == "signal"
     assert not (out / "summary.json").exists() and not (out / ".granpetsc.lock").exists()
-    again = _run(["run", SMOKE, "-o", out, "--resume", *FOUR_CYCLES])
+    again = _run(["run", SMOKE, "-o", out, "--resume", *FOUR_SLOW_CYCLES])
     assert again.returncode == 0, again.stderr[-3000:]
     s = _summary(out)
     assert s["cycles_run"] == 4 and s["status"] == "end_time" and s["resumed_from_step"] > 0
@@ -266,14 +269,14 @@ def test_sigint_two_ranks_one_working(tmp_path):
     the working rank saves the state, the waiting one (deferred) raises the same interruption,
     said once; --resume then finishes on two ranks."""
     out = tmp_path / "o"
-    proc = _start(["run", SMOKE, "-o", out, *FOUR_CYCLES], ranks=2)
+    proc = _start(["run", SMOKE, "-o", out, *FOUR_SLOW_CYCLES], ranks=2)
     _wait_for_cycles(out / "checkpoint.h5", proc, 1)
     os.kill(proc.pid, signal.SIGINT)  # mpiexec forwards SIGTERM to the ranks
     _, stderr = proc.communicate(timeout=120)
     assert stderr.count("interrupted by SIGTERM at t = ") == 1, stderr
     assert f"the state is in {out / 'checkpoint.h5'}" in stderr and "Traceback" not in stderr
     assert "interrupted by SIGTERM" in (out / "run.log").read_text()
-    again = _run(["run", SMOKE, "-o", out, "--resume", *FOUR_CYCLES], ranks=2)
+    again = _run(["run", SMOKE, "-o", out, "--resume", *FOUR_SLOW_CYCLES], ranks=2)
     assert again.returncode == 0, again.stderr[-3000:]
     s = _summary(out)
     assert s["cycles_run"] == 4 and s["solved_on_ranks"] == 1 and s["ranks"] == 2

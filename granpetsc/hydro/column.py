@@ -9,7 +9,7 @@ dof = 3, distributed over ranks.
 There is no second implementation of the discretisation. The 1-D state is embedded in a padded
 patch of one radial cell, u = 0, whose ghost columns the 2-D boundary rules fill (axis: even; side
 wall: extrapolated φ, θ and a reflected v with the slip sign), and the 2-D compiled terms and
-Jacobian colouring of :mod:`granpetsc.hydro.stencil` / :mod:`granpetsc.hydro.jacobian` run on it.
+analytic Jacobian of :mod:`granpetsc.hydro.stencil` / :mod:`granpetsc.hydro.jacobian` run on it.
 On such a patch every radial difference vanishes (u ≡ 0, φ, θ, v the same in the three columns),
 so the residual is exactly the axial part of the 2-D one: that of the 2-D model run on a
 laterally uniform column with an adiabatic slip side wall (tests/test_kinetic_z.py checks it to
@@ -144,7 +144,7 @@ class ColumnDiscretisation(RZDiscretisation):
             f.reshape(full.shape[0], len(COLUMN_COMPONENTS))[...] = full[:, 0, COLUMN_COMPONENTS]
 
     def ijacobian(self, ts, t, X, Xdot, shift, J, Pmat):
-        """PETSc TS IJacobian of the column: the 2-D coloured blocks of the embedded column,
+        """PETSc TS IJacobian of the column: the 2-D analytic blocks of the embedded column,
         restricted to its unknowns and its axial neighbours (3 × 3 blocks, 3 a row)."""
         self.jacobian_evaluations += 1
         g = self.grid

@@ -306,7 +306,6 @@ class RZDiscretisation:
         rows = (J0 - g.gys + g.ys - 1) * gnx + (I0 - g.gxs + g.xs - 1)
         self._layout = {
             "unknown": np.ascontiguousarray(unknown),
-            "origin": np.array([g.ys - 1, g.xs - 1], dtype=np.int64),
             "cols": np.ascontiguousarray(cols.reshape(-1, 9), dtype=PETSc.IntType),
             "rows": np.ascontiguousarray(rows.reshape(-1, 1), dtype=PETSc.IntType)}
         return self._layout
@@ -327,15 +326,15 @@ class RZDiscretisation:
             lin = wall.linearisation(wall.values(P, K), t)
             walls[wall.code, :, :lin.shape[1]] = lin
         blocks = np.empty((self.grid.ny, self.grid.nx, 4, 9, 4))
-        jacobian.coloured_blocks(
-            np.ascontiguousarray(P0), L["unknown"], L["origin"], K, dK_dphi, dK_dtheta, walls,
+        jacobian.analytic_blocks(
+            np.ascontiguousarray(P0), L["unknown"], K, dK_dphi, dK_dtheta, walls,
             b.owns, b.reflections, self.r_centre, self.r_east, self.grid.dr, self.grid.dz,
             self.phi_floor, self.frame_acceleration(t), self.has_dufour,
             self.has_first_order_cooling, np.ascontiguousarray(xdot), float(shift), blocks)
         return blocks
 
     def ijacobian(self, ts, t, X, Xdot, shift, J, Pmat):
-        """PETSc TS IJacobian: J ← dF/dX + shift·dF/dẊ (compiled coloured stencil differences)."""
+        """PETSc TS IJacobian: J ← dF/dX + shift·dF/dẊ (compiled analytic stencil blocks)."""
         self.jacobian_evaluations += 1
         g = self.grid
         P0 = g.padded_patch(X).copy()

@@ -36,6 +36,44 @@ def _coefficients(phi, theta, chi, e, d, rho_p, out):
         out[4, k] = c_zeta * G * sqrt_theta      # ζ0 = Γ/((3/2)ρθ) = 8(1 − e²) G √θ/(d√π)
 
 
+#: rows of :func:`_derivatives`
+_DERIVATIVE_KEYS = ("dp_dphi", "dp_dtheta", "dlambda_b_dphi", "dlambda_b_dtheta", "deta_dphi",
+                    "deta_dtheta", "dkappa_dphi", "dkappa_dtheta", "dzeta0_dphi", "dzeta0_dtheta")
+
+
+@njit(cache=True, error_model="numpy")
+def _derivatives(phi, theta, chi, dchi, e, d, rho_p, out):
+    """∂/∂φ and ∂/∂θ of p, λ_b, η, κ, ζ0 (rows of ``out`` in :data:`_DERIVATIVE_KEYS` order) of
+    flat φ, θ, χ, dχ/dφ: the derivatives of Eq. 3.4–3.9 (see
+    :meth:`JenkinsRichman.derivatives`)."""
+    a_eta, a_kappa = 0.8 * (1.0 + 12.0 / math.pi), 1.2 * (1.0 + 32.0 / (9.0 * math.pi))
+    for k in range(phi.size):
+        G = phi[k] * chi[k]
+        dG = chi[k] + phi[k] * dchi[k]
+        sqrt_theta = np.sqrt(theta[k])
+        rho = rho_p * phi[k]
+        c = d * _SQRT_PI * sqrt_theta
+        dilute = rho_p * c / chi[k]            # ρ_p d√π√θ/χ: the dilute terms of η and κ
+        d_dilute = -dilute * dchi[k] / chi[k]
+        c_lambda = (8.0 * d / (3.0 * _SQRT_PI)) * sqrt_theta
+        c_zeta = (8.0 * (1.0 - e * e) / (d * _SQRT_PI)) * sqrt_theta
+        eta_dense, kappa_dense = 1.0 + a_eta * G, 1.0 + a_kappa * G
+        half_over_theta = 0.5 / theta[k]
+        pressure_factor = 1.0 + 2.0 * (1.0 + e) * G
+        out[0, k] = rho_p * theta[k] * pressure_factor + rho * theta[k] * 2.0 * (1.0 + e) * dG
+        out[1, k] = rho * pressure_factor
+        out[2, k] = c_lambda * (rho_p * G + rho * dG)
+        out[3, k] = c_lambda * rho * G * half_over_theta
+        out[4, k] = d_dilute * (5.0 / 96.0) + (c / 6.0) * (rho_p * eta_dense + rho * a_eta * dG)
+        out[5, k] = (dilute * (5.0 / 96.0) + (c / 6.0) * rho * eta_dense) * half_over_theta
+        out[6, k] = (d_dilute * (75.0 / 384.0)
+                     + (15.0 * c / 16.0) * (rho_p * kappa_dense + rho * a_kappa * dG))
+        out[7, k] = ((dilute * (75.0 / 384.0) + (15.0 * c / 16.0) * rho * kappa_dense)
+                     * half_over_theta)
+        out[8, k] = c_zeta * dG
+        out[9, k] = c_zeta * G * half_over_theta
+
+
 class JenkinsRichman(KineticClosure):
     """Jenkins–Richman closure (thesis Eq. 3.4–3.9, closures.md §4).
 
@@ -86,37 +124,12 @@ class JenkinsRichman(KineticClosure):
         phi, theta = np.asarray(phi, dtype=float), np.asarray(theta, dtype=float)
         if phi.shape != theta.shape:
             phi, theta = np.broadcast_arrays(phi, theta)
-        e, d, rho_p = self.restitution, self.diameter, self.particle_density
-        with np.errstate(divide="ignore", invalid="ignore"):
+        with np.errstate(divide="ignore", invalid="ignore"):   # a user's numpy g0
             chi, dchi = (np.broadcast_to(a, phi.shape) for a in self.chi(phi))
-            G = phi * chi
-            dG = chi + phi * dchi
-            sqrt_theta = np.sqrt(theta)
-            rho = rho_p * phi
-            a_eta, a_kappa = 0.8 * (1.0 + 12.0 / math.pi), 1.2 * (1.0 + 32.0 / (9.0 * math.pi))
-            c = d * _SQRT_PI * sqrt_theta
-            dilute = rho_p * c / chi               # ρ_p d√π√θ/χ: the dilute terms of η and κ
-            d_dilute = -dilute * dchi / chi
-            c_lambda = (8.0 * d / (3.0 * _SQRT_PI)) * sqrt_theta
-            c_zeta = (8.0 * (1.0 - e * e) / (d * _SQRT_PI)) * sqrt_theta
-            eta_dense, kappa_dense = 1.0 + a_eta * G, 1.0 + a_kappa * G
-            half_over_theta = 0.5 / theta
-            pressure_factor = 1.0 + 2.0 * (1.0 + e) * G
-            out = {
-                "dp_dphi": rho_p * theta * pressure_factor + rho * theta * 2.0 * (1.0 + e) * dG,
-                "dp_dtheta": rho * pressure_factor,
-                "dlambda_b_dphi": c_lambda * (rho_p * G + rho * dG),
-                "dlambda_b_dtheta": c_lambda * rho * G * half_over_theta,
-                "deta_dphi": d_dilute * (5.0 / 96.0)
-                + (c / 6.0) * (rho_p * eta_dense + rho * a_eta * dG),
-                "deta_dtheta": (dilute * (5.0 / 96.0) + (c / 6.0) * rho * eta_dense) * half_over_theta,
-                "dkappa_dphi": d_dilute * (75.0 / 384.0)
-                + (15.0 * c / 16.0) * (rho_p * kappa_dense + rho * a_kappa * dG),
-                "dkappa_dtheta": (dilute * (75.0 / 384.0) + (15.0 * c / 16.0) * rho * kappa_dense)
-                * half_over_theta,
-                "dzeta0_dphi": c_zeta * dG,
-                "dzeta0_dtheta": c_zeta * G * half_over_theta,
-            }
+        flat = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (phi, theta, chi, dchi)]
+        values = np.empty((len(_DERIVATIVE_KEYS), flat[0].size))
+        _derivatives(*flat, self.restitution, self.diameter, self.particle_density, values)
+        out = {key: v.reshape(phi.shape) for key, v in zip(_DERIVATIVE_KEYS, values)}
         if phi.ndim == 0:
             out = {key: np.array(value, dtype=float) for key, value in out.items()}
         return out
