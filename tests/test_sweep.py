@@ -136,6 +136,19 @@ def test_flatten_keeps_scalars_with_dotted_names():
         {"a": 1, "b.c": 2.5, "b.e.f": "x", "g": None}
 
 
+def test_list_valued_parameters_become_string_coordinates():
+    """numerics.grid: [[8, 32], [16, 32]] (configs/sweeps/nmr_38hz_calibration.yaml): sweep.nc
+    cannot hold a list per point, so the coordinate is the table.csv string."""
+    xr = pytest.importorskip("xarray")
+    from granpetsc.sweep.collect import _coordinate
+
+    grid = _coordinate([[8, 32], [16, 32]])
+    assert grid.shape == (2,) and list(grid) == ["[8, 32]", "[16, 32]"]
+    ds = xr.Dataset(coords={"point": [0, 1], "numerics.grid": ("point", grid),
+                            "cell.radius": ("point", _coordinate([4.5e-3, 9.0e-3]))})
+    assert ds["cell.radius"].dtype == float
+
+
 # ----------------------------------------------------------------------------- runs
 
 

@@ -89,6 +89,16 @@ def _numeric(values) -> bool:
     return bool(present) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in present)
 
 
+def _coordinate(values):
+    """A parameter's values as a 1-D coordinate: list values (``numerics.grid: [[8, 32], ...]``)
+    become their table.csv strings, since a coordinate cannot hold a list per point."""
+    import numpy as np
+
+    if any(isinstance(v, (list, tuple, dict)) for v in values):
+        return np.array([_cell(v) for v in values], dtype=object)
+    return np.asarray(values)
+
+
 def dataset(directory):
     """The sweep as an xarray Dataset (ImportError if xarray is missing)."""
     import numpy as np
@@ -102,14 +112,14 @@ def dataset(directory):
     if manifest["mode"] == "product" and params:
         axes = [list(manifest["parameters"][k]) for k in params]
         shape = tuple(len(a) for a in axes)
-        coords = {k: np.asarray(a) for k, a in zip(params, axes)}
+        coords = {k: _coordinate(a) for k, a in zip(params, axes)}
         dims = params
     else:
         shape = (len(table),)
         dims = ["point"]
         coords = {"point": np.arange(len(table))}
         for k in params:
-            coords[k] = ("point", np.asarray([row[k] for row in table]))
+            coords[k] = ("point", _coordinate([row[k] for row in table]))
     data = {}
     for c in columns:
         if c in skip:
