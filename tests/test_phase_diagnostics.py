@@ -34,6 +34,35 @@ def test_profile_functions_on_closed_forms():
     np.testing.assert_allclose(omega[2:-2, 2:-2], 1.0)
 
 
+def test_velocity_gradient_squared_on_closed_forms():
+    """u = z·r, v = r² + z²: (∇u)² = z² + r² + (2r)² + (2z)² + z², exact for the staggered
+    differences away from the edges (the centred ones of linear-in-the-stencil fields)."""
+    dr, dz = 0.5, 0.25
+    r = (np.arange(8) + 0.5) * dr
+    z = (np.arange(6) + 0.5) * dz
+    r_east, z_north = r + 0.5 * dr, z + 0.5 * dz
+    u_face = np.outer(z, r_east)
+    v_face = np.add.outer(z_north ** 2, r ** 2)
+    got = profiles.velocity_gradient_squared(u_face, v_face, r, dr, dz)
+    R, Z = np.meshgrid(r, z)
+    want = Z ** 2 + R ** 2 + 4 * R ** 2 + 4 * Z ** 2 + Z ** 2
+    # v's centred r-difference of r² is exact, the cell-centred v = z² + r² + dz²/4: dv/dz exact
+    np.testing.assert_allclose(got[1:-1, 1:-1], want[1:-1, 1:-1], rtol=1e-12)
+
+
+def test_continuum_height_is_the_top_of_the_highest_continuum_cell():
+    z = np.arange(8) + 0.5
+    T = np.full(8, 1.0)                       # limit √π/24 = 0.0739
+    bed = np.array([0.30, 0.30, 0.20, 0.10, 0.05, 0.02, 0.01, 0.005])
+    top = profiles.continuum_limit_height(z, bed, T)
+    assert 3.5 < top < 4.5
+    flight = bed.copy()
+    flight[0] = 0.01                          # a dilute gap under a bed in flight
+    assert profiles.continuum_limit_height(z, flight, T) == pytest.approx(top)
+    assert profiles.continuum_limit_height(z, np.full(8, 0.3), T) == 8.0
+    assert profiles.continuum_limit_height(z, np.full(8, 0.01), T) == 0.0
+
+
 def test_smoke_run_reports_the_phase_figures(tmp_path):
     d = copy.deepcopy(SCENE_38HZ)
     d["numerics"].update(grid=[4, 16], cycles=2, min_cycles=2)
@@ -55,6 +84,15 @@ def test_smoke_run_reports_the_phase_figures(tmp_path):
         T = h5["cycle_average/T_star"][...]
         r = h5["grid/r"][...] / model.scales.length
         assert "vorticity_star" in h5["phase_00"]
+        grad_u_sq = h5["cycle_average/velocity_gradient_sq_star"][...]
+        phase_mean = np.mean([profiles.velocity_gradient_squared(
+            h5[f"{k}/u_face"][...] / model.scales.velocity,
+            h5[f"{k}/v_face"][...] / model.scales.velocity, r, model.grid.dr, model.grid.dz)
+            for k in h5 if k.startswith("phase_")], axis=0)
+    assert np.max(grad_u_sq) > 0
+    np.testing.assert_allclose(grad_u_sq, phase_mean, rtol=1e-10)
+    np.testing.assert_allclose(summary["profiles"]["velocity_gradient_sq_star"],
+                               profiles.radial_average(grad_u_sq, r), rtol=1e-10)
     got = {p["r_star"]: p for p in summary["profiles_at_r_star"]}
     np.testing.assert_allclose(got[1.5]["T_star"], [np.interp(1.5, r, row) for row in T])
     np.testing.assert_allclose(got[0.0]["T_star"], T[:, 0])

@@ -73,6 +73,17 @@ def phase_diagnostics(model, phases, n, r, z):
     return out
 
 
+def cycle_mean_velocity_gradient_sq(model, phases, r):
+    """(∇u)² (scaled, g/d) averaged over the output phases of the last cycle, (nz, nr), the
+    quantity of thesis Fig. 4.11 (rank 0; None without phases). The phases sample one period
+    evenly, so their mean is the trapezoidal cycle average of a periodic field."""
+    if not phases:
+        return None
+    g = model.grid
+    return np.mean([profiles.velocity_gradient_squared(x[..., U], x[..., V], r, g.dr, g.dz)
+                    for x in phases.values()], axis=0)
+
+
 def build_summary(model, tracker, steps, t_end, final, average):
     """The summary.json mapping of a run that took ``steps`` (time or pseudo-time) steps and
     ended at scaled time ``t_end`` (identical on every rank)."""
@@ -100,11 +111,14 @@ def build_summary(model, tracker, steps, t_end, final, average):
             return model.disc.pressure(phi, np.ones_like(phi)) / np.maximum(phi, model.disc.phi_floor)
 
         c_general = profiles.general_sound_speed(phi_prof, T_prof, compressibility)
+        grad_u_sq = cycle_mean_velocity_gradient_sq(model, phases, r)
         out = {
             "profiles": {"source": source, "z_star": z.tolist(), "T_star": T_prof.tolist(),
                          "phi": phi_prof.tolist(),
                          "sound_speed_star": c_dilute.tolist(),
-                         "sound_speed_general_star": c_general.tolist()},
+                         "sound_speed_general_star": c_general.tolist(),
+                         "velocity_gradient_sq_star": None if grad_u_sq is None else
+                         profiles.radial_average(grad_u_sq, r).tolist()},
             "sound_speed_star_mean": float(np.mean(c_dilute[continuum])),
             "sound_speed_general_star_mean": float(np.mean(c_general[continuum])),
             "sound_speed_star_mean_column": float(np.mean(c_dilute)),
@@ -210,6 +224,9 @@ def write_outputs(model, outdir, tracker, final, average, failed):
     groups["final"]["_attrs"] = {"t_s": float(tracker.series["t"][-1] * s.time)}
     if average is not None:
         groups["cycle_average"] = si_fields(model, average)
+        grad_u_sq = cycle_mean_velocity_gradient_sq(model, phase_states, grid.global_r())
+        if grad_u_sq is not None:
+            groups["cycle_average"]["velocity_gradient_sq_star"] = grad_u_sq
         groups["cycle_average"]["_attrs"] = {"t_start_s": last["t_start"] * s.time,
                                              "t_end_s": last["t_end"] * s.time}
     n = max(tracker.phases, 1)
