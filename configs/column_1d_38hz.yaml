@@ -1,4 +1,5 @@
-# The 38.2 Hz NMR cell (thesis ch. 4, configs/nmr_38hz.yaml) as a 1-D column (model kinetic_z):
+# The 38.2 Hz experimental NMR cell (thesis ch. 4, configs/nmr_38hz_experimental_cell.yaml, here at
+# its earlier drive a0 = 1.5 mm) as a 1-D column (model kinetic_z):
 # 110 mustard seeds over the cross-section of the R = 4.5 mm cell, lid at 8 d, a Jenkins–Louge
 # base (e_b = 0.58) vibrated at 38.2 Hz, 1.5 mm amplitude, in the frame of the shaking cell (TS
 # BDF2). No side wall: the laterally uniform cell without side losses (its side wall would be

@@ -1,43 +1,35 @@
 # Thesis ch. 4 (ATD-Garzo): the 38.2 Hz NMR cell of nmr_38hz.yaml (ATD-Jenkins) with the Garzó–Dufty
 # closure (closures.md §5, thesis Eq. 3.10–3.30: shear and bulk viscosity, conductivity with the
 # corrected kinetic part, Dufour-like flux −μ_φ∇φ, cooling ζ0 with the 1 + 3c*/32 factor and the
-# first-order ζ_U∇·u) instead of Jenkins–Richman; g0 of Eq. 3.5. Everything else is identical, so the
-# two scenes compare the closures (thesis Fig. 4.9, 4.10: Garzó–Dufty shows the higher temperature
-# upturn away from the base). Notes copied from nmr_38hz.yaml (the sound speeds quoted there are the
-# Jenkins–Richman run's):
-#
-# Thesis ch. 4 (ATD-Jenkins): 110 mustard seeds (d = 2.04 mm, m = 5.66 mg, e = 0.68) vibrated at
-# 38.2 Hz in the NMR cell (Huntley, Martin et al. 2007). Solved in the frame of the shaking cell:
-# static Jenkins–Louge dissipative base (e_b = 0.58, glass) and side wall (e_w = 0.60, acetal),
-# thesis Eq. 4.1/4.2, adiabatic no-slip lid at 8d, Jenkins–Richman closure with g0 of Eq. 3.5.
-#
-# Cell: inner diameter 9 mm (R = 4.5 mm) as the thesis's experimental section states. Note that the
-# thesis's model input R* = R/d = 4.4117 means R = 9.0 mm, which is also what "110 grains = two
-# close-packed monolayers" needs (a 9 mm-diameter disc holds ~18 grains per monolayer). In this
-# cell the bed is dense (mean φ = 0.47 below the lid), so it runs colder than the thesis's model:
-# see nmr_38hz_thesis_radius.yaml for the R* = 4.4117 cell.
-#
-# Drive amplitude: the thesis does not give it. a0 = 1.5 mm (Γ = a0ω²/g = 8.8, peak base velocity
-# 0.36 m/s): the mean dilute sound speed c* = √(5T*/3) of the cycle- and radially averaged
-# temperature over the continuum region (sound_speed_star_mean in summary.json) is then 0.83, against
-# 1.17 (thesis ATD-Jenkins) and 1.1 (NMR). In this dense cell c* does not grow with the drive
-# (0.79 at a0 = 2 mm), so no amplitude reaches the thesis's value here.
+# first-order ζ_U∇·u) instead of Jenkins–Richman; g0 of Eq. 3.5. Everything else is identical (the
+# thesis's model domain R* = 4.4117, i.e. R = 9.0 mm, and the drive a0 = 0.816 mm calibrated on the
+# ATD-Jenkins run), so the two scenes compare the closures (thesis Fig. 4.9, 4.10: Garzó–Dufty
+# shows the higher temperature upturn away from the base). The thesis's ATD-Garzo mean sound speed
+# is 1.21 (§4.2b, line 671 of /work/shared/reference/thesis.txt); measured here (mpiexec -n 2
+# granpetsc run configs/nmr_38hz_garzo.yaml, 32 s for the whole process, periodic after 12
+# cycles): 1.50 over the column below the lid, 1.05 over the continuum region (ends at z* =
+# 3.5–4.7 over the cycle), the dilute top being much hotter than with Jenkins–Richman. Table of
+# both cells × both closures: tools/results/ch4_table.md (tools/ch4_table.py). See nmr_38hz.yaml
+# for the cell, the walls and the calibration.
 model: kinetic_rz
 grains: {count: 110, diameter: 2.04e-3, mass: 5.66e-6, restitution: 0.68}
-cell: {radius: 4.5e-3, height: 8d}
+cell: {radius: 9.0e-3, height: 8d}
 walls:
   base: {model: jenkins_louge, restitution: 0.58}
   side: {model: jenkins_louge, restitution: 0.60}
   lid: {model: adiabatic}
-forcing: {model: sine, frequency: 38.2, amplitude: 1.5e-3}
+forcing: {model: sine, frequency: 38.2, amplitude: 0.816e-3}
 closure: {model: garzo_dufty, g0: carnahan_starling_torquato}
 numerics:
-  grid: [8, 32]
+  grid: [16, 32]
   cycles: 40
   min_cycles: 4
   periodic_tol: 1.0e-3
   output_phases: 12
-  # tools/work_precision.py: 8×32 at ts_rtol 1e-3 is within 0.6 % of a 32×128 reference
-  # (cycle-averaged T*(z*)) at ~30 s on 2 ranks, periodic state included
+  # 16×32 (Δr* = 0.28, Δz* = 0.25), ts_rtol 1e-3 (ATD-Jenkins): c* (column) 1.170, 0.5 % above a
+  # 64×128 run (1.164; cycle-averaged T*(z*) within 1.2 %); 8×32 is 2.5 % above (T*(z*) 5 %),
+  # 32×64 0.04 %. Measured at a0 = 0.816 mm: granpetsc run configs/nmr_38hz_thesis_radius.yaml
+  # --set forcing.amplitude=0.816e-3 --set numerics.grid=[NR,NZ] (ts_rtol 1e-4 there; at 16×32
+  # c* is 1.1708 with 1e-4 and 1.1703 with 1e-3).
   petsc: {ts_rtol: 1.0e-3}
-output: {path: result.h5, every_phase: true}
+output: {path: result.h5, every_phase: true, profiles_at_r_star: [0.72]}

@@ -85,7 +85,7 @@ def test_main_scene_reaches_periodic_state_with_closed_energy_budget(tmp_path, s
     """The README's main job (mpiexec -n 2 granpetsc run configs/nmr_38hz.yaml) and ATD-Garzo."""
     summary = run_granpetsc(ROOT / "configs" / scene, tmp_path / "nmr", ranks=2)
     assert summary["status"] == "periodic" and summary["periodic_state"]
-    assert summary["ranks"] == 2 and summary["solved_on_ranks"] == 1   # 8 × 32: one rank is faster
+    assert summary["ranks"] == 2 and summary["solved_on_ranks"] == 1   # 16 × 32: one rank is faster
     assert summary["grains"]["relative_drift"] < 1e-10
     budget = summary["energy_budget"]
     assert budget["base_input"] > 0

@@ -3,6 +3,7 @@
 Run by `make test` (tools/ is in pytest's testpaths).
 """
 
+import csv
 import json
 import math
 import sys
@@ -13,6 +14,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import _simrun  # noqa: E402
+import calibrate_amplitude  # noqa: E402
+import ch4_table  # noqa: E402
 import memory_check  # noqa: E402
 import stress  # noqa: E402
 import work_precision  # noqa: E402
@@ -176,7 +179,7 @@ def test_memory_collect_prefers_larger_reading(tmp_path):
 
 
 def test_help_of_every_tool(capsys):
-    for mod in (work_precision, memory_check, stress):
+    for mod in (work_precision, memory_check, stress, calibrate_amplitude, ch4_table):
         with pytest.raises(SystemExit) as exc:
             mod.main(["--help"])
         assert exc.value.code == 0
@@ -270,3 +273,56 @@ def test_fig5_15_table_sign_changes_are_the_closed_forms(tmp_path):
     assert fig.main(["--points", "3", "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "fig5_15.json").read_text())
     assert data["V_b_star"] == vb and len(data["rows"]) == 3
+
+
+def test_calibrate_amplitude_interpolates_per_cell_and_reports_unbracketed(tmp_path, capsys):
+    """Two cells (grouped by cell.radius, numerics.grid) of a zip sweep's table.csv: a0 linear
+    between the bracketing amplitudes; a failed run is left out; a target outside → exit 1."""
+    header = ["point", "hash", "cell.radius", "numerics.grid", "forcing.amplitude", "status",
+              "run_status", "sound_speed_star_mean", "sound_speed_star_mean_column"]
+    rows = [[0, "a", 4.5e-3, "[8, 32]", 1.0e-3, "done", "periodic", 1.0, 1.0],
+            [1, "b", 4.5e-3, "[8, 32]", 2.0e-3, "done", "periodic", 1.2, 1.3],
+            [2, "c", 4.5e-3, "[8, 32]", 1.5e-3, "failed", "", "", ""],
+            [3, "d", 9.0e-3, "[16, 32]", 3.0e-3, "done", "periodic", 0.9, 1.0],
+            [4, "e", 9.0e-3, "[16, 32]", 1.0e-3, "done", "periodic", 0.5, 0.6]]
+    table = tmp_path / "table.csv"
+    with open(table, "w", newline="") as f:
+        csv.writer(f).writerows([header, *rows])
+    params, got = calibrate_amplitude.read_table(table)
+    assert params == ["cell.radius", "numerics.grid", "forcing.amplitude"]
+    recs = {(r["group"]["cell.radius"], r["column"]): r
+            for r in calibrate_amplitude.calibrate(params, got, 0.95)}
+    assert recs[("0.0045", "sound_speed_star_mean_column")]["amplitude"] is None   # 1.0–1.3
+    assert recs[("0.0045", "sound_speed_star_mean")]["amplitude"] is None          # 1.0–1.2
+    assert recs[("0.009", "sound_speed_star_mean_column")]["amplitude"] == pytest.approx(
+        1e-3 + 2e-3 * (0.95 - 0.6) / 0.4)
+    assert recs[("0.009", "sound_speed_star_mean")]["bracket"] is None              # 0.5–0.9
+    assert calibrate_amplitude.main([str(table), "--target", "1.1"]) == 1   # 9 mm: not reached
+    out = capsys.readouterr().out
+    assert "a0 = 1.5000e-03 m" in out and "a0 = 1.3333e-03 m" in out and "not bracketed" in out
+    assert calibrate_amplitude.main([str(table), "--target", "1.0", "--column",
+                                     "sound_speed_star_mean_column"]) == 0
+    out = capsys.readouterr().out
+    assert "a0 = 1.0000e-03 m" in out and "a0 = 3.0000e-03 m" in out
+
+
+def test_ch4_figures_of_a_summary():
+    """Phase at π on the circle, continuum-height and axis/wall ranges, the settled cycle (the
+    first cycle change below 1e-2: changes[k] is between cycles k + 1 and k + 2) and t*."""
+    phases = [{"phase_rad": 2 * math.pi * k / 4, "continuum_limit_z_star": 4.0 + k,
+               "axis_wall_T_ratio": 1.0 + 0.1 * k, "radial_cumulative_T_gradient": 0.1,
+               "vorticity_star_peak": 1.0} for k in range(4)]
+    summary = {"phases": phases, "cycle_changes": [0.1, 0.05, 0.005, 0.0005], "status": "periodic",
+               "drive": {"period_s": 0.02}, "sound_speed_star_mean_column": 1.2,
+               "sound_speed_star_mean": 1.1, "continuum_limit_z_star": 5.0, "cycles_run": 5,
+               "t_end_s": 0.1, "wall_time_s": 3.0, "ranks": 2}
+    scene = {"grains": {"diameter": 9.81e-4}, "forcing": {"amplitude": 1e-3}}
+    x = ch4_table.figures(summary, scene)
+    unit = math.sqrt(9.81e-4 / ch4_table.GRAVITY)
+    assert x["axis_wall_at_pi"] == pytest.approx(1.2)
+    assert (x["continuum_height_min"], x["continuum_height_max"]) == (4.0, 7.0)
+    assert (x["axis_wall_min"], x["axis_wall_max"]) == pytest.approx((1.0, 1.3))
+    assert x["cycles_settled"] == 4
+    assert x["t_star_settled"] == pytest.approx(4 * 0.02 / unit)
+    assert x["t_star_periodic"] == pytest.approx(0.1 / unit)
+    assert x["amplitude_m"] == 1e-3
