@@ -13,11 +13,11 @@
 #   granpetsc sweep collect out/nmr_calibration
 #   .venv/bin/python tools/calibrate_amplitude.py out/nmr_calibration/table.csv --target 1.17
 # (a0 = 2.697 mm). Measured at a0 = 2.70 mm (mpiexec -n 2 granpetsc run
-# configs/nmr_38hz_experimental_cell.yaml, 13 s for the whole process, periodic after 7 cycles):
-# c* = 1.171; the continuum reaches the lid at every phase, so both means (column, continuum
-# region) are the same; axis/wall T* 0.89 at φ = π (thesis ≈ 1.4, line 693). With
-# --set closure.model=garzo_dufty c* is 1.207 (thesis ATD-Garzo 1.21). Table of both cells × both
-# closures: tools/results/ch4_table.md (tools/ch4_table.py).
+# configs/nmr_38hz_experimental_cell.yaml: 10–13 s for the whole process with the load of this
+# 2-core machine, periodic after 7 cycles): c* = 1.171; the continuum reaches the lid at every
+# phase, so both means (column, continuum region) are the same; axis/wall T* 0.89 at φ = π (thesis
+# ≈ 1.4, line 693). With --set closure.model=garzo_dufty c* is 1.207 (thesis ATD-Garzo 1.21).
+# Table of both cells × both closures: tools/results/ch4_table.md (tools/ch4_table.py).
 model: kinetic_rz
 grains: {count: 110, diameter: 2.04e-3, mass: 5.66e-6, restitution: 0.68}
 cell: {radius: 4.5e-3, height: 8d}

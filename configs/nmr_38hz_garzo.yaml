@@ -6,11 +6,11 @@
 # ATD-Jenkins run), so the two scenes compare the closures (thesis Fig. 4.9, 4.10: Garzó–Dufty
 # shows the higher temperature upturn away from the base). The thesis's ATD-Garzo mean sound speed
 # is 1.21 (§4.2b, line 671 of /work/shared/reference/thesis.txt); measured here (mpiexec -n 2
-# granpetsc run configs/nmr_38hz_garzo.yaml, 32 s for the whole process, periodic after 12
-# cycles): 1.50 over the column below the lid, 1.05 over the continuum region (ends at z* =
-# 3.5–4.7 over the cycle), the dilute top being much hotter than with Jenkins–Richman. Table of
-# both cells × both closures: tools/results/ch4_table.md (tools/ch4_table.py). See nmr_38hz.yaml
-# for the cell, the walls and the calibration.
+# granpetsc run configs/nmr_38hz_garzo.yaml: 14–32 s for the whole process with the load of this
+# 2-core machine, periodic after 12 cycles): 1.50 over the column below the lid, 1.05 over the
+# continuum region (ends at z* = 3.5–4.7 over the cycle), the dilute top being much hotter than
+# with Jenkins–Richman. Table of both cells × both closures: tools/results/ch4_table.md
+# (tools/ch4_table.py). See nmr_38hz.yaml for the cell, the walls and the calibration.
 model: kinetic_rz
 grains: {count: 110, diameter: 2.04e-3, mass: 5.66e-6, restitution: 0.68}
 cell: {radius: 9.0e-3, height: 8d}
