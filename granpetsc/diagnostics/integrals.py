@@ -15,35 +15,38 @@ import numpy as np
 from numba import njit
 
 INTEGRALS = ("grains", "energy", "input_rate", "wall_loss_rate", "dissipation_rate",
-             "base_flux_in", "base_phi", "base_theta")
+             "base_flux_in", "base_phi", "base_theta", "kinetic_energy")
 
 
 @njit(cache=True)
 def _volume_integrals(phi, theta, u, v, phi_east, phi_north, dissipation, r_centre, r_east, z_centre,
                       dr, dz, a, out):
-    """out[0:5] += N, E, −a∫φv dV, 0, ∫Γ dV over the owned cells (r, z arrays padded by one).
+    """out[0:5] += N, E, −a∫φv dV, 0, ∫Γ dV and out[8] += K over the owned cells (r, z arrays
+    padded by one).
 
-    N = ∫φ dV/(π/6); E = ∫½φ_east u² dV_east + ∫(½φ_north v² + (3/2)φθ + φz) dV with the
+    N = ∫φ dV/(π/6); E = K + ∫φz dV, K = ∫½φ_east u² dV_east + ∫(½φ_north v² + (3/2)φθ) dV the
+    kinetic energy (mean flow and fluctuations, the DEM's total kinetic energy), with the
     annulus volumes dV = 2π r Δr Δz of the cells and of their east faces.
     """
     ny, nx = phi.shape
     ring = 2.0 * math.pi * dr * dz
-    grains = energy = frame = gamma = 0.0
+    grains = kinetic = potential = frame = gamma = 0.0
     for j in range(ny):
         z = z_centre[j + 1]
         for i in range(nx):
             vol = ring * r_centre[i + 1]
             east_vol = ring * r_east[i + 1]
             grains += phi[j, i] * vol
-            energy += 0.5 * phi_east[j, i] * u[j, i] ** 2 * east_vol
-            energy += (0.5 * phi_north[j, i] * v[j, i] ** 2 + 1.5 * phi[j, i] * theta[j, i]
-                       + phi[j, i] * z) * vol
+            kinetic += 0.5 * phi_east[j, i] * u[j, i] ** 2 * east_vol
+            kinetic += (0.5 * phi_north[j, i] * v[j, i] ** 2 + 1.5 * phi[j, i] * theta[j, i]) * vol
+            potential += phi[j, i] * z * vol
             frame += phi_north[j, i] * v[j, i] * vol
             gamma += dissipation[j, i] * vol
     out[0] += grains / (math.pi / 6.0)
-    out[1] += energy
+    out[1] += kinetic + potential
     out[2] += -a * frame
     out[4] += gamma
+    out[8] += kinetic
 
 
 @njit(cache=True)

@@ -37,7 +37,7 @@ from granpetsc.errors import InputError
 #: File name of the checkpoint in the output directory (the same as the DEM model's).
 CHECKPOINT = "checkpoint.h5"
 FORMAT = "granpetsc.kinetic_rz.checkpoint"
-VERSION = 1
+VERSION = 2   # 2: the tracker's series hold kinetic_energy
 #: Scene keys a resumed run may change: they do not enter the hash.
 UNHASHED = (("output", "checkpoint_interval_s"),)
 ATTRS = ("format", "version", "scene_sha256", "t", "dt", "step", "newton_iterations",
