@@ -102,6 +102,13 @@ class ForcingPlugin(Protocol):
     averages and periodic states; None: not periodic), ``periods`` (the drive's lines [s], default
     ``(period,)``), ``rms_velocity``, ``peak_velocity`` [m/s], ``peak_acceleration`` [m/s²]
     (default 0), ``name``.
+    Carrier-averaged drives (optional, :func:`base_rms_velocity`): ``carrier_averaged`` (True: the
+    carrier is averaged out, position/velocity/acceleration are the static frame's z_b ≡ 0 and the
+    drive enters only through a vibrating base wall; ``periods`` then hold only the lines a model
+    resolves, e.g. the modulation's; a model that moves the base, as the DEM, refuses it),
+    ``rms_velocity_at(t)`` (that wall's rms velocity V(t) [m/s], default ``rms_velocity``) and
+    ``flux_factor`` (F, the fraction of the hard-sphere base flux the drive gives, thesis §5.6;
+    default 1).
     """
 
     def position(self, t): ...
@@ -121,6 +128,8 @@ class ForcingTraits:
     rms_velocity: float = 0.0
     peak_velocity: float = 0.0
     peak_acceleration: float = 0.0
+    carrier_averaged: bool = False
+    flux_factor: float = 1.0
 
 
 def forcing_traits(forcing) -> ForcingTraits:
@@ -135,7 +144,19 @@ def forcing_traits(forcing) -> ForcingTraits:
     return ForcingTraits(name=str(getattr(forcing, "name", type(forcing).__name__)), period=period,
                          periods=tuple(float(p) for p in periods),
                          rms_velocity=value("rms_velocity"), peak_velocity=value("peak_velocity"),
-                         peak_acceleration=value("peak_acceleration"))
+                         peak_acceleration=value("peak_acceleration"),
+                         carrier_averaged=bool(getattr(forcing, "carrier_averaged", False)),
+                         flux_factor=float(getattr(forcing, "flux_factor", 1.0)))
+
+
+def base_rms_velocity(forcing):
+    """V(t) [m/s] of t [s] that a vibrating wall takes from ``forcing``: its ``rms_velocity_at``
+    (a carrier-averaged drive), else the constant ``rms_velocity`` (0 without one)."""
+    at = getattr(forcing, "rms_velocity_at", None)
+    if callable(at):
+        return at
+    rms = forcing_traits(forcing).rms_velocity
+    return lambda t: np.full(np.shape(t), rms)
 
 
 # ----------------------------------------------------------------------------- models

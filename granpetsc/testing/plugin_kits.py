@@ -18,7 +18,7 @@ import numpy as np
 
 from granpetsc.config.scene import Grains
 from granpetsc.contracts import (ForcingPlugin, ModelPlugin, VelocityCondition, WallPlugin,
-                                 forcing_traits)
+                                 base_rms_velocity, forcing_traits)
 
 #: Grains the wall kit builds walls with (the thesis's glass beads, 5 mm).
 KIT_GRAINS = Grains(count=700, diameter=5e-3, mass=2500.0 * math.pi * 5e-3 ** 3 / 6.0,
@@ -141,6 +141,9 @@ def check_forcing(forcing_cls, *, samples=1 << 15, **params) -> PluginReport:
     repeats after it and ``periods`` holds it; without: ``periods`` is empty); ``rms``
     (``rms_velocity`` within 1 % of the sampled rms over the period, the motion's peak velocity
     within ``peak_velocity`` + 2 %); ``static`` (no period: the base does not move).
+    A ``carrier_averaged`` forcing instead: ``static`` (the base never moves), ``carrier`` (V(t) =
+    ``rms_velocity_at(t)`` keeps the shape of t, finite, ≥ 0; ``flux_factor`` finite) and, with a
+    period, ``periodic`` (V repeats after it) and ``rms`` (``rms_velocity`` within 1 % of V's rms).
     """
     passed = []
     forcing = _construct(forcing_cls, "", **params)
@@ -171,6 +174,8 @@ def check_forcing(forcing_cls, *, samples=1 << 15, **params) -> PluginReport:
             _fail(forcing_cls, "derivatives", f"the integral of {name} from 0 to {t[k]:.6g} s is "
                   f"{integral[k]:.6g}, the change of {what} is {f[k] - f[0]:.6g}")
     passed.append("derivatives")
+    if traits.carrier_averaged:
+        return _check_carrier_averaged(forcing_cls, forcing, traits, t, z, v, a, passed)
     if traits.period:
         if traits.period not in traits.periods:
             _fail(forcing_cls, "periodic", f"periods {traits.periods} do not hold the period "
@@ -195,6 +200,37 @@ def check_forcing(forcing_cls, *, samples=1 << 15, **params) -> PluginReport:
             _fail(forcing_cls, "static", "without a period the base moves")
         passed += ["periodic", "static"]
     return PluginReport(forcing_cls.__name__, passed)
+
+
+def _check_carrier_averaged(cls, forcing, traits, t, z, v, a, passed):
+    """The ``static``, ``carrier``, ``periodic`` and ``rms`` checks of a carrier-averaged forcing."""
+    if np.any(z != 0.0) or np.any(v != 0.0) or np.any(a != 0.0):
+        _fail(cls, "static", "a carrier-averaged forcing moves the base (z_b must be 0)")
+    velocity_at = base_rms_velocity(forcing)
+    for shape in ((), (5,), (2, 3)):
+        value = np.asarray(velocity_at(np.zeros(shape)))
+        if value.shape != shape:
+            _fail(cls, "carrier", f"rms_velocity_at(t) of shape {shape} gave shape {value.shape}")
+    rms_t = np.asarray(velocity_at(t), dtype=float)
+    if not (np.all(np.isfinite(rms_t)) and np.all(rms_t >= 0.0)):
+        _fail(cls, "carrier", "rms_velocity_at(t) is negative or not finite")
+    if not math.isfinite(traits.flux_factor):
+        _fail(cls, "carrier", f"flux_factor = {traits.flux_factor!r} is not finite")
+    passed += ["static", "carrier"]
+    if traits.period:
+        if traits.period not in traits.periods:
+            _fail(cls, "periodic", f"periods {traits.periods} do not hold the period {traits.period}")
+        later = np.asarray(velocity_at(t + traits.period), dtype=float)
+        if np.max(np.abs(later - rms_t)) > 1e-9 * max(np.max(rms_t), 1e-300):
+            _fail(cls, "periodic", "rms_velocity_at(t + period) differs from rms_velocity_at(t)")
+        rms = math.sqrt(float(np.mean(rms_t[:-1] ** 2)))
+        if abs(traits.rms_velocity - rms) > 1e-2 * rms:
+            _fail(cls, "rms", f"rms_velocity = {traits.rms_velocity:.6g} m/s, the rms of "
+                  f"rms_velocity_at over a period is {rms:.6g} m/s")
+        passed += ["periodic", "rms"]
+    elif traits.periods:
+        _fail(cls, "periodic", f"no period but periods = {traits.periods}")
+    return PluginReport(cls.__name__, passed)
 
 
 def check_model(model_cls) -> PluginReport:
