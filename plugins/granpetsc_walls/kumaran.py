@@ -33,8 +33,9 @@ class KumaranWall(VibratingBaseWall):
     name = "kumaran"
     label = "Kumaran"
 
-    def energy_integral(self, theta):
+    def energy_integral(self, theta, rms_velocity=None):
         """I_e = 4θ(1 + e)²V² − 2(1 − e²)θ² [m⁴/s⁴] (Eq. 5.4, corrected); θ [m²/s²]."""
         theta = np.asarray(theta, dtype=float)
-        e, v2 = self.restitution, self.rms_velocity ** 2
+        e = self.restitution
+        v2 = (self.rms_velocity if rms_velocity is None else rms_velocity) ** 2
         return 4.0 * theta * (1.0 + e) ** 2 * v2 - 2.0 * (1.0 - e * e) * theta ** 2

@@ -18,7 +18,10 @@ class RichmanWall(VibratingBaseWall):
     faster than the bed (the thesis's steady models, ch. 3 and 5): the wall itself is static in the
     model. V is ``rms_velocity`` [m/s] if given, else the forcing's rms base velocity (then run the
     scene with the static-frame forcing ``none`` and give ``rms_velocity``); V = 0 is a static
-    dissipative wall (identical to Jenkins–Louge, Eq. 4.1). No-slip.
+    dissipative wall (identical to Jenkins–Louge, Eq. 4.1). No-slip. Under a carrier-averaged
+    forcing (:mod:`granpetsc_forcing.frequency_flux`) V = V(t) follows the drive's envelope and J
+    is multiplied by the forcing's flux factor F(f) (thesis §5.6); ``rms_velocity`` is then not
+    given.
 
     ``base_pressure`` (``auto`` | ``weight`` | ``local``, :mod:`granpetsc_walls.vibrating`): P is
     the bed's weight N_g m g/(π R²) (``weight``, the thesis's SSM base, Eq. 3.35) or the local
@@ -34,17 +37,20 @@ class RichmanWall(VibratingBaseWall):
     name = "richman"
     label = "Richman"
 
-    def energy_integral(self, theta):
-        """I_e [m⁴/s⁴] of Eq. 3.34 in the form J = P I_e/(4√(2π) θ^{3/2}); θ [m²/s²]."""
+    def energy_integral(self, theta, rms_velocity=None):
+        """I_e [m⁴/s⁴] of Eq. 3.34 in the form J = P I_e/(4√(2π) θ^{3/2}); θ [m²/s²], V [m/s]
+        (default ``rms_velocity``)."""
         theta = np.asarray(theta, dtype=float)
-        v2 = self.rms_velocity ** 2
+        v2 = (self.rms_velocity if rms_velocity is None else rms_velocity) ** 2
         s = np.sqrt(theta + v2)
         return 8.0 * theta ** 1.5 * (2.0 * v2 / s - (1.0 - self.restitution) * s)
 
     def heat_flux(self, phi, theta, p, t):
-        """Energy flux into the gas [W/m²] (Eq. 3.34); θ [m²/s²], p [Pa] the local wall pressure
-        (with ``base_pressure: weight`` the flux takes Eq. 3.35's weight instead, where p > 0)."""
+        """Energy flux into the gas [W/m²] (Eq. 3.34) times the flux factor F; θ [m²/s²], p [Pa]
+        the local wall pressure (with ``base_pressure: weight`` the flux takes Eq. 3.35's weight
+        instead, where p > 0); V = V(t) of a carrier-averaged forcing, else ``rms_velocity``."""
         theta, pressure = self._inputs(phi, theta, p)
-        v2 = self.rms_velocity ** 2
+        v2 = self.velocity_at(t) ** 2
         s = np.sqrt(theta + v2)
-        return _SQRT_2_OVER_PI * pressure * (2.0 * v2 / s - (1.0 - self.restitution) * s)
+        return (self.flux_factor * _SQRT_2_OVER_PI) * pressure * (
+            2.0 * v2 / s - (1.0 - self.restitution) * s)

@@ -33,7 +33,7 @@ import math
 import numpy as np
 
 from granpetsc.constants import GRAVITY
-from granpetsc.contracts import forcing_traits
+from granpetsc.contracts import base_rms_velocity, forcing_traits
 from granpetsc.errors import ParameterError
 from granpetsc.parameters import positive_finite
 from granpetsc.parameters import restitution as restitution_value
@@ -105,13 +105,26 @@ class VibratingBaseWall:
         self.grains = grains
         self.forcing = forcing
         self.restitution = restitution_value(restitution, symbol="e_w")
+        traits = forcing_traits(forcing)
+        #: V(t) of a carrier-averaged forcing (None: the constant rms_velocity)
+        self._velocity_at = None
+        #: F, the fraction of the flux a carrier-averaged forcing gives (thesis §5.6)
+        self.flux_factor = 1.0
         if rms_velocity is None:
-            rms_velocity = forcing_traits(forcing).rms_velocity
+            rms_velocity = traits.rms_velocity
             if not rms_velocity:
                 raise ParameterError("rms_velocity", f"the {self.label} wall needs the rms "
                                      "velocity of the wall: give rms_velocity [m/s] (0 for a "
                                      "static wall) or a vibrating forcing")
+            if traits.carrier_averaged:
+                self._velocity_at = base_rms_velocity(forcing)
+                self.flux_factor = traits.flux_factor
         elif rms_velocity != 0:
+            if traits.carrier_averaged:
+                raise ParameterError("rms_velocity", f"the forcing {traits.name} is "
+                                     "carrier-averaged and sets this wall's rms velocity and flux "
+                                     "factor: drop the wall's rms_velocity (or give 0 for a static "
+                                     "wall)")
             rms_velocity = positive_finite("rms_velocity", rms_velocity, "rms wall velocity in m/s")
         self.rms_velocity = float(rms_velocity)
         self.base_pressure, self.weight_pressure = resolve_base_pressure(
@@ -127,13 +140,21 @@ class VibratingBaseWall:
             np.asarray(phi, dtype=float), np.asarray(theta, dtype=float), np.asarray(p, dtype=float))
         return theta, wall_pressure(self.base_pressure, self.weight_pressure, p)
 
-    def energy_integral(self, theta):
+    def velocity_at(self, t):
+        """The wall's rms velocity V [m/s] at time t [s] (a scalar): the carrier-averaged
+        forcing's V(t), else ``rms_velocity``."""
+        return self.rms_velocity if self._velocity_at is None else float(self._velocity_at(t))
+
+    def energy_integral(self, theta, rms_velocity=None):
+        """I_e [m⁴/s⁴] of θ [m²/s²] at rms wall velocity V [m/s] (default ``rms_velocity``)."""
         raise NotImplementedError
 
     def heat_flux(self, phi, theta, p, t):
-        """Energy flux into the gas [W/m²], J = P I_e/(4√(2π) θ^{3/2}); θ [m²/s²], p [Pa] the local
-        wall pressure (``base_pressure: weight`` takes Eq. 3.35's instead). No gas (P = 0): 0."""
+        """Energy flux into the gas [W/m²], J = F P I_e(V(t))/(4√(2π) θ^{3/2}); θ [m²/s²], p [Pa]
+        the local wall pressure (``base_pressure: weight`` takes Eq. 3.35's instead), F the flux
+        factor (1 unless a carrier-averaged forcing sets it). No gas (P = 0): 0."""
         theta, pressure = self._inputs(phi, theta, p)
         with np.errstate(divide="ignore", invalid="ignore"):
-            flux = pressure * self.energy_integral(theta) / (ENERGY_INTEGRAL_FACTOR * theta ** 1.5)
+            flux = (self.flux_factor * pressure * self.energy_integral(theta, self.velocity_at(t))
+                    / (ENERGY_INTEGRAL_FACTOR * theta ** 1.5))
         return np.where(pressure == 0.0, 0.0, flux)

@@ -122,6 +122,7 @@ class WarrHuntleyWall(VibratingBaseWall):
                          base_pressure=base_pressure, cell=cell, boundary=boundary)
         reduced_table(self.restitution)           # tabulate now, not in the first residual
 
-    def energy_integral(self, theta):
+    def energy_integral(self, theta, rms_velocity=None):
         """I_e [m⁴/s⁴] (module doc) at wall temperature θ [m²/s²]."""
-        return energy_integral(theta, self.rms_velocity, self.restitution)
+        v = self.rms_velocity if rms_velocity is None else rms_velocity
+        return energy_integral(theta, v, self.restitution)
