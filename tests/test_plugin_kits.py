@@ -30,6 +30,13 @@ KIT_PARAMS = {
                                          "acceleration": 4.0},
     ("granpetsc.forcing", "sine_am"): {"frequency": 200.0, "modulation_frequency": 10.0,
                                        "ratio": 0.5, "acceleration": 4.0},
+    ("granpetsc.forcing", "frequency_flux"): {"frequency": 11110.0, "velocity": 0.37,
+                                              "flux_table": "mustard_seeds"},
+    ("granpetsc.forcing", "square_am_averaged"): {"frequency": 11100.0, "modulation_frequency": 20.0,
+                                                  "duty": 0.4, "rise_time": 2e-3, "velocity": 0.23,
+                                                  "contact_time": 4e-5},
+    ("granpetsc.forcing", "sine_am_averaged"): {"frequency": 11100.0, "modulation_frequency": 40.0,
+                                                "velocity": 0.37, "flux_factor": 1.0},
 }
 
 DECLARED = [(group, name) for group in PLUGIN_GROUPS for name in ENTRY_POINTS.get(group, {})]

@@ -16,6 +16,11 @@ goes into the contact's damping, not into the grains; the base work is tabulated
   tools/dem_frequency_sweep.py --out out/dem_sweep
   tools/dem_frequency_sweep.py --out /tmp/sw --freqs 2 20 --warmup 0.01 --duration 0.01   # quick
 
+With ``--seeds`` the DEM runs once per seed and the table gives the mean DEM/Richman ratio ± its
+standard deviation; ``--flux-table PATH`` writes that ratio as the flux-factor table F(f) of the
+``frequency_flux`` forcings (granpetsc_forcing.frequency_flux; the shipped mustard-seed table is
+granpetsc_forcing/data/flux_factor_mustard_seeds.csv, its command in its header).
+
 The same frequencies as a resumable, parallel sweep (any number of ranks or a SLURM array) with a
 collect step: ``granpetsc sweep configs/sweeps/dem_frequency.yaml -o DIR``, then
 ``granpetsc sweep collect DIR`` (table.csv: base.heat_flux, base.heat_flux_richman,
@@ -26,6 +31,7 @@ base.heat_flux_over_richman, base.base_work_flux per frequency) and
 from __future__ import annotations
 
 import argparse
+import shlex
 import sys
 import tempfile
 import time
@@ -75,6 +81,18 @@ def run_continuum(scene_path, dem_scene_path, grains=None):
             "base_T_star": summary["base"]["T_star"], "scene": str(scene_path)}
 
 
+def flux_factor_rows(rows):
+    """Per frequency: mean and standard deviation of the DEM/Richman ratio over the seeds."""
+    import numpy as np
+
+    out = []
+    for f in sorted({r["frequency_hz"] for r in rows}):
+        ratios = np.array([r["ratio"] for r in rows if r["frequency_hz"] == f])
+        out.append({"frequency_hz": f, "flux_factor": float(ratios.mean()),
+                    "flux_factor_sd": float(ratios.std()), "seeds": ratios.size})
+    return out
+
+
 def table(rows, continuum):
     q_c = continuum["heat_flux_W_m2"] if continuum else None
     header = ["f (kHz)", "Q_b DEM (W/m²)", "base work DEM (W/m²)", "Q_b Richman (W/m²)",
@@ -117,7 +135,10 @@ def main(argv=None):
                     help="s before sampling (default 0.3: the bed settles slowest at high frequency)")
     ap.add_argument("--duration", type=float, default=0.3, help="s sampled (default 0.3)")
     ap.add_argument("--grains", type=int, help="override grains.count")
-    ap.add_argument("--seed", type=int)
+    ap.add_argument("--seeds", nargs="+", type=int, default=[None],
+                    help="DEM seeds, one run each (default: the scene's)")
+    ap.add_argument("--flux-table", help="write the mean DEM/Richman ratio per frequency as a "
+                    "flux-factor table (CSV) for the frequency_flux forcings")
     ap.add_argument("--continuum", default=str(_simrun.REPO / "configs" / "highfreq_11khz_steady.yaml"),
                     help="steady kinetic_rz scene giving the hard-sphere prediction ('' to skip)")
     ap.add_argument("--out", required=True)
@@ -129,14 +150,35 @@ def main(argv=None):
         print(f"continuum steady model: Q_b = {continuum['heat_flux_W_m2']:.4g} W/m^2", flush=True)
     rows = []
     for f in args.freqs:
-        row = run_one(args.scene, f * 1e3, args.warmup, args.duration, args.grains, args.seed)
-        rows.append(row)
-        print(f"{f:6.2f} kHz: Q_b = {row['heat_flux_W_m2']:.4g} W/m^2, Richman {row['richman_W_m2']:.4g}, "
-              f"ratio {row['ratio']:.3f} ({row['wall_s']:.1f} s)", flush=True)
+        for seed in args.seeds:
+            row = run_one(args.scene, f * 1e3, args.warmup, args.duration, args.grains, seed)
+            row["seed"] = seed
+            rows.append(row)
+            print(f"{f:6.2f} kHz seed {seed}: Q_b = {row['heat_flux_W_m2']:.4g} W/m^2, Richman "
+                  f"{row['richman_W_m2']:.4g}, ratio {row['ratio']:.3f} ({row['wall_s']:.1f} s)",
+                  flush=True)
     text = table(rows, continuum)
+    factors = flux_factor_rows(rows)
+    text += "\n\n" + _simrun.markdown_table(
+        ["f (kHz)", "DEM / Richman, mean over seeds", "sd", "seeds"],
+        [[f"{r['frequency_hz'] / 1e3:.2f}", f"{r['flux_factor']:.3f}", f"{r['flux_factor_sd']:.3f}",
+          r["seeds"]] for r in factors])
     print(text)
     (out / "sweep.md").write_text(text + "\n")
-    _simrun.write_json(out / "sweep.json", {"dem": rows, "continuum": continuum})
+    _simrun.write_json(out / "sweep.json", {"dem": rows, "continuum": continuum,
+                                            "flux_factor": factors})
+    if args.flux_table:
+        from granpetsc_forcing.frequency_flux import write_flux_table
+
+        write_flux_table(args.flux_table, factors, [
+            "Base heat-flux factor F(f) = Q_b(soft-sphere DEM) / Q_b(Richman, thesis Eq. 3.34 at "
+            "the DEM's base temperature)",
+            f"(thesis Sec. 5.6, Fig. 5.16), mean over {len(args.seeds)} seed(s); scene "
+            f"{Path(args.scene).name}, {rows[0]['grains']} grains, peak base velocity "
+            f"{rows[0]['peak_velocity_m_s']:.3g} m/s, warm-up {args.warmup:g} s, sampled "
+            f"{args.duration:g} s. Written by",
+            "tools/dem_frequency_sweep.py " + shlex.join(argv if argv is not None else sys.argv[1:])])
+        print(f"wrote the flux-factor table {args.flux_table}")
     plot(rows, out / "sweep.png", continuum)
     print(f"wrote {out / 'sweep.md'}, sweep.json, sweep.png")
     return 0

@@ -86,6 +86,18 @@ def time_step_limit(contact_times):
     return name, DT_FRACTION * contact_times[name]
 
 
+def check_drive(scene, forcing):
+    """InputError at forcing.model for a carrier-averaged forcing: the DEM moves the base with
+    z_b(t), which such a forcing holds at 0 (its drive is a continuum wall's flux)."""
+    traits = forcing_traits(forcing)
+    if traits.carrier_averaged:
+        raise InputError(
+            f"the forcing {traits.name} averages the carrier out (a static base whose drive is a "
+            "vibrating wall's heat flux), which the DEM cannot use: it moves the base with z_b(t). "
+            "Use the resolved drive (sine, square_am or sine_am with the same parameters).",
+            key="forcing.model")
+
+
 def check_time_step(scene, forcing):
     """InputError at dem.dt if dt exceeds DT_FRACTION × the shortest Hertz contact time, or at
     dem.<contact>.k if a contact is so soft that it would overlap by more than 10 % of d."""

@@ -71,6 +71,7 @@ class DEMModel:
         key): the time step against the contacts, and the initial lattice or the restart file."""
         scene = cls._with_dem(scene)
         forcing = build_forcing(scene)
+        checks.check_drive(scene, forcing)
         checks.check_time_step(scene, forcing)
         if scene.section("dem").restart:
             data, attrs = checks.read_restart(scene.section("dem").restart)
@@ -110,6 +111,7 @@ class DEMModel:
         self.comm = comm
         self.dem = scene.section("dem") or Dem()
         self.forcing = build_forcing(scene)
+        checks.check_drive(scene, self.forcing)
         g, c, n = scene.grains, scene.cell, scene.numerics
         self.P = make_params(diameter=g.diameter, mass=g.mass, contacts=contacts_from_dem(self.dem),
                              dt=self.dem.dt, cell_radius=c.radius, lid_height=c.height,
