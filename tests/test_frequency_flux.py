@@ -296,8 +296,11 @@ def test_carrier_averaged_run_lags_the_envelope_as_a_first_order_lag(tmp_path):
     assert fit["lag_rad"] == pytest.approx(lag, abs=0.15)
 
 
-def test_first_order_fit_recovers_a_lag_on_uneven_samples():
-    f = ff.SineAMAveragedForcing(11100.0, 40.0, velocity=0.37, flux_factor=1.0)
+@pytest.mark.parametrize("onset", [0, 5])
+def test_first_order_fit_recovers_a_lag_on_uneven_samples(onset):
+    """τ of a first-order response to V(t)², also after an onset (the drive is periodic only
+    from the onset's end, 0.125 s here, on)."""
+    f = ff.SineAMAveragedForcing(11100.0, 40.0, velocity=0.37, flux_factor=1.0, onset_cycles=onset)
 
     def v2(x):
         return f.rms_velocity_at(x) ** 2

@@ -42,21 +42,25 @@ def phase_from_onset(t, x, f):
     return float(-np.angle(line(t, x, f)) % (2.0 * math.pi))
 
 
-def _harmonics(drive_square, frequency, samples=4096):
-    """Mean and complex amplitudes c_k (k = 1..HARMONICS) of a periodic V(t)² [m²/s²] of
-    modulation frequency ``frequency`` [Hz], from ``samples`` midpoints of one period."""
+def _harmonics(drive_square, frequency, start, samples=4096):
+    """Mean and complex amplitudes c_k (k = 1..HARMONICS, phases from t = 0) of a periodic V(t)²
+    [m²/s²] of modulation frequency ``frequency`` [Hz], from ``samples`` midpoints of the period
+    from ``start`` [s] (one where the drive is periodic: after an onset)."""
     s = (np.arange(samples) + 0.5) / samples
-    y = np.fft.rfft(np.asarray(drive_square(s / frequency), dtype=float)) / samples
-    # midpoint sampling shifts each harmonic's phase by π k/samples
+    y = np.fft.rfft(np.asarray(drive_square(start + s / frequency), dtype=float)) / samples
+    # midpoint sampling shifts each harmonic's phase by π k/samples, the start by 2π k f start
     k = np.arange(1, HARMONICS + 1)
-    return float(y[0].real), 2.0 * y[k] * np.exp(-1j * math.pi * k / samples)
+    return float(y[0].real), 2.0 * y[k] * np.exp(-1j * math.pi * k / samples
+                                                 - 2j * math.pi * k * frequency * start)
 
 
 def lagged_drive(t, drive_square, frequency, tau):
-    """The periodic response y(t) of τ dy/dt = V² − y to V(t)² (``drive_square`` of t [s])."""
-    mean, c = _harmonics(drive_square, frequency)
+    """The periodic response y(t) of τ dy/dt = V² − y to V(t)² (``drive_square`` of t [s]),
+    periodic as the drive over the samples' last period."""
+    t = np.asarray(t, dtype=float)
+    mean, c = _harmonics(drive_square, frequency, t[-1] - 1.0 / frequency)
     k = np.arange(1, HARMONICS + 1)
-    phase = np.exp(2j * math.pi * frequency * np.outer(np.asarray(t, dtype=float), k))
+    phase = np.exp(2j * math.pi * frequency * np.outer(t, k))
     return mean + (phase * (c / (1.0 + 2j * math.pi * k * frequency * tau))).real.sum(axis=1)
 
 
