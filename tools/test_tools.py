@@ -270,3 +270,29 @@ def test_fig5_15_table_sign_changes_are_the_closed_forms(tmp_path):
     assert fig.main(["--points", "3", "--out", str(tmp_path)]) == 0
     data = json.loads((tmp_path / "fig5_15.json").read_text())
     assert data["V_b_star"] == vb and len(data["rows"]) == 3
+
+
+def test_dem_sweep_flux_factor_rows_average_the_seeds():
+    import dem_frequency_sweep
+
+    rows = [{"frequency_hz": 5000.0, "ratio": r} for r in (0.8, 0.9)] + [
+        {"frequency_hz": 1000.0, "ratio": 1.0}]
+    out = dem_frequency_sweep.flux_factor_rows(rows)
+    assert [r["frequency_hz"] for r in out] == [1000.0, 5000.0]
+    assert out[1]["flux_factor"] == pytest.approx(0.85) and out[1]["flux_factor_sd"] == pytest.approx(0.05)
+    assert out[1]["seeds"] == 2 and out[0]["flux_factor_sd"] == 0.0
+
+
+def test_am_compare_help_and_table(capsys):
+    import am_response_compare
+
+    with pytest.raises(SystemExit) as exc:
+        am_response_compare.main(["--help"])
+    assert exc.value.code == 0 and "--onset-cycles" in capsys.readouterr().out
+    fit = {"tau_s": 0.0122, "r2": 0.997, "lag_rad": 0.99}
+    result = {"amplitude_J": 0.229, "mean_J": 1.0, "phase_lag_rad": 0.99, "lag_time_s": 0.0079,
+              "phase_from_onset_rad": 2.25, "fit": fit,
+              "table_6_1_phases": {10.3: 0.75, 20.1: 2.88, 40.05: 2 * math.pi - 1.98}}
+    text = am_response_compare.table({"continuum": result}, 20.0)
+    assert "| continuum | 0.229 | 0.99 | 7.9 | 2.25 | 0.75 | 2.88 | -1.98 | 12.2 | 0.997 | 0.99 |" in text
+    assert f"| {math.atan(2 * math.pi * 20 * 0.015):.2f} |" in text and "21.9 (line 1117)" in text
