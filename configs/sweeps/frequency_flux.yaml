@@ -1,0 +1,22 @@
+# The steady continuum cell of configs/highfreq_11khz_frequency_flux.yaml (40 mustard seeds, R = 7 mm,
+# 0.74 m/s peak to peak) over the drive frequency, the base flux F(f) times Richman's (thesis §5.6,
+# Fig. 5.16, F from the shipped mustard-seed table): the continuum side of the DEM frequency sweep
+# (configs/sweeps/dem_frequency.yaml).
+# MEASURED (the commands below, 7 steady points in 51 s on one job): base T* and heat flux Q_b of
+# the continuum against the DEM's (tools/dem_frequency_sweep.py --seeds 1 2 3 --duration 0.5, the
+# run that wrote the table): the continuum follows the DEM's collapse of the flux (thesis Fig.
+# 5.16) but its base cools where the DEM's stays hot, and lies above the DEM's at low frequency
+# (the hard-sphere Richman base gives 3.96 W/m² at F = 1, the DEM 3.03 at 1 kHz):
+#   f (kHz)          1     2     3     5     8     11.11  15
+#   F (table)        0.94  0.98  0.90  0.84  0.67  0.50   0.23
+#   continuum T*     1.95  2.04  1.86  1.72  1.31  0.90   0.31
+#   continuum Q_b    3.81  3.91  3.70  3.55  3.03  2.42   1.26   W/m²
+#   DEM T*           3.40  3.47  3.20  3.10  2.47  2.08   1.45
+#   DEM Q_b          3.03  3.12  3.00  2.85  2.49  1.97   1.02   W/m²
+# At 20 kHz (F = 0.002) the base gives the bed no energy and there is no fluidised steady state.
+#   granpetsc sweep configs/sweeps/frequency_flux.yaml -o out/frequency_flux
+#   granpetsc sweep collect out/frequency_flux
+#   granpetsc plot out/frequency_flux --y base.heat_flux
+scene: ../highfreq_11khz_frequency_flux.yaml
+parameters:
+  forcing.frequency: [1000.0, 2000.0, 3000.0, 5000.0, 8000.0, 11110.0, 15000.0]
