@@ -9,7 +9,7 @@ import pytest
 
 from conftest import shared_dir
 from granpetsc.config import scene_from_dict
-from granpetsc.config.build import build_forcing, build_walls
+from granpetsc.config.build import build_walls
 from granpetsc.contracts import forcing_traits
 from granpetsc.diagnostics import response
 from granpetsc.errors import InputError, ParameterError

@@ -6,10 +6,11 @@ Runs the continuum scene (default ``configs/am_dc40_averaged.yaml``: kinetic_rz 
 ``square_am_averaged`` forcing, DC40) and the DEM scene on the same drive (default
 ``configs/dem_am_square_dc40.yaml``: the resolved 11.1 kHz carrier), and prints for each the total
 kinetic energy's line at the modulation frequency f_m (amplitude over the mean, lag behind the
-drive's V² line in rad and s, phase from the onset as thesis Table 6.1), the phases from the onset
-at the Table 6.1 lines (10.3, 20.1, 40.05 Hz; these with t from the start of the record, as an
-FFT of it gives them: lines off the modulation's harmonics have no phase against the drive), and the first-order lag model τ dK/dt = c0 + c1 V² − K
-fitted to K(t) (:mod:`granpetsc.diagnostics.response`) beside the thesis's 1/b = 0.015 s.
+drive's V² line in rad and s, phase from the onset as thesis Table 6.1), the phases at the
+Table 6.1 lines (10.3, 20.1, 40.05 Hz; with t from the start of the record, as an FFT of it gives
+them: lines off the modulation's harmonics have no phase against the drive), and the first-order
+lag model τ dK/dt = c0 + c1 V² − K fitted to K(t) (:mod:`granpetsc.diagnostics.response`),
+beside the thesis's 1/b = 0.015 s.
 Both series are analysed after the DEM scene's warm-up (``dem.warmup``), the continuum's to its end.
 
   tools/am_response_compare.py --out out/am_dc40                         # DEM 2 s, one seed

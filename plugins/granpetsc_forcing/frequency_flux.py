@@ -45,13 +45,17 @@ TABLE_COLUMNS = ("frequency_hz", "flux_factor", "flux_factor_sd", "seeds")
 #: Collapse point x_c of the closed form (ω t_c at which F reaches 0), fitted to the mustard-seed
 #: table with t_c = DEFAULT_CONTACT_TIME (tests/test_frequency_flux.py::test_closed_form_fits_table).
 DEFAULT_COLLAPSE = 5.08
-#: Grain–base contact time of the mustard seeds [s] (issue 11 §4: ~40 µs).
+#: Grain–base contact time of the mustard seeds [s], ~40 µs: the DEM's Kuwabara–Kono contact
+#: (Table 5-2) lasts 40.8, 46.5, 59.9 µs at impact speeds 0.74, 0.37, 0.1 m/s
+#: (``granpetsc dem-restitution --contact grain-base --speed V configs/dem_highfreq_11khz.yaml``).
 DEFAULT_CONTACT_TIME = 4.0e-5
 
 
 def closed_form_factor(omega_tc, collapse=DEFAULT_COLLAPSE):
     """F = (1 − (ω t_c/x_c)²)² for ω t_c < x_c, else 0 (dimensionless): an empirical form in ω t_c
-    with F → 1 − 2(ω t_c/x_c)² for short contacts and a smooth collapse at x_c."""
+    with F → 1 − 2(ω t_c/x_c)² for short contacts and a smooth collapse at x_c. With t_c = 40 µs
+    and x_c = 5.08 it follows the mustard-seed table to 0.056 in F (at 3 kHz; 0.49 against 0.50 at
+    11.11 kHz, 0.20 against 0.23 at 15 kHz; tests/test_frequency_flux.py)."""
     x = np.asarray(omega_tc, dtype=float) / collapse
     return np.where(x < 1.0, (1.0 - x * x) ** 2, 0.0)
 
@@ -131,6 +135,11 @@ def flux_factor(frequency, flux_table=None, contact_time=None, collapse=None, fa
     return float(factor)
 
 
+def _factor(frequency, flux_table, contact_time, collapse, factor):
+    return flux_factor(frequency, flux_table=flux_table, contact_time=contact_time,
+                       collapse=collapse, factor=factor)
+
+
 class _CarrierAveraged:
     """The static frame of a carrier-averaged drive: z_b ≡ 0 (the contract's ``carrier_averaged``)."""
 
@@ -178,11 +187,6 @@ class FrequencyFluxForcing(_CarrierAveraged):
     def rms_velocity_at(self, t):
         """V(t) = a0ω/√2 [m/s] (constant)."""
         return np.full(np.shape(t), self.rms_velocity)
-
-
-def _factor(frequency, flux_table, contact_time, collapse, factor):
-    return flux_factor(frequency, flux_table=flux_table, contact_time=contact_time,
-                       collapse=collapse, factor=factor)
 
 
 class _AveragedAM(_CarrierAveraged):

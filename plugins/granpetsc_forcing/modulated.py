@@ -66,7 +66,8 @@ class _ModulatedSine:
     @functools.cached_property
     def rms_velocity(self):
         """rms base velocity over a modulation cycle, carrier-averaged (f_c ≫ f_m):
-        a_hi √((ω_c² ⟨A²⟩ + ⟨(dA/dt)²⟩)/2) [m/s], the cycle rms of :meth:`carrier_rms_velocity`."""
+        a_hi √((ω_c² ⟨A²⟩ + ⟨(dA/dt)²⟩)/2) [m/s], the cycle rms of
+        :meth:`carrier_rms_velocity`."""
         s = (np.arange(_RMS_QUADRATURE_POINTS) + 0.5) / _RMS_QUADRATURE_POINTS
         return math.sqrt(float(np.mean(self._carrier_mean_square(*self._envelope(s)[:2]))))
 
