@@ -154,6 +154,8 @@ def lattice(n, diameter, cell_radius, lid_height, lid=True):
 # ----------------------------------------------------------------------------- restart files
 
 RESTART_DATASETS = ("gid", "pos", "vel", "acc", "bins", "ke", "work")
+#: Written by runs with dem.velocity_distributions (read when present).
+HISTOGRAM_DATASETS = ("vd_hist", "vd_mom")
 
 
 def read_restart(path):
@@ -168,7 +170,7 @@ def read_restart(path):
                 raise InputError(
                     f"{path!r} is not a DEM checkpoint: it has no {', '.join(missing)} dataset(s). "
                     "Give the checkpoint.h5 a DEM run wrote.", key=key)
-            data = {k: f[k][()] for k in RESTART_DATASETS}
+            data = {k: f[k][()] for k in RESTART_DATASETS + HISTOGRAM_DATASETS if k in f}
             attrs = dict(f.attrs)
     except FileNotFoundError:
         raise InputError(f"the checkpoint {path!r} does not exist.", key=key) from None
@@ -182,6 +184,20 @@ def read_restart(path):
         if name not in attrs:
             raise InputError(f"the checkpoint {path!r} lacks its {name!r} attribute.", key=key)
     return data, attrs
+
+
+def validate_histograms(data, attrs, shape, sampling, path="the checkpoint"):
+    """InputError at dem.restart unless a checkpoint taken while ``sampling`` holds velocity
+    histograms of ``shape`` (the scene's regions, bins and phases) and their range."""
+    if not sampling:
+        return
+    have = tuple(np.shape(data.get("vd_hist", ())))
+    if have != tuple(shape) or not np.isfinite(attrs.get("vd_half_range", np.nan)):
+        raise InputError(
+            f"{path} was taken while sampling, with velocity histograms of shape {have} "
+            f"(regions, slots, components, bins + 2); dem.velocity_distributions asks for "
+            f"{tuple(shape)}. Restart with the velocity_distributions the checkpoint was made "
+            "with, or start a new run.", key="dem.restart")
 
 
 def validate_restart(scene, forcing, data, attrs, bins_shape, path="the checkpoint"):

@@ -195,6 +195,74 @@ def sample(pos, vel, nown, mass, zb, vb, cell_radius, height, bins, phase):
 
 
 @njit(cache=True)
+def sample_velocities(pos, vel, nown, zb, vb, k, dt, period, nphase, vd_box, vd_win, vd_lo,
+                      vd_width, vd_frame, vd_hist, vd_mom):
+    """Add the owned grains' (v_r, v_θ, v_z) to the velocity histograms of their regions.
+
+    ``vd_box`` (nreg, 4): r0, r1, z0, z1 [m] (z from the base, r0 <= r < r1, z0 <= z < z1);
+    ``vd_win`` (nwin, 2): phase windows [lo, hi) as fractions of ``period``; ``vd_lo``,
+    ``vd_width`` [m/s]: the first bin edge and the bin width; ``vd_frame`` 1.0 subtracts the
+    base velocity from v_z (base frame), 0.0 keeps the lab frame.  Slots (axis 1): the
+    ``nphase`` output phases (:func:`phase_index`), then the windows, then every sample.
+    ``vd_hist`` (nreg, nslot, 3, nbins + 2): counts, bin 0 below and bin nbins + 1 above the
+    range; ``vd_mom`` (nreg, nslot, 3, 4): Σv, Σv², Σv³, Σv⁴.
+    """
+    nreg = vd_box.shape[0]
+    if nreg == 0:
+        return
+    nslot = vd_hist.shape[1]
+    nbins = vd_hist.shape[3] - 2
+    slots = np.empty(nslot, dtype=np.int64)
+    ns = 0
+    p = phase_index(k, dt, period, nphase)
+    if p >= 0:
+        slots[ns] = p
+        ns += 1
+    if period > 0.0:
+        t = k * dt
+        frac = t / period - math.floor(t / period)
+        for w in range(vd_win.shape[0]):
+            if frac >= vd_win[w, 0] and frac < vd_win[w, 1]:
+                slots[ns] = nphase + w
+                ns += 1
+    slots[ns] = nslot - 1
+    ns += 1
+    comp = np.empty(3)
+    for i in range(nown):
+        x, y = pos[i, 0], pos[i, 1]
+        zr = pos[i, 2] - zb
+        r = math.sqrt(x * x + y * y)
+        if r > 0.0:
+            comp[0] = (vel[i, 0] * x + vel[i, 1] * y) / r
+            comp[1] = (vel[i, 1] * x - vel[i, 0] * y) / r
+        else:
+            comp[0] = 0.0
+            comp[1] = 0.0
+        comp[2] = vel[i, 2] - vd_frame * vb
+        for g in range(nreg):
+            if not (r >= vd_box[g, 0] and r < vd_box[g, 1] and zr >= vd_box[g, 2]
+                    and zr < vd_box[g, 3]):
+                continue
+            for c in range(3):
+                v = comp[c]
+                f = (v - vd_lo) / vd_width
+                if f >= 0.0 and f < nbins:
+                    b = int(f) + 1
+                elif f < 0.0:
+                    b = 0
+                else:
+                    b = nbins + 1
+                v2 = v * v
+                for q in range(ns):
+                    s = slots[q]
+                    vd_hist[g, s, c, b] += 1.0
+                    vd_mom[g, s, c, 0] += v
+                    vd_mom[g, s, c, 1] += v2
+                    vd_mom[g, s, c, 2] += v2 * v
+                    vd_mom[g, s, c, 3] += v2 * v2
+
+
+@njit(cache=True)
 def build_neighbours(pos, gid, nown, ntot, cutoff):
     """Verlet list (CSR) of the owned grains over all ``ntot`` local grains (owned + ghosts).
 
@@ -309,14 +377,15 @@ def set_reference(pos, xref, ntot):
 
 @njit(cache=True)
 def run_serial(pos, vel, acc, vpred, xref, gid, n, nbr_start, nbr_idx, P, zb, vb, k0, nsteps,
-               sample_every, sampling, period, bins, ke, ke_k0, work):
+               sample_every, sampling, period, bins, ke, ke_k0, work, vd):
     """Advance ``nsteps`` steps from global step ``k0`` (all grains owned, no ghosts).
 
     ``zb``/``vb`` hold the base motion at t_{k0} ... t_{k0+nsteps}.  When ``sampling`` is true, every
     step k with k % sample_every == 0 adds to ``bins`` (phase from k dt mod ``period``; no phases
     when period <= 0) and stores the kinetic energy in ke[(k - ke_k0) // sample_every]; ``work``
-    accumulates [base work, lid work, energy the base contacts gave the grains] in J.  Returns
-    (nbr_start, nbr_idx, rebuilds).
+    accumulates [base work, lid work, energy the base contacts gave the grains] in J; ``vd`` the
+    arguments (vd_box, vd_win, vd_lo, vd_width, vd_frame, vd_hist, vd_mom) of
+    :func:`sample_velocities`.  Returns (nbr_start, nbr_idx, rebuilds).
     """
     dt = P[0]
     half_skin = 0.5 * P[15]
@@ -338,6 +407,7 @@ def run_serial(pos, vel, acc, vpred, xref, gid, n, nbr_start, nbr_idx, P, zb, vb
             if k % sample_every == 0:
                 ph = phase_index(k, dt, period, nphase)
                 e = sample(pos, vel, n, P[3], zb[s + 1], vb[s + 1], P[5], P[6], bins, ph)
+                sample_velocities(pos, vel, n, zb[s + 1], vb[s + 1], k, dt, period, nphase, *vd)
                 q = (k - ke_k0) // sample_every
                 if q >= 0 and q < ke.shape[0]:
                     ke[q] += e
@@ -359,7 +429,7 @@ def phase_index(k, dt, period, nphase):
 
 @njit(cache=True)
 def finish_step(pos, vel, acc, vpred, nown, nbr_start, nbr_idx, P, zb, vb, k, sample_every,
-                sampling, period, bins, ke, ke_k0, work):
+                sampling, period, bins, ke, ke_k0, work, vd):
     """Steps 3–4 of one step (parallel path): forces, kick and sampling at global step k."""
     dt = P[0]
     pb, pl, pg = forces(pos, vpred, acc, nown, nbr_start, nbr_idx, P, zb, vb)
@@ -371,6 +441,7 @@ def finish_step(pos, vel, acc, vpred, nown, nbr_start, nbr_idx, P, zb, vb, k, sa
         if k % sample_every == 0:
             ph = phase_index(k, dt, period, bins.shape[0] - 1)
             e = sample(pos, vel, nown, P[3], zb, vb, P[5], P[6], bins, ph)
+            sample_velocities(pos, vel, nown, zb, vb, k, dt, period, bins.shape[0] - 1, *vd)
             q = (k - ke_k0) // sample_every
             if q >= 0 and q < ke.shape[0]:
                 ke[q] += e

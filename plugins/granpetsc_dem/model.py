@@ -22,7 +22,7 @@ from granpetsc.errors import InputError, Interrupted, SolverError
 from granpetsc.io import interrupt
 from granpetsc.ranks import world_if_none
 
-from . import checks, measure
+from . import checks, measure, vdist
 from .collision import collide, contacts_from_dem
 from .scene import Dem
 from .system import DEMSystem, make_params
@@ -72,6 +72,9 @@ class DEMModel:
         scene = cls._with_dem(scene)
         forcing = build_forcing(scene)
         checks.check_time_step(scene, forcing)
+        spec = scene.section("dem").velocity_distributions
+        if spec:
+            vdist.check_against(spec, scene.cell, forcing_traits(forcing).period)
         if scene.section("dem").restart:
             data, attrs = checks.read_restart(scene.section("dem").restart)
             checks.validate_restart(scene, forcing, data, attrs, cls._bins_shape(scene, forcing),
@@ -120,6 +123,12 @@ class DEMModel:
                                     nphase=n.output_phases, ngrains=g.count)
         except ValueError as exc:
             raise InputError(str(exc), key="cell.radius") from exc
+        self.vd_spec = self.dem.velocity_distributions
+        #: Histogram half-width [m/s], fixed when sampling starts (NaN before).
+        self.vd_half = math.nan
+        if self.vd_spec:
+            vdist.check_against(self.vd_spec, c, self.system.period)
+            self._set_histograms(1.0)
         self.steps = {"warmup": round(self.dem.warmup / self.dem.dt),
                       "sample": round(self.dem.duration / self.dem.dt),
                       "every": max(1, round(self.dem.sample_interval / self.dem.dt))}
@@ -135,6 +144,24 @@ class DEMModel:
 
         return collide_scene(scene, contact, speed)
 
+    def _set_histograms(self, half):
+        """Velocity histograms of the scene's regions over [−half, half] m/s (sums zeroed)."""
+        spec, s = self.vd_spec, self.system
+        boxes = np.array([g.box() for g in spec.regions.values()])
+        windows = np.array([w for w in spec.phases.values()]).reshape(-1, 2) / (s.period or 1.0)
+        s.set_velocity_histograms(boxes, windows, -half, 2.0 * half / spec.bins,
+                                  spec.frame == "base", spec.bins)
+
+    def _start_histograms(self):
+        """Fix the histogram range from the present global state (same on any rank count)."""
+        if not self.vd_spec:
+            return
+        s = self.system
+        _, pos, vel, _ = s.gather()
+        self.vd_half = vdist.half_range(self.vd_spec, vel, pos, s._base(s.k)[1],
+                                        forcing_traits(self.forcing).peak_velocity)
+        self._set_histograms(self.vd_half)
+
     # ------------------------------------------------------------------ checkpoints
 
     def write_checkpoint(self, path, status="ok"):
@@ -147,15 +174,18 @@ class DEMModel:
         s = self.system
         gid, pos, vel, acc = s.gather()
         bins, ke, work = s.reduced()
+        vd_hist, vd_mom = s.reduced_velocities()
         if self.comm.rank != 0:
             return
         with atomic_output(path) as tmp:
             with h5py.File(tmp, "w") as f:
                 for name, a in (("gid", gid), ("pos", pos), ("vel", vel), ("acc", acc),
-                                ("bins", bins), ("ke", ke), ("work", work)):
+                                ("bins", bins), ("ke", ke), ("work", work),
+                                ("vd_hist", vd_hist), ("vd_mom", vd_mom)):
                     f.create_dataset(name, data=a)
                 f.attrs.update({"step": s.k, "dt": s.dt, "ke_k0": s.ke_k0,
                                 "sample_every": s.sample_every, "ranks": self.comm.size,
+                                "vd_half_range": self.vd_half,
                                 "contact_state": "none: Eq. 5.1 depends only on overlap and its rate",
                                 "status": status, "diameter_m": self.scene.grains.diameter,
                                 "mass_kg": self.scene.grains.mass,
@@ -169,9 +199,18 @@ class DEMModel:
                                 path=repr(path))
         s = self.system
         s.set_state(data["gid"], data["pos"], data["vel"], acc=data["acc"], k=int(attrs["step"]))
+        if self.vd_spec:
+            checks.validate_histograms(data, attrs, s.vd_hist.shape, s.k > self.steps["warmup"],
+                                       path=repr(path))
+            if np.isfinite(attrs["vd_half_range"]):
+                self.vd_half = float(attrs["vd_half_range"])
+                self._set_histograms(self.vd_half)
         if s.comm.rank == 0:  # replicated runs: every rank restores its copy
             s.bins[...] = data["bins"]
             s.work[...] = data["work"]
+            if self.vd_spec and np.isfinite(self.vd_half):
+                s.vd_hist[...] = data["vd_hist"]
+                s.vd_mom[...] = data["vd_mom"]
         self._restored_ke = (int(attrs["ke_k0"]), int(attrs["sample_every"]), data["ke"])
 
     # ------------------------------------------------------------------ run
@@ -258,6 +297,7 @@ class DEMModel:
                 s.ke[:m] = ke_old[:m]
         else:
             s.start_sampling(nsamp, every)
+            self._start_histograms()
         remaining = warm + nsamp - s.k
         if remaining > 0:
             self._advance(remaining, True, "sampling", outdir)
@@ -356,6 +396,16 @@ class DEMModel:
                     "particle_steps_per_s": n0 * steps_run / wall if wall > 0 else None,
                     "wall_time_s": wall},
         }
+        vd = None
+        if self.vd_spec:
+            vd_hist, vd_mom = s.reduced_velocities()
+            field_slots = {vdist.ALL: groups["cycle_average"]}
+            field_slots.update({f"phase_{p:02d}": measure.fields(bins[p], 1, volume, gv, d, grav)
+                                for p in range(s.nphase)})
+            vd = vdist.analyse(self.vd_spec, vd_hist, vd_mom, self.vd_half,
+                               vdist.slot_names(s.nphase, self.vd_spec), field_slots, r_edges,
+                               z_edges)
+            summary["velocity_distributions"] = vd[1]
         if self.comm.rank == 0:
             name = os.path.splitext(scene.output.path)[0]
             h5 = os.path.join(outdir, name + ".h5")
@@ -366,4 +416,6 @@ class DEMModel:
                          groups, attrs=attrs, series=series, r_edges=r_edges, z_edges=z_edges)
             write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5), nr, nz,
                        r_edges, z_edges, xdmf_groups(h5))
+            if vd:
+                vdist.write_h5(h5, *vd)
         return summary

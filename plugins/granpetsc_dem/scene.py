@@ -12,6 +12,8 @@ from dataclasses import dataclass, field
 from granpetsc.config import fields
 from granpetsc.errors import InputError
 
+from . import vdist
+
 #: Kuwabara–Kono coefficients (k [N m^-3/2], γ [N s m^-3/2]) of thesis Table 5-2 (mustard seeds).
 DEM_CONTACTS = {
     "grain_grain": (5.60e6, 25.0),
@@ -43,7 +45,8 @@ class Dem:
     [s] simulated before sampling, ``duration`` [s] sampled, ``sample_interval`` [s] between
     samples of the fields and kinetic energy; ``skin`` [m] of the Verlet list; ``seed`` and
     ``initial_speed`` [m/s, Gaussian σ per component] of the initial state; ``restart`` a
-    checkpoint file to continue from (or None).
+    checkpoint file to continue from (or None); ``velocity_distributions`` the regions whose
+    velocity histograms are sampled (:class:`.vdist.VelocityDistributions`, or None).
     """
 
     grain_grain: Contact = field(default_factory=lambda: Contact(*DEM_CONTACTS["grain_grain"]))
@@ -60,6 +63,7 @@ class Dem:
     seed: int = 1
     initial_speed: float = 0.3
     restart: str | None = None
+    velocity_distributions: vdist.VelocityDistributions | None = None
 
     CONTACTS = ("grain_grain", "grain_wall", "grain_base", "grain_lid")
 
@@ -76,7 +80,9 @@ class Dem:
         out = {name: self.contact(name).to_dict() for name in self.CONTACTS}
         out.update(tension=self.tension, dt=self.dt, lid=self.lid, warmup=self.warmup,
                    duration=self.duration, sample_interval=self.sample_interval, skin=self.skin,
-                   seed=self.seed, initial_speed=self.initial_speed, restart=self.restart)
+                   seed=self.seed, initial_speed=self.initial_speed, restart=self.restart,
+                   velocity_distributions=(self.velocity_distributions.to_dict()
+                                           if self.velocity_distributions else None))
         return out
 
 
@@ -134,4 +140,5 @@ def dem_section(raw, grains) -> Dem:
         initial_speed=fields.number(base["initial_speed"], k + "initial_speed",
                               "initial velocity sigma in m/s", minimum=0.0, exclusive=False),
         restart=restart,
+        velocity_distributions=vdist.parse(base["velocity_distributions"], grains.diameter),
     )

@@ -113,6 +113,7 @@ class DEMSystem:
         self.ke = np.zeros(0)
         self.ke_k0 = 0
         self.sample_every = 1
+        self.set_velocity_histograms(np.zeros((0, 4)), np.zeros((0, 2)), -1.0, 1.0, False, 1)
 
     # ------------------------------------------------------------------ state
 
@@ -259,6 +260,19 @@ class DEMSystem:
         self.ke_k0 = first
         self.ke = np.zeros(count)
 
+    def set_velocity_histograms(self, boxes, windows, lo, width, base_frame, nbins):
+        """Velocity histograms (:func:`.kernels.sample_velocities`) of the regions ``boxes``
+        (nreg, 4: r0, r1, z0, z1 [m]) in ``nbins`` bins from ``lo`` [m/s] of ``width`` [m/s], per
+        output phase, per window of ``windows`` (nwin, 2, fractions of the period) and overall;
+        ``base_frame``: v_z relative to the base.  Zeroes the sums."""
+        boxes = np.ascontiguousarray(boxes, dtype=float).reshape(-1, 4)
+        windows = np.ascontiguousarray(windows, dtype=float).reshape(-1, 2)
+        nslot = self.nphase + (windows.shape[0] if self.period > 0 else 0) + 1
+        self.vd_hist = np.zeros((boxes.shape[0], nslot, 3, int(nbins) + 2))
+        self.vd_mom = np.zeros((boxes.shape[0], nslot, 3, 4))
+        self.vd = (boxes, windows, float(lo), float(width), float(bool(base_frame)), self.vd_hist,
+                   self.vd_mom)
+
     # ------------------------------------------------------------------ time loop
 
     def advance(self, nsteps, sampling=False):
@@ -275,7 +289,8 @@ class DEMSystem:
                 self.nbr_start, self.nbr_idx, nreb = K.run_serial(
                     self.pos, self.vel, self.acc, self.vpred, self.xref, self.gid, self.nown,
                     self.nbr_start, self.nbr_idx, self.P, zb[off:], vb[off:], self.k, m,
-                    self.sample_every, sampling, self.period, self.bins, ke, self.ke_k0, self.work)
+                    self.sample_every, sampling, self.period, self.bins, ke, self.ke_k0, self.work,
+                    self.vd)
                 self.rebuilds += nreb
                 self.k += m
             else:
@@ -300,7 +315,7 @@ class DEMSystem:
             K.finish_step(self.pos, self.vel, self.acc, self.vpred, self.nown, self.nbr_start,
                           self.nbr_idx, self.P, zb[off + s + 1], vb[off + s + 1], k,
                           self.sample_every, sampling, self.period, self.bins, ke, self.ke_k0,
-                          self.work)
+                          self.work, self.vd)
             self.k = k
 
     # ------------------------------------------------------------------ diagnostics
@@ -313,6 +328,19 @@ class DEMSystem:
 
         out = []
         for a in (self.bins, self.ke, self.work):
+            r = np.empty_like(a)
+            self.comm.Allreduce(a, r, op=MPI.SUM)
+            out.append(r)
+        return tuple(out)
+
+    def reduced_velocities(self):
+        """(vd_hist, vd_mom) of :meth:`set_velocity_histograms` summed over ranks."""
+        if self.size == 1:
+            return self.vd_hist.copy(), self.vd_mom.copy()
+        from mpi4py import MPI
+
+        out = []
+        for a in (self.vd_hist, self.vd_mom):
             r = np.empty_like(a)
             self.comm.Allreduce(a, r, op=MPI.SUM)
             out.append(r)
