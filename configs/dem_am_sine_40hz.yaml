@@ -5,6 +5,8 @@
 # (8 phases, as Fig. 6.17 c); the KE spectrum shows the 40 Hz line (Fig. 6.16) and summary.json
 # kinetic_energy.drive its lag behind the envelope.  Thesis Fig. 6.18 raises the drive 1.45 times
 # to match the 40 Hz flux: --set forcing.velocity=0.5365.
+# Velocity distributions: the thesis shows none for this drive; we sample the NMR's 40 mm field of
+# view (thesis.txt line 797) and the ch. 5 heights (Fig. 5.5), resolved over the 8 output phases.
 model: dem
 grains: {count: 60, diameter: 2.3e-3, mass: 6.47e-6, restitution: 0.66}
 cell: {radius: 7.0e-3, height: 40d}
@@ -27,3 +29,10 @@ dem:
   sample_interval: 1.0e-5
   seed: 1
   initial_speed: 0.2
+  velocity_distributions:
+    regions:
+      fov: {r: [0, 7mm], z: [0, 40mm]}
+      z4mm: {r: [0, 7mm], z: [2.85mm, 5.15mm]}
+      z8mm: {r: [0, 7mm], z: [6.85mm, 9.15mm]}
+      z16mm: {r: [0, 7mm], z: [14.85mm, 17.15mm]}
+    frame: lab

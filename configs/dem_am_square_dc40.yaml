@@ -8,6 +8,14 @@
 # Each switch of level is a one-carrier-period raised-sine ramp (forcing.rise_time) so that z_b
 # stays smooth.  The thesis settles the bed at the low level before modulating; here the warm-up
 # runs with the modulation on (5 cycles), which reaches the same periodic state.
+#
+# Velocity distributions (thesis Figs. 6.4-6.5, granpetsc plot --what velocity_distributions):
+# v_r, v_theta, v_z over the NMR's 40 mm field of view (thesis.txt line 797) at the three triggers
+# of Fig. 6.3, "TR1 near the tripping edge, TR2 after the edge and TR3 at 8.0 ms after TR2"
+# (line 1038). The edge (high to low) is at duty/f_m = 20 ms into the cycle; the text gives no
+# more than that, so TR1 and TR2 are our reading: windows one NMR echo time (TE = 2.46 ms, line
+# 797) long, TR1 ending at the edge, TR2 starting 0.1 ms (past the ramp) after it, TR3 8.0 ms
+# after TR2. For DC20 (forcing.duty: 0.2) move all three windows 10 ms earlier.
 model: dem
 grains: {count: 20, diameter: 2.3e-3, mass: 6.47e-6, restitution: 0.66}
 cell: {radius: 7.0e-3, height: 40d}
@@ -31,3 +39,7 @@ dem:
   sample_interval: 1.0e-5
   seed: 1
   initial_speed: 0.2
+  velocity_distributions:
+    regions: {fov: {r: [0, 7mm], z: [0, 40mm]}}
+    phases: {TR1: [0.01754, 0.02], TR2: [0.0201, 0.02256], TR3: [0.0281, 0.03056]}   # s into the cycle
+    frame: lab                              # the NMR measures lab-frame velocities

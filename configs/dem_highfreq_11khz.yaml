@@ -29,3 +29,11 @@ dem:
   sample_interval: 1.0e-5                   # s, as the thesis's KE series (Fig. 6.12)
   seed: 1
   initial_speed: 0.3
+  velocity_distributions:                   # thesis Fig. 5.5 (Table 5-1 case 4, this scene): v_z at
+    regions:                                # z = 4, 8, 16 mm (thesis.txt line 839). Our slices are one d
+      z4mm: {r: [0, 7mm], z: [2.85mm, 5.15mm]}      # thick about each height (the NMR pixel is
+      z8mm: {r: [0, 7mm], z: [6.85mm, 9.15mm]}      # 0.312 mm, too few DEM grains), over the
+      z16mm: {r: [0, 7mm], z: [14.85mm, 17.15mm]}   # whole radius: the NMR integrates through
+    bins: 60                                # the cell (line 797)
+    range_sigma: 5
+    frame: lab                              # the NMR measures lab-frame velocities

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from granpetsc.errors import InputError
 
-WHATS = ("all", "profiles", "fields", "timeseries", "sweep")
+WHATS = ("all", "profiles", "fields", "timeseries", "velocity_distributions", "sweep")
 
 
 def add_parser(sub, parser_class):
@@ -14,7 +14,8 @@ def add_parser(sub, parser_class):
         "plot", help="plot a run or a sweep",
         description="Draw from RUN_DIR/result.h5 and summary.json: T*(z*) and phi(z*) profiles "
         "(cycle-averaged and at each phase), r-z maps of phi, T*, velocity arrows and vorticity at "
-        "a phase, time series of grain count and energy. For a sweep directory: the swept scalar "
+        "a phase, time series of grain count and energy, the DEM's velocity distributions with "
+        "their Gaussian fits. For a sweep directory: the swept scalar "
         "--y against its parameters (a line for one axis, a map for two). Without -o the PNGs go "
         "into the directory (plot_<what>.png).")
     p.add_argument("directory", metavar="RUN_DIR", help="a run's OUTDIR, or a sweep directory")
@@ -44,7 +45,7 @@ def main(args, out=print) -> int:
             raise InputError("-o names one PNG: choose one figure with --what profiles|fields|timeseries.")
         written, problems = [], []
         for draw in (figures.profiles, lambda d: figures.fields(d, phase=args.phase),
-                     figures.timeseries):
+                     figures.timeseries, figures.velocity_distributions):
             try:  # the figures that apply to this model's result
                 written.append(draw(directory))
             except InputError as exc:

@@ -6,6 +6,8 @@ from a sweep directory (issue 10 §4).  The one plotting module of granpetsc: th
 - :func:`fields`: r–z maps of φ, T*, the velocity (arrows over the speed) and the vorticity
   Ω* = ½(∂u*/∂z* − ∂v*/∂r*) at one phase (or the cycle average);
 - :func:`timeseries`: grain count and energy against time (what the model wrote);
+- :func:`velocity_distributions`: the DEM's pdfs of v_r, v_θ, v_z per sampling region with their
+  Gaussian fits (thesis Figs. 5.5, 6.4–6.5);
 - :func:`sweep`: a swept scalar against its parameters (a line for one axis, a map for two);
 - :func:`overlay`, :func:`compare_closures`: several runs on one figure.
 
@@ -26,6 +28,10 @@ from granpetsc.errors import InputError
 #: The PNGs a run writes into OUTDIR (unless ``output.plots: false``).
 DEFAULT_PLOTS = {"profiles": "plot_profiles.png", "fields": "plot_fields.png",
                  "timeseries": "plot_timeseries.png"}
+
+
+#: The result.h5 group of the DEM's velocity distributions (granpetsc_dem.vdist.write_h5).
+VDIST = "velocity_distributions"
 
 
 # ----------------------------------------------------------------------------- reading
@@ -94,7 +100,7 @@ class Fields:
             self.groups = {}
             for name in h5:
                 g = h5[name]
-                if name in ("grid", "timeseries") or not hasattr(g, "keys"):
+                if name in ("grid", "timeseries", VDIST) or not hasattr(g, "keys"):
                     continue
                 self.groups[name] = ({k: g[k][...] for k in g if hasattr(g[k], "shape")},
                                      dict(g.attrs))
@@ -278,6 +284,44 @@ def timeseries(run_dir, path=None):
             ax.set_title(f"relative drift {drift:.2e}", fontsize=9)
             ax.ticklabel_format(axis="y", useOffset=False)
     return save(fig, path or run_dir / DEFAULT_PLOTS["timeseries"])
+
+
+def velocity_distributions(run_dir, path=None):
+    """pdf of the fluctuation c = v − ⟨v⟩ (markers) and its Gaussian fit (line) per region (rows)
+    and component v_r, v_θ, v_z (columns): the named phase windows if the run has any (e.g. TR1–TR3),
+    else every sample; the legend gives σ_fit and σ²/θ_region."""
+    import h5py
+
+    run_dir = Path(run_dir)
+    h5path = result_path(run_dir)
+    with h5py.File(h5path, "r") as h5:
+        if VDIST not in h5:
+            raise InputError(f"{str(h5path)!r} has no velocity distributions: add "
+                             "dem.velocity_distributions (regions) to the scene of a DEM run.")
+        top = h5[VDIST]
+        comps = str(top.attrs.get("components", "v_r,v_theta,v_z")).split(",")
+        data = {}
+        for region in top:
+            slots = list(top[region])
+            named = [s for s in slots if s != "all" and not s.startswith("phase_")]
+            data[region] = {s: ({k: top[region][s][k][...] for k in ("edges", "pdf", "fit_pdf")},
+                                dict(top[region][s].attrs)) for s in (named or ["all"])}
+        frame = str(top.attrs.get("frame", ""))
+    fig, axes = _figure(len(comps), len(data), size=(3.6, 3.0))
+    for row, (region, slots) in zip(axes, data.items()):
+        for c, (ax, comp) in enumerate(zip(row, comps)):
+            for k, (slot, (a, attrs)) in enumerate(slots.items()):
+                centres = 0.5 * (a["edges"][c][1:] + a["edges"][c][:-1])
+                colour = f"C{k}"
+                sig = attrs.get(f"{comp}.sigma_fit", np.nan)
+                ratio = attrs.get(f"{comp}.sigma2_over_theta_region", np.nan)
+                ax.plot(centres, a["pdf"][c], "o", ms=2.5, color=colour,
+                        label=f"{slot}: σ={sig:.3g} m/s, σ²/θ={ratio:.2f}")
+                ax.plot(centres, a["fit_pdf"][c], "-", lw=1, color=colour)
+            ax.set(xlabel=f"{comp} − mean (m/s)", ylabel="pdf (s/m)")
+            ax.set_title(f"{region} ({frame} frame)", fontsize=8)
+            ax.legend(fontsize=6)
+    return save(fig, path or run_dir / "plot_velocity_distributions.png")
 
 
 def default_plots(run_dir) -> list:

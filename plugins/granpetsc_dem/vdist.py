@@ -191,10 +191,11 @@ def _bin_gaussian(edges, amplitude, mean, sigma):
 
 
 def gaussian_fit(edges, counts, total):
-    """Least-squares fit of a bin-averaged Gaussian A N(μ, σ²) to the pdf counts/(total Δv),
-    Poisson-weighted (at least one count per bin).  Returns {amplitude, mean, sigma,
-    sigma_error} (σ_error from the covariance, for independent samples) or None when fewer
-    than 3 bins are occupied or the fit fails."""
+    """Unweighted least-squares fit of a bin-averaged Gaussian A N(μ, σ²) to the pdf
+    counts/(total Δv) (as thesis §5.2 e fits the NMR spectra, thesis.txt line 821).  Returns
+    {amplitude, mean, sigma, sigma_error}, σ_error from the covariance scaled by the residuals
+    (it treats the bins as independent: samples correlated in time make it an underestimate),
+    or None when fewer than 3 bins are occupied or the fit fails."""
     from scipy.optimize import curve_fit
 
     counts = np.asarray(counts, float)
@@ -203,13 +204,12 @@ def gaussian_fit(edges, counts, total):
     w = np.diff(edges)
     centres = 0.5 * (edges[1:] + edges[:-1])
     pdf = counts / (total * w)
-    err = np.sqrt(np.maximum(counts, 1.0)) / (total * w)
     frac = counts.sum() / total
     mu0 = float(np.sum(centres * counts) / counts.sum())
     s0 = float(np.sqrt(max(np.sum((centres - mu0) ** 2 * counts) / counts.sum(), w.min() ** 2)))
     try:
         p, cov = curve_fit(lambda _, a, m, s: _bin_gaussian(edges, a, m, abs(s)), centres, pdf,
-                           p0=(frac, mu0, s0), sigma=err, absolute_sigma=True, maxfev=5000)
+                           p0=(frac, mu0, s0), maxfev=5000)
     except (RuntimeError, ValueError):
         return None
     if not np.all(np.isfinite(cov)):
