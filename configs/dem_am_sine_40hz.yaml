@@ -35,4 +35,5 @@ dem:
       z4mm: {r: [0, 7mm], z: [2.85mm, 5.15mm]}
       z8mm: {r: [0, 7mm], z: [6.85mm, 9.15mm]}
       z16mm: {r: [0, 7mm], z: [14.85mm, 17.15mm]}
+    bins: 120                               # over +-(5 sigma_ref + peak base velocity)
     frame: lab

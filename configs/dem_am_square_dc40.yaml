@@ -42,4 +42,6 @@ dem:
   velocity_distributions:
     regions: {fov: {r: [0, 7mm], z: [0, 40mm]}}
     phases: {TR1: [0.01754, 0.02], TR2: [0.0201, 0.02256], TR3: [0.0281, 0.03056]}   # s into the cycle
+    range: 0.85                             # the NMR's velocity window -0.85..0.85 m/s at
+    bins: 243                               # 0.007 m/s resolution (thesis.txt line 797)
     frame: lab                              # the NMR measures lab-frame velocities

@@ -31,9 +31,9 @@ dem:
   initial_speed: 0.3
   velocity_distributions:                   # thesis Fig. 5.5 (Table 5-1 case 4, this scene): v_z at
     regions:                                # z = 4, 8, 16 mm (thesis.txt line 839). Our slices are one d
-      z4mm: {r: [0, 7mm], z: [2.85mm, 5.15mm]}      # thick about each height (the NMR pixel is
-      z8mm: {r: [0, 7mm], z: [6.85mm, 9.15mm]}      # 0.312 mm, too few DEM grains), over the
+      z4mm: {r: [0, 7mm], z: [2.85mm, 5.15mm]}      # thick about each height (our choice: the NMR
+      z8mm: {r: [0, 7mm], z: [6.85mm, 9.15mm]}      # pixel is 0.312 mm, 7x fewer samples), over the
       z16mm: {r: [0, 7mm], z: [14.85mm, 17.15mm]}   # whole radius: the NMR integrates through
-    bins: 60                                # the cell (line 797)
-    range_sigma: 5
+    range: 0.85                             # the cell (line 797); the NMR's velocity window
+    bins: 243                               # -0.85..0.85 m/s at 0.007 m/s resolution (line 797)
     frame: lab                              # the NMR measures lab-frame velocities

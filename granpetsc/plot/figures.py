@@ -301,8 +301,8 @@ def velocity_distributions(run_dir, path=None):
         top = h5[VDIST]
         comps = str(top.attrs.get("components", "v_r,v_theta,v_z")).split(",")
         data = {}
-        for region in top:
-            slots = list(top[region])
+        for region in str(top.attrs.get("regions", ",".join(top))).split(","):
+            slots = str(top[region].attrs.get("slots", ",".join(top[region]))).split(",")
             named = [s for s in slots if s != "all" and not s.startswith("phase_")]
             data[region] = {s: ({k: top[region][s][k][...] for k in ("edges", "pdf", "fit_pdf")},
                                 dict(top[region][s].attrs)) for s in (named or ["all"])}

@@ -320,17 +320,18 @@ def write_h5(path, arrays, summary):
     outside (3, 2: below, above the range), mean (3) [m/s], edges (3, bins + 1) of the
     fluctuation c = v − mean [m/s], pdf (3, bins) [s/m], fit_pdf (3, bins) the fitted Gaussian's
     bin means; attrs of the region (r_m, z_m) and of the slot (samples, θ's, per component
-    sigma_fit, kurtosis_excess …)."""
+    sigma_fit, kurtosis_excess …); ``regions`` (top) and ``slots`` (region) attrs keep the
+    scene's order."""
     import h5py
 
     with h5py.File(path, "a") as h5:
         top = h5.require_group("velocity_distributions")
         top.attrs.update({"frame": summary["frame"], "half_range_m_s": summary["half_range_m_s"],
-                          "components": ",".join(COMPONENTS)})
+                          "components": ",".join(COMPONENTS), "regions": ",".join(arrays)})
         for name, slots in arrays.items():
             reg = top.require_group(name)
             info = summary["regions"][name]
-            reg.attrs.update({"r_m": info["r_m"], "z_m": info["z_m"]})
+            reg.attrs.update({"r_m": info["r_m"], "z_m": info["z_m"], "slots": ",".join(slots)})
             for slot, a in slots.items():
                 g = reg.require_group(slot)
                 for k, v in a.items():
