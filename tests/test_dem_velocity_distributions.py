@@ -262,3 +262,18 @@ def test_plot_velocity_distributions(tmp_path):
              MPI.COMM_SELF).run(str(tmp_path))
     with pytest.raises(InputError, match="no velocity distributions"):
         figures.velocity_distributions(tmp_path)
+
+
+def test_region_of_one_bin_matches_the_coarse_grained_fields(tmp_path):
+    """In the base frame a region that is exactly one r–z bin of numerics.grid sees the bin's
+    grains: its v_z variance is the field θ_z and its mean variance the field θ (two independent
+    accumulators, measure.fields and the histogram power sums)."""
+    d = _scene(frame="base", regions={"bin": {"r": [0.75 * R, R], "z": [0, "2d"]}})  # grid [4, 10]
+    summary = DEMModel(scene_from_dict(d), MPI.COMM_SELF).run(str(tmp_path))
+    for slot in ("all", "phase_02"):
+        e = summary["velocity_distributions"]["regions"]["bin"]["slots"][slot]
+        assert e["samples"] > 40
+        assert e["v_z"]["variance"] == pytest.approx(e["theta_z_fields"], rel=1e-9)
+        assert e["theta_region"] == pytest.approx(e["theta_fields"], rel=1e-9)
+        assert e["v_z"]["variance_over_theta"] * e["theta_fields"] == pytest.approx(
+            e["v_z"]["variance"], rel=1e-12)
