@@ -202,7 +202,7 @@ class DEMModel:
         if self.vd_spec:
             checks.validate_histograms(data, attrs, s.vd_hist.shape, s.k > self.steps["warmup"],
                                        path=repr(path))
-            if np.isfinite(attrs["vd_half_range"]):
+            if np.isfinite(attrs.get("vd_half_range", math.nan)):
                 self.vd_half = float(attrs["vd_half_range"])
                 self._set_histograms(self.vd_half)
         if s.comm.rank == 0:  # replicated runs: every rank restores its copy
