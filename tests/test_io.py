@@ -132,6 +132,32 @@ def test_result_round_trip(tmp_path):
         assert f["grid/r"].attrs["units"] == "m"
 
 
+def test_result_writer_adds_model_groups_in_the_same_atomic_write(tmp_path):
+    """A model's own groups (nested, not r–z fields: the DEM's velocity distributions) go in
+    through ``writer`` before the file is renamed into place; the field readers skip them, and a
+    writer that fails leaves no result file behind."""
+    r, z, groups, attrs, series = _sample()
+    path = tmp_path / "result.h5"
+
+    def writer(f):
+        assert not path.exists()          # still the temporary file
+        f.create_group("velocity_distributions/TR1/all").create_dataset("counts", data=[1.0, 2.0])
+
+    write_result(path, r, z, groups, attrs, series, writer=writer)
+    with h5py.File(path, "r") as f:
+        np.testing.assert_array_equal(f["velocity_distributions/TR1/all/counts"][()], [1.0, 2.0])
+    assert set(xdmf_groups(path)) == set(groups)
+    assert read_result(path)["groups"]["velocity_distributions"] == {}
+
+    def failing(f):
+        raise RuntimeError("writer failed")
+
+    other = tmp_path / "other.h5"
+    with pytest.raises(RuntimeError):
+        write_result(other, r, z, groups, attrs, series, writer=failing)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["result.h5"]
+
+
 def test_edges_from_centres():
     np.testing.assert_allclose(edges_from_centres([0.5, 1.5, 2.5]), [0, 1, 2, 3])
     np.testing.assert_allclose(edges_from_centres([0.25]), [0, 0.5])

@@ -312,7 +312,7 @@ class RZDiscretisation:
 
     def jacobian_blocks(self, t, P0, xdot, shift):
         """dF/dX + shift·dF/dẊ as (ny, nx, 4, 9, 4) blocks [row cell, row comp, neighbour, col comp]
-        from the padded patch ``P0`` before the ghost rules."""
+        from the padded patch ``P0`` before the ghost rules (in a buffer the next call reuses)."""
         L = self._jacobian_layout()
         b = self.boundaries
         P = P0.copy()
@@ -325,7 +325,9 @@ class RZDiscretisation:
         for wall in b.owned_walls:
             lin = wall.linearisation(wall.values(P, K), t)
             walls[wall.code, :, :lin.shape[1]] = lin
-        blocks = np.empty((self.grid.ny, self.grid.nx, 4, 9, 4))
+        blocks = self._work.get("blocks")
+        if blocks is None:   # kept: a fresh array of this size costs its page faults every call
+            blocks = self._work["blocks"] = np.empty((self.grid.ny, self.grid.nx, 4, 9, 4))
         jacobian.analytic_blocks(
             np.ascontiguousarray(P0), L["unknown"], K, dK_dphi, dK_dtheta, walls,
             b.owns, b.reflections, self.r_centre, self.r_east, self.grid.dr, self.grid.dz,

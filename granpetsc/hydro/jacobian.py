@@ -432,7 +432,7 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
 
     ``P0`` is the padded patch before the ghost rules, ``unknown`` marks its cells that are
     unknowns of this rank (owned or ghost); ``K`` (NY, NX, NCOEF) and its pointwise derivatives
-    are on the ghost-filled patch; ``walls`` (3, 7, n) holds the base, lid and side
+    are on the ghost-filled patch; every entry of ``blocks`` is written; ``walls`` (3, 7, n) holds the base, lid and side
     linearisations (:meth:`~granpetsc.hydro.boundaries.Wall.linearisation`); ``owns`` = (axis,
     side, base, lid). Neighbour nb = 3(dj + 1) + (di + 1).
     """
@@ -452,7 +452,6 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
     size = 2 * _C + 1
     W = np.empty((4, size, size, 4))
     WK = np.empty((4, size, size, NCOEF))
-    blocks[:] = 0.0
     for j in range(ny):
         for i in range(nx):
             J, I = j + 1, i + 1
@@ -487,11 +486,12 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
                 reverse_ghost_rules(W, P, owns, reflections, J, I)
             for dj in range(3):
                 for di in range(3):
-                    if unknown[J + dj - 1, I + di - 1]:
-                        nb = 3 * dj + di
-                        for row in range(4):
-                            for c in range(4):
-                                blocks[j, i, row, nb, c] = W[row, _C + dj - 1, _C + di - 1, c]
+                    nb = 3 * dj + di
+                    known = unknown[J + dj - 1, I + di - 1]
+                    for row in range(4):
+                        for c in range(4):
+                            blocks[j, i, row, nb, c] = (W[row, _C + dj - 1, _C + di - 1, c]
+                                                        if known else 0.0)
             diag = (1.0, 1.5 * max(P[J, I, PHI], phi_floor), u_inertia, v_inertia)
             if owns[1] and i == nx - 1:   # the side wall's u: an algebraic row u = 0
                 blocks[j, i, U] = 0.0

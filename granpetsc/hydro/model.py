@@ -143,9 +143,15 @@ class KineticRZModel:
         the 38.2 Hz scene, lag 8 against 4: 11 % more residuals, 42 % fewer Jacobians, 7 % less
         time).
         Linear solves: direct LU of the 4×4-block matrix (MUMPS in parallel) in natural
-        ordering, which is banded for the tall narrow grids of the thesis's cells (nested dissection above NATURAL_ORDERING_MAX_NR radial cells); from
-        ITERATIVE_MIN_CELLS cells GMRES with block ILU(1), whose memory grows linearly with the
-        grid where LU's fill does not. Every choice is a default: -ksp_type, -pc_type ... win.
+        ordering, which is banded for the tall narrow grids of the thesis's cells (nested
+        dissection above NATURAL_ORDERING_MAX_NR radial cells); from ITERATIVE_MIN_CELLS cells
+        GMRES with ILU(1), whose memory grows linearly with the grid where LU's fill does not,
+        block Jacobi (ILU(1) of each rank's block) in parallel, and Eisenstat–Walker linear
+        tolerances (``snes_ksp_ew``): on 128 × 512 over 15 steps of the 38.2 Hz scene they took
+        the linear solves from 2.9 to 1.6 s on 1 rank, and block Jacobi, with fewer GMRES
+        iterations and no overlap exchange, 2.6 s a run on 2 ranks against 3.0–3.4 s with
+        additive Schwarz (overlap 1): a 1 → 2-rank speed-up of 1.9–2.1 (tools/scaling.py). Every
+        choice is a default: -ksp_type, -pc_type ... win.
         """
         dt_max = (self.shortest_period / STEPS_PER_PERIOD_MIN) if self.period else STEADY_DT_MAX
         options = PETSc.Options()
@@ -163,11 +169,12 @@ class KineticRZModel:
         if steady:
             defaults["snes_lag_jacobian"] = 1
         if self.grid.nr * self.grid.nz >= ITERATIVE_MIN_CELLS:
-            # large grids: restarted GMRES, block-ILU(1) (additive Schwarz blocks in parallel)
+            # large grids: restarted GMRES with Eisenstat–Walker tolerances, ILU(1) (per rank's
+            # block in parallel)
             defaults.update({"ksp_type": "gmres", "ksp_gmres_restart": 60, "ksp_rtol": 1e-3,
-                             "ksp_max_it": 300})
+                             "ksp_max_it": 300, "snes_ksp_ew": True})
             if self.comm.getSize() > 1:
-                defaults.update({"pc_type": "asm", "sub_pc_type": "ilu",
+                defaults.update({"pc_type": "bjacobi", "sub_pc_type": "ilu",
                                  "sub_pc_factor_levels": 1})
             else:
                 defaults.update({"pc_type": "ilu", "pc_factor_levels": 1})
@@ -186,7 +193,7 @@ class KineticRZModel:
         ts.setDM(self.grid.da)
         ts.setProblemType(PETSc.TS.ProblemType.NONLINEAR)
         ts.setIFunction(self.disc.ifunction, self.grid.da.createGlobalVec())
-        jacobian = self.grid.da.createMatrix()
+        jacobian = self.grid.jacobian_matrix()
         ts.setIJacobian(self.disc.ijacobian, jacobian, jacobian)
         ts.setTime(0.0)
         ts.setTimeStep(dt0 if dt0 is not None else 0.1 * dt_max)

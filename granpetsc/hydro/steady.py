@@ -115,7 +115,7 @@ class SteadySolver:
         snes = PETSc.SNES().create(self.grid.comm)
         snes.setDM(self.grid.da)
         G = self.grid.da.createGlobalVec()
-        J = self.grid.da.createMatrix()
+        J = self.grid.jacobian_matrix()
         snes.setFunction(self.function, G)
         snes.setJacobian(self.jacobian, J, J)
         snes.setFromOptions()

@@ -93,13 +93,15 @@ def _get_attrs(obj):
 
 
 def write_result(path, r_centres, z_centres, groups, attrs=None, series=None, *, r_edges=None,
-                 z_edges=None, length_units="m"):
+                 z_edges=None, length_units="m", writer=None):
     """Write the result file atomically (see module docstring for the layout).
 
     ``groups``: {group name: {field name: (nz, nr) array, optional "_attrs": {...}}};
     ``attrs``: root attributes; ``series``: {name: 1-D array}.  ``r_edges``/``z_edges`` default to
     :func:`edges_from_centres`.  ``length_units``: the ``units`` of the grid datasets (a model in
-    scaled lengths says so, e.g. "1" for z*).  Returns ``path``.
+    scaled lengths says so, e.g. "1" for z*).  ``writer(f)``, if given, adds a model's own groups
+    (not r–z fields, e.g. the DEM's velocity distributions) to the open h5py file inside the
+    same atomic write.  Returns ``path``.
     """
     import h5py
 
@@ -146,6 +148,8 @@ def write_result(path, r_centres, z_centres, groups, attrs=None, series=None, *,
                 ts = f.create_group("timeseries")
                 for sname, data in series.items():
                     ts.create_dataset(sname, data=np.asarray(data))
+            if writer is not None:
+                writer(f)
             _set_attrs(f, root_attrs)
     return path
 
@@ -165,7 +169,7 @@ def read_result(path):
         for gname, g in f.items():
             if gname in _RESERVED:
                 continue
-            fields = {k: ds[()] for k, ds in g.items()}
+            fields = {k: ds[()] for k, ds in g.items() if isinstance(ds, h5py.Dataset)}
             gattrs = _get_attrs(g)
             if gattrs:
                 fields["_attrs"] = gattrs
@@ -242,11 +246,9 @@ def xdmf_groups(result_path):
     import h5py
 
     with h5py.File(result_path, "r") as f:
-        return {
-            g: [k for k, ds in f[g].items() if ds.ndim == 2]
-            for g in f
-            if g not in _RESERVED
-        }
+        groups = {g: [k for k, ds in f[g].items() if isinstance(ds, h5py.Dataset) and ds.ndim == 2]
+                  for g in f if g not in _RESERVED}
+        return {g: fields for g, fields in groups.items() if fields}
 
 
 __all__ = [

@@ -415,9 +415,8 @@ class DEMModel:
             attrs = {"status": "complete", "model": self.name, "closure": "none",
                      "ranks": self.comm.size, "grid": [nr, nz], "diameter_m": d}
             write_result(h5, (r_edges[:-1] + r_edges[1:]) / 2, (z_edges[:-1] + z_edges[1:]) / 2,
-                         groups, attrs=attrs, series=series, r_edges=r_edges, z_edges=z_edges)
+                         groups, attrs=attrs, series=series, r_edges=r_edges, z_edges=z_edges,
+                         writer=(lambda f: vdist.write_h5(f, *vd)) if vd else None)
             write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5), nr, nz,
                        r_edges, z_edges, xdmf_groups(h5))
-            if vd:
-                vdist.write_h5(h5, *vd)
         return summary

@@ -315,31 +315,29 @@ def analyse(spec, hist, mom, half, slots, field_slots, r_edges, z_edges):
                     "phases_s": {n: list(w) for n, w in spec.phases.items()}, "regions": summary}
 
 
-def write_h5(path, arrays, summary):
-    """Group ``velocity_distributions/<region>/<slot>`` of ``path``: datasets counts (3, bins),
+def write_h5(h5, arrays, summary):
+    """Group ``velocity_distributions/<region>/<slot>`` of the open h5py file ``h5`` (written
+    inside :func:`granpetsc.io.hdf5.write_result`'s atomic write): datasets counts (3, bins),
     outside (3, 2: below, above the range), mean (3) [m/s], edges (3, bins + 1) of the
     fluctuation c = v − mean [m/s], pdf (3, bins) [s/m], fit_pdf (3, bins) the fitted Gaussian's
     bin means; attrs of the region (r_m, z_m) and of the slot (samples, θ's, per component
     sigma_fit, kurtosis_excess …); ``regions`` (top) and ``slots`` (region) attrs keep the
     scene's order."""
-    import h5py
-
-    with h5py.File(path, "a") as h5:
-        top = h5.require_group("velocity_distributions")
-        top.attrs.update({"frame": summary["frame"], "half_range_m_s": summary["half_range_m_s"],
-                          "components": ",".join(COMPONENTS), "regions": ",".join(arrays)})
-        for name, slots in arrays.items():
-            reg = top.require_group(name)
-            info = summary["regions"][name]
-            reg.attrs.update({"r_m": info["r_m"], "z_m": info["z_m"], "slots": ",".join(slots)})
-            for slot, a in slots.items():
-                g = reg.require_group(slot)
-                for k, v in a.items():
-                    g.create_dataset(k, data=np.asarray(v, float))
-                entry = info["slots"][slot]
-                for k, v in entry.items():
-                    if isinstance(v, dict):
-                        for kk, vv in v.items():
-                            g.attrs[f"{k}.{kk}"] = np.nan if vv is None else vv
-                    else:
-                        g.attrs[k] = np.nan if v is None else v
+    top = h5.require_group("velocity_distributions")
+    top.attrs.update({"frame": summary["frame"], "half_range_m_s": summary["half_range_m_s"],
+                      "components": ",".join(COMPONENTS), "regions": ",".join(arrays)})
+    for name, slots in arrays.items():
+        reg = top.require_group(name)
+        info = summary["regions"][name]
+        reg.attrs.update({"r_m": info["r_m"], "z_m": info["z_m"], "slots": ",".join(slots)})
+        for slot, a in slots.items():
+            g = reg.require_group(slot)
+            for k, v in a.items():
+                g.create_dataset(k, data=np.asarray(v, float))
+            entry = info["slots"][slot]
+            for k, v in entry.items():
+                if isinstance(v, dict):
+                    for kk, vv in v.items():
+                        g.attrs[f"{k}.{kk}"] = np.nan if vv is None else vv
+                else:
+                    g.attrs[k] = np.nan if v is None else v
