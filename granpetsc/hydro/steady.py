@@ -14,14 +14,17 @@ then restores the count exactly by scaling φ, :meth:`SteadySolver.hold_solid_vo
 relaxation with a growth bias, Δτ_{k+1} = Δτ_k · 1.5‖F_k‖/‖F_{k+1}‖ (at most ×10, at least ×0.1
 per step, up to ``MAX_PSEUDO_STEP``); far from the solution the steps are small (a time march
 that reaches Newton's basin), near it Δτ → ∞ and the steps are Newton steps of the steady
-equations. The sequence stops on the steady residual ‖F(X, 0)‖₂ ≤ 1e-8 of its initial value,
-not on a change between iterates; a pseudo-step that more than doubles it is retried with a
-quarter of Δτ. Where the floors of a dilute top (φ, θ ≥ their floors) keep Newton from going
+equations. The sequence stops when the steady residual ‖F(X, 0)‖₂ is at most 1e-8 of its
+initial value and the last pseudo-step changed X by at most 1e-9 (max norm, relative): the
+residual alone does not bound the error of this near-singular system (on the PEPT column 2 × 60,
+lid 60 d, the residual test alone stopped with T0* 6e-7 from the steady state, a tighter Newton
+at a residual floor of 3e-9 with T0* 1.5e-6 from it; with both tests the residual ends at 6e-15).
+A pseudo-step that more than doubles the residual is retried with a quarter of Δτ. Where the floors of a dilute top (φ, θ ≥ their floors) keep Newton from going
 below that, a residual that has stopped falling for 30 pseudo-steps ends the solve as steady if
 it is below 1e-6 of its initial value (``steady_stagnated`` in the summary), as a stall (exit 3)
 otherwise. Each Newton iteration takes a fresh Jacobian (the shift 1/Δτ changes every step).
-On the PEPT column (2 × 120, lid 60 d) this takes 9 pseudo-steps and 26 Newton iterations, and
-T0* agrees to 2e-7 with a solve to 1e-10 (measured this session).
+On the PEPT column (2 × 120, lid 60 d) this takes 12 pseudo-steps and 29 Newton iterations
+(measured 2026-12-19) and ends at a residual of 3e-14.
 """
 
 import logging
@@ -37,6 +40,7 @@ log = logging.getLogger("granpetsc.progress")
 
 STEADY_RTOL = 1e-8         # ‖F(X, 0)‖ relative to its initial value ...
 STEADY_ATOL = 1e-12        # ... or absolute (scaled units, per unknown, root mean square)
+STEADY_CHANGE_RTOL = 1e-9  # and the last pseudo-step changed X by at most this (max norm, relative)
 MAX_PSEUDO_STEPS = 2000
 MAX_PSEUDO_STEP = 1e12     # √(d/g): Δτ cap (Newton on the steady equations)
 MAX_RETRIES = 12           # failed pseudo-steps in a row (each quarters Δτ) before giving up
@@ -127,11 +131,12 @@ class SteadySolver:
         grains = self.solid_volume(X)
         target = max(STEADY_RTOL * r0, STEADY_ATOL * math.sqrt(n))
         r = r0
+        change = math.inf
         self.history.append((0, 0.0, r0, 0))
         retries = 0
         step = 0
         best, best_step = r0, 0
-        while r > target:
+        while r > target or change > STEADY_CHANGE_RTOL:
             if step >= MAX_PSEUDO_STEPS:
                 raise SolverError(self._stall_message(X, r, r0, target, "ran out of pseudo-steps"))
             X.copy(self._xk)
@@ -150,6 +155,9 @@ class SteadySolver:
                         X, r, r0, target, f"Newton failed {retries} times in a row"))
                 continue
             self.hold_solid_volume(X, grains)
+            self._xk.axpy(-1.0, X)
+            change = self._xk.norm(PETSc.NormType.INFINITY) / max(
+                X.norm(PETSc.NormType.INFINITY), 1e-300)
             retries = 0
             step += 1
             its = snes.getIterationNumber()
