@@ -79,5 +79,73 @@ def test_cphi_tool_with_short_dem_runs(tmp_path):
         assert p["J_W_m2"] > 0 and 0 < p["eta0"] < 0.64 and p["C_phi"] > 0
         assert 0 < p["eta0_hydrostatic"] < 0.64
         assert p["Fr"] == pytest.approx(0.5**2 / 2 / (9.81 * 2.3e-3))
-    assert math.isfinite(res["fits"]["0.85"]["extrapolated"]["a"])
-    assert math.isfinite(res["fits"]["0.85"]["weight"]["a"])
+    assert math.isfinite(res["fits"]["dem"]["0.85"]["extrapolated"]["a"])
+    assert math.isfinite(res["fits"]["dem"]["0.85"]["weight"]["a"])
+
+
+def _synthetic_run(d, source, e, count, theta_star0, eta0, J):
+    """A run directory holding the scene of a C_φ run and a summary with the fields the fit
+    reads: φ(z*) and T*(z*) linear in z* (empty first bin), base heat flux J [W/m²]."""
+    from granpetsc.config import scene_from_dict
+
+    args = ch7_cphi_fit.parse_args(["--source", source])
+    raw = (ch7_cphi_fit.edmd_scene(e, count, args) if source == "edmd"
+           else ch7_cphi_fit.dem_scene(e, 1.0, count, args))
+    d.mkdir(parents=True)
+    (d / "scene.yaml").write_text(scene_from_dict(raw).to_yaml())
+    z = (np.arange(120) + 0.5) * 0.5
+    summary = {"model": source,
+               "profiles": {"z_star": z.tolist(),
+                            "phi": np.where(z < 0.5, 0.0, eta0 * (1.2 - 0.4 * z)).tolist(),
+                            "T_star": [None] + (theta_star0 * (1.1 - 0.2 * z[1:])).tolist()},
+               "base": {"heat_flux": J}, "drive": {"rms_velocity_m_s": 0.5 / math.sqrt(2.0)}}
+    (d / "summary.json").write_text(json.dumps(summary))
+    return d
+
+
+def test_cphi_reads_edmd_and_dem_summaries_alike(tmp_path):
+    """The EDMD path reads J, η0, θ0 as the DEM path does; fits are kept apart per model."""
+    d, m, grav, V2 = 2.3e-3, 6.47e-6, 9.81, 0.125
+    pts = []
+    for i, (eta0, T0) in enumerate([(0.05, 12.0), (0.15, 8.0), (0.25, 5.0)]):
+        for src, scale in (("edmd", 1.0), ("dem", 1.3)):
+            J = 3.0 * i + 2.0
+            run = _synthetic_run(tmp_path / f"{src}{i}", src, 0.85, 40 + 20 * i, T0, eta0, J * scale)
+            p = ch7_cphi_fit.measure_run(run)
+            theta0 = T0 * grav * d
+            assert p["source"] == src and p["e"] == 0.85 and p["grains"] == 40 + 20 * i
+            assert p["eta0"] == pytest.approx(eta0, rel=1e-9)
+            assert p["theta0_m2_s2"] == pytest.approx(theta0, rel=1e-9)
+            assert p["C_phi"] == pytest.approx(J * scale * d**3 / (m * eta0 * V2 * math.sqrt(theta0)),
+                                               rel=1e-9)
+            assert p["J_b_star"] / (p["eta0"] * p["Fr"]) == pytest.approx(p["C_phi"], rel=1e-9)
+            pts.append(p)
+    fits = ch7_cphi_fit.group_fits(pts)
+    assert set(fits) == {"dem", "edmd"} and all(set(v) == {0.85} for v in fits.values())
+    for src in fits:
+        alone = ch7_cphi_fit.fit([p for p in pts if p["source"] == src])
+        assert fits[src][0.85]["extrapolated"]["a"] == pytest.approx(alone["a"], rel=1e-12)
+    assert fits["dem"][0.85]["extrapolated"]["a"] != fits["edmd"][0.85]["extrapolated"]["a"]
+    assert "| edmd | 0.85 | extrapolated | 3 |" in ch7_cphi_fit.report(pts, fits)
+
+
+def test_cphi_tool_with_tiny_edmd_runs(tmp_path):
+    """--run --source edmd: two tiny hard-sphere MD runs (60 and 120 grains, e = 0.85, constant
+    restitution, elastic walls), dealt over the ranks, measured and fitted."""
+    out = _shared(tmp_path) / "cphi_md"
+    assert ch7_cphi_fit.main(["--run", "--source", "edmd", "--out", str(out), "--e", "0.85",
+                              "--grains", "60", "120", "--warmup-collisions", "5000",
+                              "--collisions", "20000", "--no-plots"]) == 0
+    MPI.COMM_WORLD.Barrier()
+    res = json.loads((out / "cphi_fit.json").read_text())
+    assert [p["grains"] for p in res["points"]] == [60, 120]
+    for p in res["points"]:
+        s = json.loads((Path(p["run"]) / "summary.json").read_text())
+        assert s["model"] == "edmd" and s["cphi_run"] == {"source": "edmd", "e_target": 0.85}
+        assert s["collisions"] == 20000 and s["edmd"]["lid"] is False
+        assert p["source"] == "edmd" and p["J_W_m2"] == s["base"]["heat_flux"] > 0
+        assert 0 < p["eta0"] < 0.64 and p["C_phi"] > 0
+        assert p["Fr"] == pytest.approx(0.5**2 / 2 / (9.81 * 2.3e-3))
+    # the denser bed has the denser base
+    assert res["points"][1]["eta0"] > res["points"][0]["eta0"]
+    assert math.isfinite(res["fits"]["edmd"]["0.85"]["extrapolated"]["a"])

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
 """Fit a in the base-flux coefficient C_φ = 1 + a η0 χ(η0) (thesis Eq. 7.16, Figs. 7.16–7.18).
 
-From particle runs of vibrated beds (``granpetsc run`` output directories of the ``dem`` model:
-summary.json + scene.yaml), per run: the base heat flux J [W/m²] (``base.heat_flux``, energy the
-base gives the grains), the base packing fraction η0 and temperature θ0 (quadratic extrapolation
+From particle runs of vibrated beds (``granpetsc run`` output directories of the ``dem`` or
+``edmd`` model: summary.json + scene.yaml), per run: the base heat flux J [W/m²]
+(``base.heat_flux``, energy the base gives the grains), the base packing fraction η0 and temperature θ0 (quadratic extrapolation
 of the first three occupied bins to the height of a grain touching the base, z = d/2, as the
 thesis extrapolates its first three grid points, §7.6), and ⟨V²⟩ of the drive.  Eq. 7.15 reads
 κ_c |dT*/dz*|_0 = C_φ η0 Fr; the scaled flux is q* = κ_c √T0* |dT*/dz*|_0, so in physical units
@@ -16,15 +16,27 @@ intercept c0 + b x; Richman's elastic flat base (thesis Eq. 3.34 with the Jenkin
 pressure) gives C_φ = √(2/π)(6/π)·2 (1 + 2(1+e)x)·√(θ0/(θ0+⟨V²⟩)), i.e. 12√2/π^{3/2} ≈ 3.05 at
 η0 → 0: the thesis's intercept 1 is not what the kinetic-theory normalisation gives (reported).
 
-With ``--run`` the tool first makes the runs with the soft-sphere DEM: this DEM has no
-constant-restitution contact (only the Kuwabara–Kono law, Eq. 5.1, whose e falls with impact
-speed), so the grain–grain damping γ is calibrated to give e at ``--impact-speed``; base and side
-walls are elastic (γ = 0; the thesis's MD used e_base = 1 and elastic side walls), no lid.
-Different grain counts give the spread of η0.  Runs are dealt over MPI ranks.
+With ``--run`` the tool first makes the runs, with ``--source`` (default ``dem``):
 
-  tools/ch7_cphi_fit.py --run --out out/cphi                     # runs (a few minutes) + fit
+* ``dem``, the soft-sphere DEM: it has no constant-restitution contact (only the Kuwabara–Kono
+  law, Eq. 5.1, whose e falls with impact speed), so the grain–grain damping γ is calibrated to
+  give e at ``--impact-speed``;
+* ``edmd``, the event-driven hard-sphere MD (the thesis's own MD, §2.2): constant restitution e
+  grain–grain (Eq. 2.10), ``--warmup-collisions`` then ``--collisions`` sampled collisions, the
+  TC model (t_c = 1 µs) and elastic impacts below 1 cm/s against inelastic collapse.
+
+Both use the same vibrated bed (ch. 5 mustard seeds, R = 7 mm, sine drive), elastic base and side
+walls (the thesis's MD used e_base = 1 and elastic side walls), no lid, the same (e, grain count,
+drive) points; different grain counts give the spread of η0.  Runs are dealt over MPI ranks.  The
+measurement and the fit are the same for both (the EDMD writes the DEM's summary fields); runs of
+either model can be fitted together, the fits are kept apart per model.
+
+  tools/ch7_cphi_fit.py --run --out out/cphi                     # DEM runs (a few minutes) + fit
+  tools/ch7_cphi_fit.py --run --source edmd --out out/cphi_md    # hard-sphere MD runs + fit
   tools/ch7_cphi_fit.py --out out/cphi RUN_DIR [RUN_DIR ...]     # fit existing runs
   tools/ch7_cphi_fit.py --run --out /tmp/cphi --e 0.85 --grains 20 60 --warmup 0.02 --duration 0.03
+  tools/ch7_cphi_fit.py --run --source edmd --out /tmp/cphi --e 0.85 --grains 20 60 \
+      --warmup-collisions 20000 --collisions 50000
 """
 
 from __future__ import annotations
@@ -46,7 +58,9 @@ def parse_args(argv=None):
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("runs", nargs="*", help="run directories (summary.json + scene.yaml) to fit")
     p.add_argument("--out", default="out/cphi", help="output directory (default: %(default)s)")
-    p.add_argument("--run", action="store_true", help="make the DEM runs first (under --out)")
+    p.add_argument("--run", action="store_true", help="make the runs first (under --out)")
+    p.add_argument("--source", choices=sorted(RUNNERS), default="dem",
+                   help="particle model of --run: soft-sphere dem or hard-sphere edmd (default dem)")
     p.add_argument("--e", type=float, nargs="+", default=[0.70, 0.85, 0.98],
                    help="grain-grain restitution targets (default: 0.70 0.85 0.98)")
     p.add_argument("--grains", type=int, nargs="+", default=[15, 30, 60, 100, 160],
@@ -57,6 +71,11 @@ def parse_args(argv=None):
     p.add_argument("--velocity", type=float, default=0.5, help="peak base velocity [m/s] (0.5)")
     p.add_argument("--warmup", type=float, default=0.1, help="DEM warm-up [s] (0.1)")
     p.add_argument("--duration", type=float, default=0.2, help="DEM sampled time [s] (0.2)")
+    p.add_argument("--warmup-collisions", type=int, default=200_000,
+                   help="EDMD warm-up collisions (200000)")
+    p.add_argument("--collisions", type=int, default=1_000_000,
+                   help="EDMD sampled collisions (1000000)")
+    p.add_argument("--seed", type=int, default=1, help="EDMD seed of the insertion (1)")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG")
     return p.parse_args(argv)
 
@@ -64,21 +83,35 @@ def parse_args(argv=None):
 # ----------------------------------------------------------------------------- runs
 
 
-def dem_scene(e_target, gamma_gg, count, args):
+def bed_scene(model, e_target, count, args):
     """The vibrated bed of a C_φ run (ch. 5 mustard seeds, R = 7 mm, elastic walls, no lid)."""
     return {
-        "model": "dem",
+        "model": model,
         "grains": {"count": int(count), "diameter": 2.3e-3, "mass": 6.47e-6, "restitution": e_target},
         "cell": {"radius": 7.0e-3, "height": "60d"},
         "walls": {"base": {"model": "jenkins_louge", "restitution": 1.0},
                   "side": {"model": "jenkins_louge", "restitution": 1.0}},
         "forcing": {"model": "sine", "frequency": args.frequency, "velocity": args.velocity},
         "numerics": {"grid": [2, 120], "output_phases": 2},
-        "dem": {"dt": 1.0e-6, "warmup": args.warmup, "duration": args.duration,
-                "sample_interval": 1.0e-4, "lid": False,
-                "grain_grain": {"k": 5.60e6, "gamma": gamma_gg},
-                "grain_base": {"k": 1.47e7, "gamma": 0.0}, "grain_wall": {"k": 1.45e7, "gamma": 0.0}},
     }
+
+
+def dem_scene(e_target, gamma_gg, count, args):
+    """:func:`bed_scene` for the DEM, grain–grain damping ``gamma_gg`` (Eq. 5.1), elastic walls."""
+    return {**bed_scene("dem", e_target, count, args),
+            "dem": {"dt": 1.0e-6, "warmup": args.warmup, "duration": args.duration,
+                    "sample_interval": 1.0e-4, "lid": False,
+                    "grain_grain": {"k": 5.60e6, "gamma": gamma_gg},
+                    "grain_base": {"k": 1.47e7, "gamma": 0.0},
+                    "grain_wall": {"k": 1.45e7, "gamma": 0.0}}}
+
+
+def edmd_scene(e_target, count, args):
+    """:func:`bed_scene` for the hard-sphere MD: constant restitution ``e_target`` (Eq. 2.10)."""
+    return {**bed_scene("edmd", e_target, count, args),
+            "edmd": {"warmup_collisions": args.warmup_collisions, "collisions": args.collisions,
+                     "seed": args.seed, "tc": 1.0e-6, "v_min": 0.01, "sample_interval": 1.0e-4,
+                     "lid": False, "realisations": 1}}
 
 
 def calibrate_gamma(e_target, speed, diameter=2.3e-3, mass=6.47e-6, k=5.60e6, dt=1.0e-6):
@@ -102,33 +135,64 @@ def calibrate_gamma(e_target, speed, diameter=2.3e-3, mass=6.47e-6, k=5.60e6, dt
     return gamma, e_of(gamma)
 
 
-def make_runs(args, out):
-    """DEM runs for every (e, count), dealt over the MPI ranks; returns the run directories."""
+def dem_jobs(args):
+    """(raw scene, run record) per (e, count) for the DEM; γ calibrated on rank 0."""
     from mpi4py import MPI
-
-    from granpetsc.config import scene_from_dict
-    from granpetsc.io.atomic import write_json
-    from granpetsc_dem.model import DEMModel
 
     comm = MPI.COMM_WORLD
     gammas = {e: calibrate_gamma(e, args.impact_speed) for e in args.e} if comm.rank == 0 else None
     gammas = comm.bcast(gammas, root=0)
-    jobs = [(e, n) for e in args.e for n in args.grains]
-    for i, (e, n) in enumerate(jobs):
+    return {(e, n): (dem_scene(e, gammas[e][0], n, args),
+                     {"e_target": e, "gamma_grain_grain": gammas[e][0],
+                      "e_at_impact_speed": gammas[e][1], "impact_speed_m_s": args.impact_speed})
+            for e in args.e for n in args.grains}
+
+
+def edmd_jobs(args):
+    """(raw scene, run record) per (e, count) for the hard-sphere MD."""
+    return {(e, n): (edmd_scene(e, n, args), {"e_target": e}) for e in args.e for n in args.grains}
+
+
+def _model_class(source):
+    if source == "edmd":
+        from granpetsc_edmd.model import EDMDModel
+
+        return EDMDModel
+    from granpetsc_dem.model import DEMModel
+
+    return DEMModel
+
+
+#: ``--source`` -> the job maker of its runs.
+RUNNERS = {"dem": dem_jobs, "edmd": edmd_jobs}
+
+
+def make_runs(args, out):
+    """Runs of ``args.source`` for every (e, count), dealt over the MPI ranks (each run serial);
+    returns the run directories."""
+    from mpi4py import MPI
+
+    from granpetsc.config import scene_from_dict
+    from granpetsc.io.atomic import write_json
+
+    comm = MPI.COMM_WORLD
+    jobs = RUNNERS[args.source](args)
+    model = _model_class(args.source)
+    dirs = {key: Path(out) / f"{args.source}_e{key[0]:g}_n{key[1]}" for key in jobs}
+    for i, key in enumerate(jobs):
         if i % comm.size != comm.rank:
             continue
-        d = Path(out) / f"dem_e{e:g}_n{n}"
+        d = dirs[key]
         d.mkdir(parents=True, exist_ok=True)
-        raw = dem_scene(e, gammas[e][0], n, args)
+        raw, record = jobs[key]
         scene = scene_from_dict(raw)
-        summary = DEMModel(scene, MPI.COMM_SELF).run(str(d))
-        summary["cphi_run"] = {"e_target": e, "gamma_grain_grain": gammas[e][0],
-                               "e_at_impact_speed": gammas[e][1], "impact_speed_m_s": args.impact_speed}
+        summary = model(scene, MPI.COMM_SELF).run(str(d))
+        summary["cphi_run"] = {"source": args.source, **record}
         (d / "scene.yaml").write_text(scene.to_yaml(), encoding="utf-8")
         write_json(d / "summary.json", summary)
-        print(f"  rank {comm.rank}: e = {e:g}, {n} grains -> {d}", flush=True)
+        print(f"  rank {comm.rank}: {args.source} e = {key[0]:g}, {key[1]} grains -> {d}", flush=True)
     comm.Barrier()
-    return [str(Path(out) / f"dem_e{e:g}_n{n}") for e, n in jobs]
+    return [str(dirs[key]) for key in jobs]
 
 
 # ----------------------------------------------------------------------------- measurement
@@ -148,7 +212,8 @@ def base_values(z_star, values, diameter_units=True):
 
 
 def measure_run(run_dir, e=None):
-    """{e, eta0, theta0, J, V2, C_phi, C_phi_richman, Fr, J_b_star} of one run directory."""
+    """{source, e, eta0, theta0, J, V2, C_phi, C_phi_richman, Fr, J_b_star} of one run directory
+    (a ``dem`` or ``edmd`` run: both write ``profiles``, ``base.heat_flux`` and ``drive``)."""
     from granpetsc.config import load_scene
     from granpetsc_closures.radial_distribution import carnahan_starling
 
@@ -173,7 +238,7 @@ def measure_run(run_dir, e=None):
     # Richman's elastic base, J = (2/π)^½ p 2V²/√(θ+V²), p = ρ_p η θ (1 + 2(1+e) η χ)
     richman = (RICHMAN_DILUTE * (1.0 + 2.0 * (1.0 + e) * eta0 * chi)
                * math.sqrt(theta0 / (theta0 + V2)))
-    return {"run": str(d), "e": float(e), "grains": g.count, "eta0": eta0, "chi0": chi,
+    return {"run": str(d), "source": summary["model"], "e": float(e), "grains": g.count, "eta0": eta0, "chi0": chi,
             "theta0_m2_s2": theta0, "J_W_m2": J, "V2_m2_s2": V2, "Fr": V2 / (grav * g.diameter),
             "J_b_star": J * g.diameter**2 / (g.mass * grav * math.sqrt(theta0)),
             "C_phi": cphi, "C_phi_richman": richman, "eta0_hydrostatic": eta_h,
@@ -207,23 +272,32 @@ def fit(points, suffix=""):
 THESIS_A = {0.70: 4.14, 0.85: 5.31, 0.98: 5.97}
 
 
+def group_fits(points):
+    """{source: {e: {"extrapolated": fit, "weight": fit}}} of the measured points."""
+    out = {}
+    for src, e in sorted({(p["source"], p["e"]) for p in points}):
+        pts = [p for p in points if p["source"] == src and p["e"] == e]
+        out.setdefault(src, {})[e] = {"extrapolated": fit(pts), "weight": fit(pts, "_hydrostatic")}
+    return out
+
+
 def report(points, fits):
     fmt = _simrun.fmt
     lines = ["# C_φ fit (thesis Eq. 7.16, Figs. 7.16–7.18)\n",
              "C_φ = J d³/(m η0 ⟨V²⟩ √θ0) per run; thesis form C_φ = 1 + a η0 χ(η0). η0 extrapolated "
              "from the first three bins (the thesis's way), or from the bed's weight through the "
              "equation of state (η0 Z(η0) ρ_p θ0 = N m g/A, what the column model imposes).\n"]
-    header = ["e", "η0 from", "runs", "η0 range", "a (intercept 1)", "± σ", "thesis a", "free c0",
+    header = ["model", "e", "η0 from", "runs", "η0 range", "a (intercept 1)", "± σ", "thesis a", "free c0",
               "free b", "b/c0"]
-    rows = [[fmt(e), how, f["n"], f"{f['eta0_range'][0]:.3f}–{f['eta0_range'][1]:.3f}",
+    rows = [[src, fmt(e), how, f["n"], f"{f['eta0_range'][0]:.3f}–{f['eta0_range'][1]:.3f}",
              fmt(f["a"], ".3f"), fmt(f["sigma_a"], ".3f"), fmt(THESIS_A.get(round(e, 2))),
              fmt(f.get("free_intercept"), ".3f"), fmt(f.get("free_slope"), ".3f"),
              fmt(f.get("free_a"), ".3f")]
-            for e, both in fits.items() for how, f in both.items()]
+            for src, per_e in fits.items() for e, both in per_e.items() for how, f in both.items()]
     lines += [_simrun.markdown_table(header, rows), "", "## Runs\n"]
-    header = ["e", "grains", "η0", "η0 weight", "θ0 (m²/s²)", "J (W/m²)", "Fr", "J_b*", "C_φ",
+    header = ["model", "e", "grains", "η0", "η0 weight", "θ0 (m²/s²)", "J (W/m²)", "Fr", "J_b*", "C_φ",
               "C_φ weight", "C_φ Richman"]
-    rows = [[fmt(p["e"]), p["grains"], fmt(p["eta0"], ".4f"), fmt(p["eta0_hydrostatic"], ".4f"),
+    rows = [[p["source"], fmt(p["e"]), p["grains"], fmt(p["eta0"], ".4f"), fmt(p["eta0_hydrostatic"], ".4f"),
              fmt(p["theta0_m2_s2"], ".4g"), fmt(p["J_W_m2"], ".4g"), fmt(p["Fr"], ".3g"),
              fmt(p["J_b_star"], ".4g"), fmt(p["C_phi"], ".3f"), fmt(p["C_phi_hydrostatic"], ".3f"),
              fmt(p["C_phi_richman"], ".3f")] for p in points]
@@ -236,18 +310,19 @@ def plot(points, fits, out):
 
     plt = _simrun.pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.2))
-    for e, both in fits.items():
+    for src, e, both in ((s, e, b) for s, per_e in fits.items() for e, b in per_e.items()):
         f = both["extrapolated"]
-        pts = [p for p in points if p["e"] == e]
+        pts = [p for p in points if p["source"] == src and p["e"] == e]
         x = np.array([p["eta0"] for p in pts])
-        line = ax.plot(x, [p["C_phi"] for p in pts], "o", label=f"DEM e = {e:g}")[0]
+        line = ax.plot(x, [p["C_phi"] for p in pts], "o" if src == "dem" else "s",
+                       label=f"{src} e = {e:g}")[0]
         eta = np.linspace(0.0, max(x.max(), 0.05) * 1.1, 50)
         from granpetsc_closures.radial_distribution import carnahan_starling
 
         gx = eta * carnahan_starling(eta)[0]
         ax.plot(eta, 1 + f["a"] * gx, "-", color=line.get_color(), label=f"1 + {f['a']:.2f} ηχ")
         ax.plot(x, [p["C_phi_richman"] for p in pts], "x", color=line.get_color())
-    ax.set(xlabel="η0", ylabel="C_φ", title="C_φ (o DEM, x Richman at the DEM's η0, θ0)")
+    ax.set(xlabel="η0", ylabel="C_φ", title="C_φ (o DEM, □ MD, x Richman at the run's η0, θ0)")
     ax.legend(fontsize=7)
     _simrun.save_figure(fig, out / "cphi_fit.png")
 
@@ -266,10 +341,10 @@ def main(argv=None) -> int:
     if not runs:
         raise SystemExit("error: give run directories or --run")
     points = [measure_run(r) for r in runs]
-    fits = {e: {"extrapolated": fit([p for p in points if p["e"] == e]),
-                "weight": fit([p for p in points if p["e"] == e], "_hydrostatic")}
-            for e in sorted({p["e"] for p in points})}
-    _simrun.write_json(out / "cphi_fit.json", {"points": points, "fits": {str(k): v for k, v in fits.items()},
+    fits = group_fits(points)
+    _simrun.write_json(out / "cphi_fit.json", {"points": points,
+                                               "fits": {src: {str(e): v for e, v in per_e.items()}
+                                                        for src, per_e in fits.items()},
                                                "richman_dilute_C_phi": RICHMAN_DILUTE})
     text = report(points, fits)
     (out / "cphi_fit.md").write_text(text, encoding="utf-8")
