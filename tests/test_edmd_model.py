@@ -154,3 +154,16 @@ def test_scene_round_trips_with_edmd_section():
     again = scene_from_dict(yaml.safe_load(scene.to_yaml()))
     assert again == scene
     json.dumps(scene.to_dict())
+
+
+def test_base_row_when_half_a_diameter_is_a_bin_edge(tmp_path):
+    """Bins d/2 tall (60d over 120 rows): the base row is the one holding the centres of grains on
+    the base (row 1, z* ∈ [0.5, 1)), not the empty row 0 that round-off of 0.5d/dz once gave."""
+    d = smoke_dict(warmup_collisions=2000, collisions=5000, realisations=1)
+    d["grains"].update(diameter=2.3e-3, mass=6.47e-6)  # 0.5d/(60d/120) = 0.9999999999999998
+    d["cell"]["height"] = "60d"
+    d["numerics"]["grid"] = [2, 120]
+    s = EDMDModel(scene_from_dict(d), MPI.COMM_SELF).run(str(tmp_path))
+    assert s["base"]["row"] == 1 and s["base"]["z_star"] == pytest.approx(0.75)
+    assert s["profiles"]["phi"][0] == 0.0 and s["base"]["phi"] == s["profiles"]["phi"][1] > 0
+    assert s["base"]["T_star"] > 0 and s["base"]["C_phi"] > 0

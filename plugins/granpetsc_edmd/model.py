@@ -224,8 +224,9 @@ class EDMDModel:
         base_in = np.array([r["acc"][K.BASE_IN] for r in res])
         flux_each = base_in / np.where(durations > 0, durations, np.nan) / area
         heat_flux = float(base_in.sum() / durations.sum() / area) if durations.sum() > 0 else None
-        # the row holding the centres of grains in contact with the base (z − z_b = d/2)
-        b = min(nz - 1, int(0.5 * d / (c.height / nz)))
+        # the row holding the centres of grains in contact with the base (z − z_b = d/2; on a bin
+        # edge the row above it, where those centres fall, not the empty row below by round-off)
+        b = min(nz - 1, int(0.5 * d / (c.height / nz) * (1.0 + 1e-9)))
         theta0 = float(prof["theta"][b]) if np.isfinite(prof["theta"][b]) else 0.0
         e_b = wall_restitution(sc, "base")
         drive = forcing_traits(self.forcing)
