@@ -63,6 +63,9 @@ def test_base_extrapolation_and_calibration():
     z = np.arange(120) * 0.5 + 0.25
     phi = np.where(z < 0.5, 0.0, 0.2 + 0.1 * z - 0.01 * z**2)
     assert ch7_cphi_fit.base_values(z, phi) == pytest.approx(0.2 + 0.05 - 0.0025, rel=1e-10)
+    # a rare visit below z* = 1/2 (an overlap with the base) is not the first occupied bin
+    assert ch7_cphi_fit.base_values(z, np.where(z < 0.5, 1e-6, phi)) == pytest.approx(
+        0.2 + 0.05 - 0.0025, rel=1e-10)
     gamma, e = ch7_cphi_fit.calibrate_gamma(0.85, 0.5)
     assert e == pytest.approx(0.85, abs=1e-6) and gamma > 0
 

@@ -199,13 +199,16 @@ def make_runs(args, out):
 
 
 def base_values(z_star, values, diameter_units=True):
-    """Quadratic through the first three occupied bins, evaluated at z* = 1/2 (a grain on the
-    base); ``values`` NaN/0 in empty bins are skipped."""
+    """Quadratic through the first three occupied bins centred at or above z* = 1/2 (a grain on
+    the base), evaluated there; ``values`` NaN/0 in empty bins are skipped, and so are bins below
+    z* = 1/2, where a grain's centre is only in rare samples (DEM: overlapping the base; EDMD: a
+    few samples, e.g. φ < 10⁻⁵ at 15 grains): such a near-zero first point made the extrapolated
+    η0 of the dilute EDMD beds differ by up to 70 % between seeds."""
     import numpy as np
 
     z = np.asarray(z_star, dtype=float)
     v = np.asarray([np.nan if x is None else x for x in values], dtype=float)
-    use = np.flatnonzero(np.isfinite(v) & (v > 0))[:3]
+    use = np.flatnonzero(np.isfinite(v) & (v > 0) & (z >= 0.5 - 1e-9))[:3]
     if use.size < 3:
         raise ValueError("fewer than three occupied bins near the base")
     return float(np.polyval(np.polyfit(z[use], v[use], 2), 0.5))
