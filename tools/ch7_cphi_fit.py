@@ -343,7 +343,7 @@ def main(argv=None) -> int:
             return 0
     if not runs:
         raise SystemExit("error: give run directories or --run")
-    points = [measure_run(r) for r in runs]
+    points = sorted((measure_run(r) for r in runs), key=lambda p: (p["source"], p["e"], p["grains"]))
     fits = group_fits(points)
     _simrun.write_json(out / "cphi_fit.json", {"points": points,
                                                "fits": {src: {str(e): v for e, v in per_e.items()}
