@@ -3,9 +3,10 @@
 
 From particle runs of vibrated beds (``granpetsc run`` output directories of the ``dem`` or
 ``edmd`` model: summary.json + scene.yaml), per run: the base heat flux J [W/m²]
-(``base.heat_flux``, energy the base gives the grains), the base packing fraction η0 and temperature θ0 (quadratic extrapolation
-of the first three occupied bins to the height of a grain touching the base, z = d/2, as the
-thesis extrapolates its first three grid points, §7.6), and ⟨V²⟩ of the drive.  Eq. 7.15 reads
+(``base.heat_flux``, energy the base gives the grains), the base packing fraction η0 and
+temperature θ0 (quadratic extrapolation of the first three occupied bins at or above z = d/2 to
+the height of a grain touching the base, z = d/2, as the thesis extrapolates its first three grid
+points, §7.6), and ⟨V²⟩ of the drive.  Eq. 7.15 reads
 κ_c |dT*/dz*|_0 = C_φ η0 Fr; the scaled flux is q* = κ_c √T0* |dT*/dz*|_0, so in physical units
 
     C_φ = J_b*/(η0 Fr),   J_b* = J d²/(m g √θ0)   ⇔   C_φ = J d³/(m η0 ⟨V²⟩ √θ0),
