@@ -113,14 +113,15 @@ def test_cphi_reads_edmd_and_dem_summaries_alike(tmp_path):
     for i, (eta0, T0) in enumerate([(0.05, 12.0), (0.15, 8.0), (0.25, 5.0)]):
         for src, scale in (("edmd", 1.0), ("dem", 1.3)):
             J = 3.0 * i + 2.0
-            run = _synthetic_run(tmp_path / f"{src}{i}", src, 0.85, 40 + 20 * i, T0, eta0, J * scale)
+            run = _synthetic_run(tmp_path / f"{src}{i}", src, 0.85, 40 + 20 * i, T0, eta0,
+                                 J * scale)
             p = ch7_cphi_fit.measure_run(run)
             theta0 = T0 * grav * d
             assert p["source"] == src and p["e"] == 0.85 and p["grains"] == 40 + 20 * i
             assert p["eta0"] == pytest.approx(eta0, rel=1e-9)
             assert p["theta0_m2_s2"] == pytest.approx(theta0, rel=1e-9)
-            assert p["C_phi"] == pytest.approx(J * scale * d**3 / (m * eta0 * V2 * math.sqrt(theta0)),
-                                               rel=1e-9)
+            expect = J * scale * d**3 / (m * eta0 * V2 * math.sqrt(theta0))
+            assert p["C_phi"] == pytest.approx(expect, rel=1e-9)
             assert p["J_b_star"] / (p["eta0"] * p["Fr"]) == pytest.approx(p["C_phi"], rel=1e-9)
             pts.append(p)
     fits = ch7_cphi_fit.group_fits(pts)

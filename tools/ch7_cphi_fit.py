@@ -61,7 +61,8 @@ def parse_args(argv=None):
     p.add_argument("--out", default="out/cphi", help="output directory (default: %(default)s)")
     p.add_argument("--run", action="store_true", help="make the runs first (under --out)")
     p.add_argument("--source", choices=sorted(RUNNERS), default="dem",
-                   help="particle model of --run: soft-sphere dem or hard-sphere edmd (default dem)")
+                   help="particle model of --run: soft-sphere dem or hard-sphere edmd "
+                        "(default dem)")
     p.add_argument("--e", type=float, nargs="+", default=[0.70, 0.85, 0.98],
                    help="grain-grain restitution targets (default: 0.70 0.85 0.98)")
     p.add_argument("--grains", type=int, nargs="+", default=[15, 30, 60, 100, 160],
@@ -191,7 +192,8 @@ def make_runs(args, out):
         summary["cphi_run"] = {"source": args.source, **record}
         (d / "scene.yaml").write_text(scene.to_yaml(), encoding="utf-8")
         write_json(d / "summary.json", summary)
-        print(f"  rank {comm.rank}: {args.source} e = {key[0]:g}, {key[1]} grains -> {d}", flush=True)
+        print(f"  rank {comm.rank}: {args.source} e = {key[0]:g}, {key[1]} grains -> {d}",
+              flush=True)
     comm.Barrier()
     return [str(dirs[key]) for key in jobs]
 
@@ -242,7 +244,8 @@ def measure_run(run_dir, e=None):
     # Richman's elastic base, J = (2/π)^½ p 2V²/√(θ+V²), p = ρ_p η θ (1 + 2(1+e) η χ)
     richman = (RICHMAN_DILUTE * (1.0 + 2.0 * (1.0 + e) * eta0 * chi)
                * math.sqrt(theta0 / (theta0 + V2)))
-    return {"run": str(d), "source": summary["model"], "e": float(e), "grains": g.count, "eta0": eta0, "chi0": chi,
+    return {"run": str(d), "source": summary["model"], "e": float(e), "grains": g.count,
+            "eta0": eta0, "chi0": chi,
             "theta0_m2_s2": theta0, "J_W_m2": J, "V2_m2_s2": V2, "Fr": V2 / (grav * g.diameter),
             "J_b_star": J * g.diameter**2 / (g.mass * grav * math.sqrt(theta0)),
             "C_phi": cphi, "C_phi_richman": richman, "eta0_hydrostatic": eta_h,
@@ -291,17 +294,18 @@ def report(points, fits):
              "C_φ = J d³/(m η0 ⟨V²⟩ √θ0) per run; thesis form C_φ = 1 + a η0 χ(η0). η0 extrapolated "
              "from the first three bins (the thesis's way), or from the bed's weight through the "
              "equation of state (η0 Z(η0) ρ_p θ0 = N m g/A, what the column model imposes).\n"]
-    header = ["model", "e", "η0 from", "runs", "η0 range", "a (intercept 1)", "± σ", "thesis a", "free c0",
-              "free b", "b/c0"]
+    header = ["model", "e", "η0 from", "runs", "η0 range", "a (intercept 1)", "± σ", "thesis a",
+              "free c0", "free b", "b/c0"]
     rows = [[src, fmt(e), how, f["n"], f"{f['eta0_range'][0]:.3f}–{f['eta0_range'][1]:.3f}",
              fmt(f["a"], ".3f"), fmt(f["sigma_a"], ".3f"), fmt(THESIS_A.get(round(e, 2))),
              fmt(f.get("free_intercept"), ".3f"), fmt(f.get("free_slope"), ".3f"),
              fmt(f.get("free_a"), ".3f")]
             for src, per_e in fits.items() for e, both in per_e.items() for how, f in both.items()]
     lines += [_simrun.markdown_table(header, rows), "", "## Runs\n"]
-    header = ["model", "e", "grains", "η0", "η0 weight", "θ0 (m²/s²)", "J (W/m²)", "Fr", "J_b*", "C_φ",
-              "C_φ weight", "C_φ Richman"]
-    rows = [[p["source"], fmt(p["e"]), p["grains"], fmt(p["eta0"], ".4f"), fmt(p["eta0_hydrostatic"], ".4f"),
+    header = ["model", "e", "grains", "η0", "η0 weight", "θ0 (m²/s²)", "J (W/m²)", "Fr", "J_b*",
+              "C_φ", "C_φ weight", "C_φ Richman"]
+    rows = [[p["source"], fmt(p["e"]), p["grains"], fmt(p["eta0"], ".4f"),
+             fmt(p["eta0_hydrostatic"], ".4f"),
              fmt(p["theta0_m2_s2"], ".4g"), fmt(p["J_W_m2"], ".4g"), fmt(p["Fr"], ".3g"),
              fmt(p["J_b_star"], ".4g"), fmt(p["C_phi"], ".3f"), fmt(p["C_phi_hydrostatic"], ".3f"),
              fmt(p["C_phi_richman"], ".3f")] for p in points]
@@ -344,7 +348,8 @@ def main(argv=None) -> int:
             return 0
     if not runs:
         raise SystemExit("error: give run directories or --run")
-    points = sorted((measure_run(r) for r in runs), key=lambda p: (p["source"], p["e"], p["grains"]))
+    points = sorted((measure_run(r) for r in runs),
+                    key=lambda p: (p["source"], p["e"], p["grains"]))
     fits = group_fits(points)
     _simrun.write_json(out / "cphi_fit.json", {"points": points,
                                                "fits": {src: {str(e): v for e, v in per_e.items()}
