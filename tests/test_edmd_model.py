@@ -2,6 +2,7 @@
 clear errors for bad input."""
 
 import json
+import math
 import subprocess
 
 import h5py
@@ -10,6 +11,7 @@ import pytest
 import yaml
 from mpi4py import MPI
 
+from granpetsc.constants import GRAVITY
 from granpetsc.config import load_scene, scene_from_dict
 from granpetsc.errors import InputError
 from granpetsc_edmd.model import EDMDModel, checkpoint_name
@@ -167,3 +169,9 @@ def test_base_row_when_half_a_diameter_is_a_bin_edge(tmp_path):
     assert s["base"]["row"] == 1 and s["base"]["z_star"] == pytest.approx(0.75)
     assert s["profiles"]["phi"][0] == 0.0 and s["base"]["phi"] == s["profiles"]["phi"][1] > 0
     assert s["base"]["T_star"] > 0 and s["base"]["C_phi"] > 0
+    # Eq. 7.15–7.16 as tools/ch7_cphi_fit.py reads them: J_b* = J d²/(m g √θ0), C_φ = J_b*/(η0 Fr)
+    b, g = s["base"], d["grains"]
+    theta0 = b["T_star"] * GRAVITY * g["diameter"]
+    jb = b["heat_flux"] * g["diameter"] ** 2 / (g["mass"] * GRAVITY * math.sqrt(theta0))
+    assert b["J_b_star"] == pytest.approx(jb, rel=1e-6)
+    assert b["C_phi"] == pytest.approx(jb / (b["eta0"] * b["Fr"]), rel=1e-12)

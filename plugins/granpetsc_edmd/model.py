@@ -241,12 +241,13 @@ class EDMDModel:
         loop_cpu = sum(r["cpu"] for r in res)
         e0 = np.array([r["e0"] for r in res])
         e1 = np.array([r["e1"] for r in res])
-        # ch. 7 (Eq. 7.16): J_b* in the units of Eq. 7.13, C_φ = J_b*/(η0 Fr)
-        e = g.restitution
-        rho_p = g.mass / gv
+        # ch. 7 (Eq. 7.15–7.16) as tools/ch7_cphi_fit.py reads them: J_b* = κ_c|dT*/dz*|_0 =
+        # q*/√T0* = J d²/(m g √θ0) (mass density scale m/d³, Eq. 7.6; independent of g and e),
+        # C_φ = J_b*/(η0 Fr), Fr = ⟨V²⟩/(gd); here at the base row's η0, θ0 (the tool
+        # extrapolates both to z = d/2)
         eta0 = float(prof["phi"][b])
-        jb_star = (heat_flux * (1.0 - e * e) ** 0.25 / (rho_p * (grav * d) ** 1.5)
-                   if heat_flux is not None and e < 1.0 else None)
+        jb_star = (heat_flux * d * d / (g.mass * grav * math.sqrt(theta0))
+                   if heat_flux is not None and theta0 > 0 else None)
         fr = vms / (grav * d)
         c_phi = jb_star / (eta0 * fr) if jb_star is not None and eta0 > 0 and fr > 0 else None
         # collisional virial (periodic-box EOS): Z = 1 + Σ r·Δv / (3 N θ Δt)
