@@ -521,10 +521,14 @@ def _is_out_of_memory(exc) -> bool:
     return petsc is not None and isinstance(exc, petsc.Error) and getattr(exc, "ierr", None) == 55
 
 
-def _warn_unused(scene, petsc_args) -> None:
-    """A warning naming the PETSc options of the scene and the command line nobody read."""
+def _warn_unused(scene, petsc_args, comm) -> None:
+    """A warning naming the PETSc options of the scene and the command line nobody read, from
+    rank 0 (a working rank: ranks that wait while fewer solve read no options, see
+    :mod:`granpetsc.ranks`)."""
     from granpetsc.petsc_options import option_name, parse_args, unused_options
 
+    if comm.rank != 0:
+        return
     names = [option_name(k) for k in scene.numerics.petsc] + [n for n, _ in parse_args(petsc_args)]
     if not names:
         return
@@ -609,7 +613,7 @@ def cmd_run(args, petsc_args) -> int:
                 exc = _out_of_memory(scene, model_cls, comm)
             log.error("solver failed after %.1f s: %s", time.perf_counter() - start, exc,
                       extra=_FILE_ONLY)
-            _warn_unused(scene, petsc_args)
+            _warn_unused(scene, petsc_args, comm)
             raise exc
         except InputError:
             _teardown_logging(handlers)
@@ -628,7 +632,7 @@ def cmd_run(args, petsc_args) -> int:
             raise
         wall = time.perf_counter() - start
         summary = write_summary(scene, summary, comm, wall, outdir)
-        _warn_unused(scene, petsc_args)
+        _warn_unused(scene, petsc_args, comm)
         log.info("done in %.1f s (status %s); wrote %s", wall, summary.get("status", "?"), outdir)
         if summary.get("status") == "truncated":
             log.warning("the run stopped at t = %.6g s, before its goal t = %.6g s (a PETSc option "

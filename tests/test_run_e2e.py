@@ -4,13 +4,17 @@ These tests spawn ``granpetsc run`` (serially and under ``mpiexec -n 2``), so th
 """
 
 import json
+import shutil
+import subprocess
+import sys
 import xml.etree.ElementTree as ET
+from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
-from conftest import ROOT, run_granpetsc
+from conftest import ROOT, mpi_env, run_granpetsc
 pytestmark = pytest.mark.serial_only
 
 SUMMARY_KEYS = {"status", "model", "closure", "ranks", "wall_time_s", "steps", "grains",
@@ -142,3 +146,20 @@ def test_pept_convection_roll_needs_an_inelastic_side_wall(tmp_path, side_restit
         assert near_base[:, 0].min() > 1e-3 and near_base[:, -1].max() < -1e-3
     else:
         assert near_base.min() > -1e-6 and np.abs(near_base).max() < 1e-3
+
+
+def test_scene_petsc_options_on_idle_ranks_are_not_reported_unused(tmp_path):
+    """A small scene launched on 2 ranks is solved on one; the scene's PETSc options are read
+    there, so no "not used" warning comes from the waiting rank; a misspelt one is reported once."""
+    exe = str(Path(sys.executable).with_name("granpetsc"))
+    base = [shutil.which("mpiexec") or "mpiexec", "-n", "2", exe, "run",
+            str(ROOT / "configs" / "smoke.yaml"), "--set", "numerics.petsc.ts_rtol=1e-3",
+            "--set", "output.plots=false"]
+    good = subprocess.run([*base, "-o", str(tmp_path / "good")], capture_output=True, text=True,
+                          env=mpi_env(), cwd=ROOT, timeout=600)
+    assert good.returncode == 0, good.stderr[-2000:]
+    assert "not used" not in good.stdout + good.stderr
+    bad = subprocess.run([*base, "-o", str(tmp_path / "bad"), "-ts_rtoll", "3"],
+                         capture_output=True, text=True, env=mpi_env(), cwd=ROOT, timeout=600)
+    assert bad.returncode == 0, bad.stderr[-2000:]
+    assert (bad.stdout + bad.stderr).count("not used by this run: -ts_rtoll") == 1
