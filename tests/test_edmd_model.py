@@ -152,7 +152,8 @@ def test_cli_bad_input_exits_2_and_writes_nothing(granpetsc_exe, tmp_path):
 
 def test_scene_round_trips_with_edmd_section():
     scene = load_scene(SMOKE)
-    assert scene.edmd.collisions == 50_000 and scene.edmd.tc == 1e-6 and scene.edmd.v_min == 0.01
+    ed = scene.section("edmd")
+    assert ed.collisions == 50_000 and ed.tc == 1e-6 and ed.v_min == 0.01
     again = scene_from_dict(yaml.safe_load(scene.to_yaml()))
     assert again == scene
     json.dumps(scene.to_dict())

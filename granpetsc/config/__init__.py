@@ -6,7 +6,7 @@
 
 from .build import build_closure, build_forcing, build_wall, build_walls
 from .scene import (
-    COLUMN_A_FITS, MAX_PACKING, WALL_NAMES, Cell, Column, Edmd, Grains, Numerics,
+    COLUMN_A_FITS, MAX_PACKING, WALL_NAMES, Cell, Column, Grains, Numerics,
     Output, PluginSpec, Scene, column_a,
 )
 from .units import parse_length
@@ -19,7 +19,6 @@ __all__ = [
     "WALL_NAMES",
     "Cell",
     "Column",
-    "Edmd",
     "Grains",
     "Numerics",
     "Output",

@@ -237,42 +237,6 @@ class Column:
 
 
 @dataclass(frozen=True)
-class Edmd:
-    """Event-driven hard-sphere MD settings (section ``edmd``, read by the ``edmd`` model).
-
-    Run lengths are counted in collisions (grain–grain and grain–wall): ``warmup_collisions``
-    before sampling, ``collisions`` sampled; ``seed`` of the random insertion and initial
-    velocities (realisation k uses seed + k); ``tc`` [s] the TC-model threshold (restitution 1 for
-    a collision of a grain that collided less than tc before; 0 disables it); ``v_min`` [m/s] the
-    normal approach speed below which a collision is elastic (0 disables it); ``sample_interval``
-    [s] between samples of the fields and kinetic energy; ``initial_speed`` [m/s, Gaussian σ per
-    component]; ``lid`` a lid at cell.height above the moving base; ``realisations`` independent
-    realisations averaged (None: one per MPI rank); ``debug`` checks overlaps at every event;
-    ``restart`` the output directory of a run whose checkpoints to continue (or None).
-    """
-
-    warmup_collisions: int = 100_000
-    collisions: int = 1_000_000
-    seed: int = 1
-    tc: float = 1.0e-6
-    v_min: float = 0.01
-    sample_interval: float = 1.0e-3
-    initial_speed: float = 0.3
-    lid: bool = True
-    realisations: int | None = None
-    debug: bool = False
-    restart: str | None = None
-
-    def to_dict(self) -> dict:
-        """Plain dict of SI values."""
-        return {"warmup_collisions": self.warmup_collisions, "collisions": self.collisions,
-                "seed": self.seed, "tc": self.tc, "v_min": self.v_min,
-                "sample_interval": self.sample_interval,
-                "initial_speed": self.initial_speed, "lid": self.lid,
-                "realisations": self.realisations, "debug": self.debug, "restart": self.restart}
-
-
-@dataclass(frozen=True)
 class Scene:
     """A validated scene; ``source_path`` (the YAML file, or None) does not take part in equality.
 
@@ -291,7 +255,6 @@ class Scene:
     #: sections declared by plugins (entry-point group ``granpetsc.sections``), {name: value}
     sections: dict = field(default_factory=dict)
     column: Column | None = None
-    edmd: Edmd | None = None
     source_path: Path | None = field(default=None, compare=False)
 
     def section(self, name: str):
@@ -334,8 +297,6 @@ class Scene:
             if self.numerics == Numerics():  # the r–z numerics mean nothing to the column
                 del out["numerics"]
             out = {k: v for k, v in out.items() if v not in (None, {})}
-        if self.edmd is not None:
-            out["edmd"] = self.edmd.to_dict()
         return out
 
     def to_yaml(self) -> str:

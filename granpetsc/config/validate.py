@@ -17,7 +17,7 @@ from granpetsc.errors import InputError, shorten
 
 from . import build
 from .scene import (
-    MAX_PACKING, WALL_NAMES, Cell, Column, Edmd, Grains, Numerics, Output,
+    MAX_PACKING, WALL_NAMES, Cell, Column, Grains, Numerics, Output,
     PluginSpec, Scene, column_a,
 )
 from .units import _show
@@ -25,7 +25,7 @@ from .yamlio import check_depth, load_yaml_file, parse_value
 
 #: The core's sections; plugins add theirs (entry-point group ``granpetsc.sections``).
 CORE_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output",
-             "column", "edmd")
+             "column")
 SECTION_GROUP = "granpetsc.sections"
 GRAINS_KEYS = ("count", "diameter", "mass", "density", "restitution")
 CELL_KEYS = ("radius", "height")
@@ -34,7 +34,6 @@ NUMERICS_KEYS = tuple(Numerics().to_dict())
 PERIODIC_ACCELERATIONS = ("anderson", "none")
 STEADY_SOLVERS = ("newton", "march")
 OUTPUT_KEYS = ("path", "every_phase", "plots", "profiles_at_r_star", "checkpoint_interval_s")
-EDMD_KEYS = tuple(Edmd().to_dict())
 COLUMN_KEYS = tuple(Column().to_dict())
 #: The model that reads the ``column`` section (a scene with it has no cell).
 COLUMN_MODEL = "scaled_column"
@@ -434,40 +433,6 @@ def check_column_z_side_wall(side: PluginSpec) -> None:
             key="walls.side")
 
 
-def _edmd(raw):
-    """The optional ``edmd`` section (event-driven hard-sphere MD); None when absent."""
-    if raw is None:
-        return None
-    d = _mapping(raw, "edmd", "event-driven MD settings")
-    _check_keys(d, "edmd", EDMD_KEYS)
-    k = "edmd."
-    v = {**Edmd().to_dict(), **d}
-    realisations = v["realisations"]
-    if realisations is not None:
-        realisations = _integer(realisations, k + "realisations", "independent realisations")
-    restart = v["restart"]
-    if restart is not None:
-        restart = _string(restart, k + "restart", "output directory of the run to continue")
-    return Edmd(
-        warmup_collisions=_integer(v["warmup_collisions"], k + "warmup_collisions",
-                                   "collisions before sampling", minimum=0),
-        collisions=_integer(v["collisions"], k + "collisions", "collisions sampled"),
-        seed=_integer(v["seed"], k + "seed", "random seed of the initial state", minimum=0),
-        tc=_number(v["tc"], k + "tc", "TC-model threshold in s, 0 disables", minimum=0.0,
-                   exclusive=False),
-        v_min=_number(v["v_min"], k + "v_min", "m/s below which collisions are elastic, 0 disables",
-                      minimum=0.0, exclusive=False),
-        sample_interval=_number(v["sample_interval"], k + "sample_interval", "s between samples",
-                                minimum=0.0),
-        initial_speed=_number(v["initial_speed"], k + "initial_speed",
-                              "initial velocity sigma in m/s", minimum=0.0, exclusive=False),
-        lid=_bool(v["lid"], k + "lid", "a lid at cell.height"),
-        realisations=realisations,
-        debug=_bool(v["debug"], k + "debug", "check overlaps at every event"),
-        restart=restart,
-    )
-
-
 # ----------------------------------------------------------------------------- public API
 
 
@@ -504,7 +469,6 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
         numerics=_numerics(d.get("numerics"), 1 if column_z else 2),
         output=_output(d.get("output")),
         sections=_plugin_sections(d, grains),
-        edmd=_edmd(d.get("edmd")),
         source_path=Path(source_path) if source_path is not None else None,
     )
     r_max = cell.radius / grains.diameter

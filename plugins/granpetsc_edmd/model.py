@@ -29,13 +29,14 @@ import time
 
 import numpy as np
 
-from granpetsc.config import Edmd, build_forcing
+from granpetsc.config import build_forcing
 from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError
 from granpetsc.ranks import world_if_none
 from granpetsc_dem import measure
 
 from . import kernels as K
+from .scene import Edmd
 from .system import GRAVITY, EDMDSystem
 
 log = logging.getLogger("granpetsc.edmd")
@@ -62,7 +63,7 @@ class EDMDModel:
     def __init__(self, scene, comm=None):
         comm = world_if_none(comm)
         self.scene, self.comm = scene, comm
-        self.ed = scene.edmd or Edmd()
+        self.ed = scene.section("edmd") or Edmd()
         self.forcing = build_forcing(scene)
         self.nreal = self.ed.realisations or comm.size
         inelastic = min(scene.grains.restitution, *(wall_restitution(scene, w)
