@@ -29,7 +29,8 @@ from granpetsc.sweep.spec import load_sweep, set_string, validate_points
 SMOKE = ROOT / "configs" / "smoke.yaml"
 FAST = {"numerics.cycles": 1, "numerics.min_cycles": 1, "output.plots": False}
 #: Columns that measure the machine, not the physics.
-TIMING = ("wall_time_s",)
+#: columns of the run, not of its result: how long it took, from which step it was resumed
+BOOKKEEPING = ("wall_time_s", "resumed_from_step")
 
 
 def write_sweep(path, parameters, **extra):
@@ -54,10 +55,10 @@ def run_sweep(*args, ranks=1, check=True):
 
 
 def table(directory):
-    """{hash: row} of DIR/table.csv without the timing columns."""
+    """{hash: row} of DIR/table.csv without the bookkeeping columns."""
     with open(Path(directory) / "table.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
-    return {r["hash"]: {k: v for k, v in r.items() if k not in TIMING} for r in rows}
+    return {r["hash"]: {k: v for k, v in r.items() if k not in BOOKKEEPING} for r in rows}
 
 
 @pytest.fixture(scope="module")
@@ -274,3 +275,22 @@ def test_child_environment_drops_the_launchers_rank_variables(monkeypatch):
     env = runner._child_env()
     assert "OMPI_COMM_WORLD_SIZE" not in env and "PMIX_RANK" not in env
     assert env["OMPI_ALLOW_RUN_AS_ROOT"] == "1" and env["OMPI_MCA_rmaps_base_oversubscribe"] == "1"
+
+
+@pytest.mark.serial_only
+def test_mpi_sweep_resumes_points_from_their_exact_checkpoints(reference, tmp_path):
+    """An MPI sweep rerun continues a point whose run left a cycle-end checkpoint but no summary
+    (as a kill between the checkpoint and the summary leaves it) instead of running it afresh,
+    and the table equals the uninterrupted one."""
+    sweep, ref_out, _ = reference
+    out = tmp_path / "out"
+    run_sweep(sweep, "-o", out, ranks=2)
+    point = next(out.glob("*/checkpoint.h5")).parent
+    for name in ("summary.json", "sweep_point.json"):
+        (point / name).unlink()
+    assert "1 to do" in run_sweep("status", out).stdout
+    run_sweep(sweep, "-o", out, ranks=2)
+    assert json.loads((point / "sweep_point.json").read_text())["resumed"] is True
+    assert "resumed_from_step" in json.loads((point / "summary.json").read_text())
+    run_sweep("collect", out)
+    assert table(out) == table(ref_out)

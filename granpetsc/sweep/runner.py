@@ -351,10 +351,12 @@ class _PetscOptionsScope:
         return False
 
 
-def run_point_here(sweep, point, directory, comm) -> dict:
+def run_point_here(sweep, point, directory, comm, resume=True) -> dict:
     """Run ``point`` in this process on mpi4py communicator ``comm`` (every rank of it calls this),
     as ``granpetsc run`` would: OUTDIR locked and overwritten, scene.yaml, run.log, summary.json
-    and the default plots.  Returns the point's record; a failure is recorded, not raised
+    and the default plots; with ``resume`` a point whose OUTDIR holds an exact (cycle-end)
+    checkpoint continues from it as ``granpetsc run --resume`` does, and is run afresh if the
+    checkpoint is refused.  Returns the point's record; a failure is recorded, not raised
     (Interrupted is raised)."""
     from granpetsc.cli import _agree, _FILE_ONLY
     from granpetsc.config import load_scene
@@ -368,8 +370,19 @@ def run_point_here(sweep, point, directory, comm) -> dict:
     t0 = time.perf_counter()
     scene = _agree(comm, lambda: load_scene(sweep.scene, point.overrides))
     model_cls = _agree(comm, lambda: preflight(scene, (), ranks=comm.size, ranks_on_node=comm.size))
-    out = OutputDir(outdir, scene.output.path, comm).open(overwrite=True)
-    if comm.rank == 0:
+    checkpoint = outdir / "checkpoint.h5"
+    check = getattr(model_cls, "check_resume", None)
+    if resume and check is not None:
+        resume = comm.bcast(exact_checkpoint(checkpoint) if comm.rank == 0 else None, root=0)
+        if resume:
+            try:
+                _agree(comm, lambda: check(scene, checkpoint))
+            except InputError:
+                resume = False     # another scene's checkpoint: the point runs afresh
+    else:
+        resume = False
+    out = OutputDir(outdir, scene.output.path, comm).open(overwrite=not resume, resume=resume)
+    if comm.rank == 0 and not resume:
         from granpetsc.plot import remove_default_plots
 
         remove_default_plots(outdir)
@@ -378,7 +391,8 @@ def run_point_here(sweep, point, directory, comm) -> dict:
     record = None
     try:
         if comm.rank == 0:
-            handler = logging.FileHandler(outdir / "run.log", mode="w", encoding="utf-8")
+            handler = logging.FileHandler(outdir / "run.log", mode="a" if resume else "w",
+                                          encoding="utf-8")
             handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)-7s %(name)s: %(message)s"))
             handler.setLevel(logging.DEBUG)
             log.addHandler(handler)
@@ -391,7 +405,8 @@ def run_point_here(sweep, point, directory, comm) -> dict:
             apply_scene_options(scene.numerics.petsc)
             start = time.perf_counter()
             try:
-                summary = dict(run_model(model_cls, scene, comm, outdir) or {})
+                summary = dict(run_model(model_cls, scene, comm, outdir,
+                                         resume=checkpoint if resume else None) or {})
             except Interrupted:
                 raise
             except (GranpetscError, Exception) as exc:
@@ -410,7 +425,7 @@ def run_point_here(sweep, point, directory, comm) -> dict:
             log.setLevel(level)
             log.propagate = propagate
         out.release()
-    record.update(wall_s=time.perf_counter() - t0, ranks=comm.size, mode="mpi")
+    record.update(wall_s=time.perf_counter() - t0, ranks=comm.size, mode="mpi", resumed=bool(resume))
     if comm.rank == 0:
         state.write_record(outdir, point, record.pop("status"), **record)
         record["status"] = state.point_state(directory, point.hash)[0]
@@ -454,7 +469,7 @@ def run_groups(sweep, directory, comm, retry_failed=False, stream=None) -> dict:
     flat = [r for part in gathered for r in part]
     failed = sum(1 for _, st, _ in flat if st == "failed")
     return {"wall_s": wall, "run_walls_s": [w for _, _, w in flat], "jobs": groups,
-            "ran": len(flat), "failed": failed, "resume_supported": False}
+            "ran": len(flat), "failed": failed, "resume_supported": True}
 
 
 # ----------------------------------------------------------------------------- SLURM
