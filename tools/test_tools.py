@@ -352,3 +352,29 @@ def test_am_compare_help_and_table(capsys):
     text = am_response_compare.table({"continuum": result}, 20.0)
     assert "| continuum | 0.229 | 0.99 | 7.9 | 2.25 | 0.75 | 2.88 | -1.98 | 12.2 | 0.997 | 0.99 |" in text
     assert f"| {math.atan(2 * math.pi * 20 * 0.015):.2f} |" in text and "21.9 (line 1117)" in text
+
+
+def test_fig5_21_atd_path_runs_the_drive_it_is_given():
+    """tools/edmd_frequency_series.py --atd: one 55 Hz run of the Fig. 5.21 ATD scene on a 3×10
+    grid, two cycles, the settle time asking for at least two cycles (a few seconds)."""
+    import edmd_frequency_series as fs
+
+    a = fs.atd_profile(fs.sr.REPO / "configs" / "highfreq_atd_jenkins.yaml", 80, 55.0, 0.25,
+                       2.0 / 55.0, ("numerics.grid=[3,10]", "numerics.min_cycles=1",
+                                    "numerics.cycles=1"))
+    assert a["min_cycles"] == 2 and a["cycles"] == 4   # cycles raised to 2 × min_cycles
+    assert a["status"] in ("periodic", "end_time") and a["source"] == "cycle_average"
+    assert a["simulated_s"] == pytest.approx(a["cycles"] / 55.0, rel=1e-9)
+    assert len(a["z_star"]) == len(a["T_star"]) == 10
+    assert all(t > 0.0 for t in a["T_star"])
+    lines = fs.trend_table([], None, [a]).splitlines()
+    assert lines[2].startswith("| ATD-Jenkins 55 Hz |") and f"{a['cycles']} cycles" in lines[2]
+
+
+def test_fig5_21_trend_of_a_linear_profile():
+    import edmd_frequency_series as fs
+
+    z = [0.5 + k for k in range(12)]
+    t1, t3, t6, mean = fs.trend(z, [2.0 * x for x in z])
+    assert (t1, t3, t6) == pytest.approx((2.0, 6.0, 12.0))
+    assert mean == pytest.approx(2.0 * sum(x for x in z if x <= fs.MEAN_TOP) / 7)
