@@ -22,6 +22,14 @@ walls:
 forcing: {model: sine, frequency: 55.0, velocity: 0.24854}
 closure: {model: jenkins_richman, g0: carnahan_starling_torquato}
 numerics:
+  # 7×40 (Δr* = 0.43, Δz* = 1), as the steady scene: fast, but coarse. At 55 Hz (periodic after
+  # ≥ 77 cycles, --set numerics.min_cycles=77 --set numerics.cycles=154 --set numerics.grid=[..])
+  # against 21×120: base T* 0.579 against 0.693 (−16 %), T*(z*) within 12 % for z* ≤ 7.4 (mean
+  # +0.5 %); 7×80 6.6 %, 14×80 2.3 %; 21, 33, 64, 185 s. At 440 Hz (min_cycles 616) 14×80 gives base
+  # T* 2.41 where 7×40 gives 1.44 (419 s against 139 s): the grid error grows with the frequency.
+  # Not measured, an estimate of why: the drive enters through a compression layer at the base
+  # about c/ω thick (c = √(5T/3) ≈ 0.19 m/s at T* = 1: 0.07 mm at 440 Hz, 0.003 mm at 11 kHz,
+  # against Δz = 2.3 mm). tools/results/fig5_21.md.
   grid: [7, 40]
   cycles: 200
   min_cycles: 4
