@@ -4,7 +4,7 @@
 # only after 1.4 s of drive (numerics.min_cycles = ⌈1.4 s · f⌉, cycles = 2 × that), as
 # tools/edmd_frequency_series.py --atd does (--atd-settle 1.4): the 55 Hz run with Anderson
 # acceleration passes periodic_tol after 75 cycles (1.36 s), within 1.2 % (T*(z*)) of a 150-cycle
-# plain march. The kHz points are long: ~70 time steps a cycle at every frequency, so the 5 and
+# plain march. The kHz points are long: ~105 time steps a cycle at 55-1760 Hz, so the 5 and
 # 11.11 kHz points need 7 000 and 15 554 cycles (see tools/results/fig5_21.md for the cost).
 #   granpetsc sweep configs/sweeps/fig5_21_atd.yaml -o out/fig5_21_atd --jobs 2
 #   granpetsc sweep collect out/fig5_21_atd
