@@ -26,6 +26,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import _simrun as sr  # noqa: E402
 
 SCENE = sr.REPO / "configs" / "dem_highfreq_11khz.yaml"
+#: s between field samples: not a simple multiple of any drive period of the tools (55 Hz –
+#: 11.11 kHz), so the samples sweep the phases (1e-4 s is two periods at 5 kHz: every sample fell
+#: on one phase, and that run's base T* read 0.586 against 1.042 with this interval)
+SAMPLE_INTERVAL = 1.03e-4
 
 
 def run_one(scene_path, grains, freq_hz, warmup, collisions, seed, extra=()):
@@ -36,7 +40,7 @@ def run_one(scene_path, grains, freq_hz, warmup, collisions, seed, extra=()):
 
     sets = ["model=edmd", f"grains.count={grains}", f"forcing.frequency={freq_hz!r}",
             f"edmd.warmup_collisions={warmup}", f"edmd.collisions={collisions}",
-            f"edmd.seed={seed}", "edmd.sample_interval=1e-4", *extra]
+            f"edmd.seed={seed}", f"edmd.sample_interval={SAMPLE_INTERVAL!r}", *extra]
     s, wall = sr.run_model_in_process(EDMDModel, load_scene(scene_path, sets), "edmd_flux_")
     b = s["base"]
     return {"grains": grains, "frequency_hz": freq_hz, "heat_flux_W_m2": b["heat_flux"],
