@@ -16,10 +16,10 @@
 #   granpetsc sweep collect out/nmr_calibration
 #   .venv/bin/python tools/calibrate_amplitude.py out/nmr_calibration/table.csv --target 1.17
 # gives a0 = 0.816 mm (Γ = a0ω²/g = 4.8). Measured at that a0 (mpiexec -n 2 granpetsc run
-# configs/nmr_38hz.yaml: 9–19 s for the whole process, 5–10 s of solve, with the load of this
-# 2-core machine; periodic after 10 cycles): c* = 1.170 over the column, 0.997 over the continuum
-# region, which ends at z* = 3.4–4.4 over the cycle (thesis 6.2d–8d, line 646); axis/wall T* 0.71
-# at φ = π (thesis ≈ 1.4, line 693). Calibrated on the continuum-region mean instead, a0 would be
+# configs/nmr_38hz.yaml, 2026-12-19, quiet 2-core machine: 5.7–6.0 s for the whole process with
+# the default PNGs, 3.1–3.3 s of solve; periodic after 8 cycles): c* = 1.173 over the column,
+# 0.998 over the continuum region, which ends at z* = 3.4–4.4 over the cycle (thesis 6.2d–8d,
+# line 646); axis/wall T* 0.71 at φ = π (thesis ≈ 1.4, line 693). Calibrated on the continuum-region mean instead, a0 would be
 # 0.917 mm. Both cells × both closures against the thesis: tools/results/ch4_table.md
 # (tools/ch4_table.py).
 model: kinetic_rz
