@@ -71,6 +71,19 @@ def reference(tmp_path_factory):
     return sweep, base / "out", proc.stderr
 
 
+@pytest.fixture(scope="module")
+def slow_reference(tmp_path_factory):
+    """A 2×2 sweep of four-cycle smoke runs (~1 s each on this machine, four times the
+    reference's), run uninterrupted on 2 jobs: slow enough that a kill after the first finished
+    point finds the last ones not done."""
+    base = tmp_path_factory.mktemp("sweep_slow")
+    sweep = write_sweep(base / "slow_2x2.yaml", {"grains.restitution": [0.6, 0.8],
+                                                 "forcing.amplitude": [1.0e-3, 2.0e-3]},
+                        set={**FAST, "numerics.cycles": 4, "numerics.min_cycles": 4})
+    run_sweep(sweep, "-o", base / "out", "--jobs", 2)
+    return sweep, base / "out"
+
+
 # ----------------------------------------------------------------------------- sweep files
 
 
@@ -185,8 +198,8 @@ def test_smoke_sweep_2x2_on_2_jobs(reference):
 
 
 @pytest.mark.serial_only
-def test_killed_sweep_rerun_gives_the_same_table(reference, tmp_path):
-    sweep, ref_out, _ = reference
+def test_killed_sweep_rerun_gives_the_same_table(slow_reference, tmp_path):
+    sweep, ref_out = slow_reference
     out = tmp_path / "out"
     proc = subprocess.Popen(sweep_cmd(sweep, "-o", out, "--jobs", 2), env=mpi_env(), cwd=ROOT,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
