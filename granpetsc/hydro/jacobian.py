@@ -364,64 +364,55 @@ def _reverse_copy(W, a, b, a1, b1, component, factor):
 
 
 @njit(cache=True)
+def _reverse_wall_ghost(W, a, b, da, db, normal, tangential, reflection, first, second):
+    """Chain rule of a wall's ghost cell (a, b) whose inward neighbours are (a + da, b + db) and
+    (a + 2da, b + 2db), with filled values ``first``, ``second`` (4,): tangential velocity the
+    first cell's times ``reflection``, φ and θ extrapolated, normal velocity zero."""
+    _reverse_copy(W, a, b, a + da, b + db, tangential, reflection)
+    for c in (THETA, PHI):
+        _reverse_extrapolation(W, a, b, a + da, b + db, a + 2 * da, b + 2 * db, c, first[c],
+                               second[c])
+    _reverse_copy(W, a, b, a, b, normal, 0.0)
+
+
+@njit(cache=True)
 def reverse_ghost_rules(W, Pf, owns, reflections, J, I):
     """Take the window ``W`` (rows, 3, 3, 4) of derivatives with respect to the ghost-filled
     patch ``Pf`` around padded cell (J, I) back through :func:`fill_ghosts` (lid, base, side,
     axis: the reverse of their order), so that it holds derivatives with respect to the values
-    the rules read."""
+    the rules read. ``owns`` = (axis, side, base, lid), ``reflections`` = (side, base, lid)."""
     NY, NX = Pf.shape[0], Pf.shape[1]
     size = W.shape[1]
-    for a in range(size):
-        JJ = J - _C + a
-        for b in range(size):
-            II = I - _C + b
-            if JJ < 0 or JJ >= NY or II < 0 or II >= NX:
-                continue
-            if owns[3] and JJ == NY - 1:
-                _reverse_copy(W, a, b, a - 1, b, U, reflections[2])
-                for c in (THETA, PHI):
-                    _reverse_extrapolation(W, a, b, a - 1, b, a - 2, b, c, Pf[NY - 2, II, c],
-                                           Pf[NY - 3, II, c])
-                _reverse_copy(W, a, b, a, b, V, 0.0)
-            if owns[3] and JJ == NY - 2:
-                _reverse_copy(W, a, b, a, b, V, 0.0)
-    for a in range(size):
-        JJ = J - _C + a
-        for b in range(size):
-            II = I - _C + b
-            if JJ < 0 or JJ >= NY or II < 0 or II >= NX:
-                continue
-            if owns[2] and JJ == 0:
-                _reverse_copy(W, a, b, a + 1, b, U, reflections[1])
-                for c in (THETA, PHI):
-                    _reverse_extrapolation(W, a, b, a + 1, b, a + 2, b, c, Pf[1, II, c],
-                                           Pf[2, II, c])
-                _reverse_copy(W, a, b, a, b, V, 0.0)
-    for a in range(size):
-        JJ = J - _C + a
-        for b in range(size):
-            II = I - _C + b
-            if JJ < 0 or JJ >= NY or II < 0 or II >= NX:
-                continue
-            if owns[1] and II == NX - 1:
-                _reverse_copy(W, a, b, a, b - 1, V, reflections[0])
-                for c in (THETA, PHI):
-                    _reverse_extrapolation(W, a, b, a, b - 1, a, b - 2, c, Pf[JJ, NX - 2, c],
-                                           Pf[JJ, NX - 3, c])
-                _reverse_copy(W, a, b, a, b, U, 0.0)
-            if owns[1] and II == NX - 2:
-                _reverse_copy(W, a, b, a, b, U, 0.0)
-    for a in range(size):
-        JJ = J - _C + a
-        for b in range(size):
-            II = I - _C + b
-            if JJ < 0 or JJ >= NY or II < 0 or II >= NX:
-                continue
-            if owns[0] and II == 0:
-                _reverse_copy(W, a, b, a, b + 1, V, 1.0)
-                _reverse_copy(W, a, b, a, b + 1, THETA, 1.0)
-                _reverse_copy(W, a, b, a, b + 1, PHI, 1.0)
-                _reverse_copy(W, a, b, a, b, U, 0.0)
+    for side in (3, 2, 1, 0):
+        if not owns[side]:
+            continue
+        for a in range(size):
+            JJ = J - _C + a
+            for b in range(size):
+                II = I - _C + b
+                if JJ < 0 or JJ >= NY or II < 0 or II >= NX:
+                    continue
+                if side == 3:            # lid: ghost row NY − 1, v = 0 on the lid face NY − 2
+                    if JJ == NY - 1:
+                        _reverse_wall_ghost(W, a, b, -1, 0, V, U, reflections[2], Pf[JJ - 1, II],
+                                            Pf[JJ - 2, II])
+                    elif JJ == NY - 2:
+                        _reverse_copy(W, a, b, a, b, V, 0.0)
+                elif side == 2:          # base: ghost row 0 (its v is the base face's)
+                    if JJ == 0:
+                        _reverse_wall_ghost(W, a, b, 1, 0, V, U, reflections[1], Pf[JJ + 1, II],
+                                            Pf[JJ + 2, II])
+                elif side == 1:          # side wall: ghost column NX − 1, u = 0 on its face NX − 2
+                    if II == NX - 1:
+                        _reverse_wall_ghost(W, a, b, 0, -1, U, V, reflections[0], Pf[JJ, II - 1],
+                                            Pf[JJ, II - 2])
+                    elif II == NX - 2:
+                        _reverse_copy(W, a, b, a, b, U, 0.0)
+                elif II == 0:            # axis: φ, θ, v even, u = 0
+                    _reverse_copy(W, a, b, a, b + 1, V, 1.0)
+                    _reverse_copy(W, a, b, a, b + 1, THETA, 1.0)
+                    _reverse_copy(W, a, b, a, b + 1, PHI, 1.0)
+                    _reverse_copy(W, a, b, a, b, U, 0.0)
 
 
 # ------------------------------------------------------------------ assembly
