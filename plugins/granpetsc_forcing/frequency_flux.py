@@ -36,7 +36,7 @@ import numpy as np
 from granpetsc.errors import ParameterError
 from granpetsc.parameters import positive_finite
 from granpetsc_forcing.modulated import SineAMForcing, SquareAMForcing
-from granpetsc_forcing.sine import SineForcing
+from granpetsc_forcing.sine import SineForcing, StaticFrame
 
 #: Tables shipped in granpetsc_forcing/data: name → file.
 SHIPPED_TABLES = {"mustard_seeds": "flux_factor_mustard_seeds.csv"}
@@ -140,22 +140,11 @@ def _factor(frequency, flux_table, contact_time, collapse, factor):
                        collapse=collapse, factor=factor)
 
 
-class _CarrierAveraged:
-    """The static frame of a carrier-averaged drive: z_b ≡ 0 (the contract's ``carrier_averaged``)."""
+class _CarrierAveraged(StaticFrame):
+    """The static frame of a carrier-averaged drive: z_b ≡ 0, the carrier averaged out (the
+    contract's ``carrier_averaged``)."""
 
     carrier_averaged = True
-
-    def position(self, t):
-        """z_b = 0 [m]: the carrier is averaged out."""
-        return np.zeros(np.shape(t))
-
-    def velocity(self, t):
-        """dz_b/dt = 0 [m/s]."""
-        return np.zeros(np.shape(t))
-
-    def acceleration(self, t):
-        """d²z_b/dt² = 0 [m/s²]."""
-        return np.zeros(np.shape(t))
 
 
 class FrequencyFluxForcing(_CarrierAveraged):

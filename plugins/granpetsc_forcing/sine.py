@@ -85,19 +85,9 @@ class SineForcing:
         return -self.peak_acceleration * np.cos(self.omega * np.asarray(t, dtype=float))
 
 
-class NoForcing:
-    """Static base: z_b ≡ 0, no period."""
-
-    name = "none"
-    period = None
-    periods = ()
-    amplitude = 0.0
-    rms_velocity = 0.0
-    peak_velocity = 0.0
-    peak_acceleration = 0.0
-
-    def __repr__(self):
-        return "NoForcing()"
+class StaticFrame:
+    """A base that does not move, z_b ≡ 0: a static cell, or a drive whose carrier is averaged
+    out (:mod:`granpetsc_forcing.frequency_flux`)."""
 
     def position(self, t):
         """z_b = 0 [m]."""
@@ -110,3 +100,18 @@ class NoForcing:
     def acceleration(self, t):
         """d²z_b/dt² = 0 [m/s²]."""
         return np.zeros(np.shape(t))
+
+
+class NoForcing(StaticFrame):
+    """Static base: z_b ≡ 0, no period."""
+
+    name = "none"
+    period = None
+    periods = ()
+    amplitude = 0.0
+    rms_velocity = 0.0
+    peak_velocity = 0.0
+    peak_acceleration = 0.0
+
+    def __repr__(self):
+        return "NoForcing()"
