@@ -401,8 +401,10 @@ def run_main(main) -> None:
         sys.exit(130)
 
 
-def run_model_in_process(model_cls, scene, prefix="granpetsc_run_"):
-    """Run ``model_cls(scene, MPI.COMM_SELF)`` in a temporary directory; (summary, wall seconds)."""
+def run_model_in_process(model_cls, scene, prefix="granpetsc_run_", read=None):
+    """Run ``model_cls(scene, MPI.COMM_SELF)`` in a temporary directory; (summary, wall seconds),
+    and with ``read`` also ``read(directory)``, called before the directory is removed (to take
+    what the run wrote, e.g. result.h5)."""
     import tempfile
 
     from mpi4py import MPI
@@ -410,7 +412,8 @@ def run_model_in_process(model_cls, scene, prefix="granpetsc_run_"):
     with tempfile.TemporaryDirectory(prefix=prefix) as out:
         start = time.perf_counter()
         summary = model_cls(scene, MPI.COMM_SELF).run(out)
-        return summary, time.perf_counter() - start
+        wall = time.perf_counter() - start
+        return (summary, wall) if read is None else (summary, wall, read(out))
 
 
 def pyplot():

@@ -29,7 +29,6 @@ from __future__ import annotations
 import argparse
 import math
 import sys
-import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -42,44 +41,34 @@ THESIS_TABLE_6_1 = {10.3: -1.715, 20.1: 2.55, 40.05: 1.627}
 THESIS_TAU = 0.015
 
 
-def continuum_series(scene):
-    """(t [s], K [J], wall s, summary) of a kinetic_rz run of ``scene``."""
+def kinetic_energy_series(model_cls, scene, to_joule=None):
+    """(t [s], K [J], wall s, summary) of a run of ``scene`` by ``model_cls``; ``to_joule(K)``
+    converts the K of its result.h5 to J (None: it is in J)."""
     import h5py
 
+    def read(out):
+        with h5py.File(Path(out) / "result.h5", "r") as f:
+            return f["timeseries/t"][()], f["timeseries/kinetic_energy"][()]
+
+    summary, wall, (t, k) = _simrun.run_model_in_process(model_cls, scene, "am_compare_", read)
+    return t, k if to_joule is None else to_joule(k), wall, summary
+
+
+def continuum_series(scene):
+    """(t [s], K [J], wall s, summary) of a kinetic_rz run of ``scene`` (K in scaled units in
+    result.h5)."""
     from granpetsc.hydro.model import KineticRZModel
     from granpetsc.hydro.scales import Scales
 
-    with tempfile.TemporaryDirectory(prefix="am_compare_") as out:
-        summary, wall = _run(KineticRZModel, scene, out)
-        with h5py.File(Path(out) / "result.h5", "r") as f:
-            t = f["timeseries/t"][()]
-            k = f["timeseries/kinetic_energy"][()]
     s = Scales(diameter=scene.grains.diameter, particle_density=scene.grains.density)
-    return t, k * s.pressure * s.length ** 3, wall, summary
+    return kinetic_energy_series(KineticRZModel, scene, lambda k: k * s.pressure * s.length ** 3)
 
 
 def dem_series(scene):
     """(t [s], K [J], wall s, summary) of a DEM run of ``scene``."""
-    import h5py
-
     from granpetsc_dem.model import DEMModel
 
-    with tempfile.TemporaryDirectory(prefix="am_compare_dem_") as out:
-        summary, wall = _run(DEMModel, scene, out)
-        with h5py.File(Path(out) / "result.h5", "r") as f:
-            t = f["timeseries/t"][()]
-            k = f["timeseries/kinetic_energy"][()]
-    return t, k, wall, summary
-
-
-def _run(model_cls, scene, out):
-    import time
-
-    from mpi4py import MPI
-
-    start = time.perf_counter()
-    summary = model_cls(scene, MPI.COMM_SELF).run(out)
-    return summary, time.perf_counter() - start
+    return kinetic_energy_series(DEMModel, scene)
 
 
 def analyse(t, k, averaged, t_start):
