@@ -17,11 +17,13 @@ that reaches Newton's basin), near it Δτ → ∞ and the steps are Newton step
 equations. The sequence stops when the steady residual ‖F(X, 0)‖₂ is at most 1e-8 of its
 initial value and the last pseudo-step changed X by at most 1e-9 (max norm, relative): the
 residual alone does not bound the error of this near-singular system (on the PEPT column 2 × 60,
-lid 60 d, the residual test alone stopped with T0* 6e-7 from the steady state, a tighter Newton
-at a residual floor of 3e-9 with T0* 1.5e-6 from it; with both tests the residual ends at 6e-15).
-A pseudo-step that more than doubles the residual is retried with a quarter of Δτ. Where the floors of a dilute top (φ, θ ≥ their floors) keep Newton from going
-below that, a residual that has stopped falling for 30 pseudo-steps ends the solve as steady if
-it is below 1e-6 of its initial value (``steady_stagnated`` in the summary), as a stall (exit 3)
+lid 60 d, the residual test alone stopped with T0* 6e-7 from the steady state, and with a tighter
+Newton, snes_rtol 1e-12, at a residual of 3e-9 with T0* 1.5e-6 from it; with both tests the
+residual ends at 6e-15).
+A pseudo-step that more than doubles the residual is retried with a quarter of Δτ. Where the
+floors of a dilute top (φ, θ ≥ their floors) keep Newton from going below that, a residual that
+has stopped falling for 30 pseudo-steps ends the solve as steady if it is below 1e-6 of its
+initial value (``steady_stagnated`` in the summary), as a stall (exit 3)
 otherwise. Each Newton iteration takes a fresh Jacobian (the shift 1/Δτ changes every step).
 On the PEPT column (2 × 120, lid 60 d) this takes 12 pseudo-steps and 29 Newton iterations
 (measured 2026-12-19) and ends at a residual of 3e-14.

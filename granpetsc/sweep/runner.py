@@ -351,11 +351,11 @@ class _PetscOptionsScope:
         return False
 
 
-def run_point_here(sweep, point, directory, comm, resume=True) -> dict:
+def run_point_here(sweep, point, directory, comm) -> dict:
     """Run ``point`` in this process on mpi4py communicator ``comm`` (every rank of it calls this),
     as ``granpetsc run`` would: OUTDIR locked and overwritten, scene.yaml, run.log, summary.json
-    and the default plots; with ``resume`` a point whose OUTDIR holds an exact (cycle-end)
-    checkpoint continues from it as ``granpetsc run --resume`` does, and is run afresh if the
+    and the default plots; a point whose OUTDIR holds an exact (cycle-end) checkpoint continues
+    from it as ``granpetsc run --resume`` does, and is run afresh if the
     checkpoint is refused.  Returns the point's record; a failure is recorded, not raised
     (Interrupted is raised)."""
     from granpetsc.cli import _agree, _FILE_ONLY
@@ -372,15 +372,13 @@ def run_point_here(sweep, point, directory, comm, resume=True) -> dict:
     model_cls = _agree(comm, lambda: preflight(scene, (), ranks=comm.size, ranks_on_node=comm.size))
     checkpoint = outdir / "checkpoint.h5"
     check = getattr(model_cls, "check_resume", None)
-    if resume and check is not None:
-        resume = comm.bcast(exact_checkpoint(checkpoint) if comm.rank == 0 else None, root=0)
-        if resume:
-            try:
-                _agree(comm, lambda: check(scene, checkpoint))
-            except InputError:
-                resume = False     # another scene's checkpoint: the point runs afresh
-    else:
-        resume = False
+    resume = check is not None and comm.bcast(
+        exact_checkpoint(checkpoint) if comm.rank == 0 else None, root=0)
+    if resume:
+        try:
+            _agree(comm, lambda: check(scene, checkpoint))
+        except InputError:
+            resume = False     # another scene's checkpoint: the point runs afresh
     out = OutputDir(outdir, scene.output.path, comm).open(overwrite=not resume, resume=resume)
     if comm.rank == 0 and not resume:
         from granpetsc.plot import remove_default_plots
