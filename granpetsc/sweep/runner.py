@@ -8,8 +8,9 @@
   without a complete summary is rerun with ``--overwrite``, so a killed and rerun sweep gives the
   table of an uninterrupted one.
 - :func:`run_groups` (``mpiexec -n K granpetsc sweep ...``): COMM_WORLD split into K /
-  ranks_per_run groups; group g runs the points g, g + G, ... of the to-do list in this process,
-  its PETSc objects on the group's communicator (:func:`run_point_here`).
+  ranks_per_run groups; a group that is free takes the next point of the to-do list
+  (:class:`PointCounter`) and runs it in this process, its PETSc objects on the group's
+  communicator (:func:`run_point_here`).
 - :func:`run_point_here` also serves ``--point I`` (on COMM_WORLD).
 - :func:`write_sbatch` (``--slurm``): DIR/sweep.sbatch, a job array of ``--point I`` tasks.
 """
@@ -24,6 +25,8 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+
+import numpy as np
 
 from granpetsc.errors import GranpetscError, InputError, Interrupted
 
@@ -430,9 +433,36 @@ def run_point_here(sweep, point, directory, comm) -> dict:
     return record
 
 
+class PointCounter:
+    """The sweep's shared to-do counter: one integer at rank 0 of ``comm`` that every group's
+    leader advances atomically (MPI one-sided ``Fetch_and_op``), so a group that finishes early
+    takes the next point instead of waiting on a fixed share (a dynamic deal; which group runs a
+    point does not change its result). Collective to create and to :meth:`free`."""
+
+    def __init__(self, comm):
+        from mpi4py import MPI
+
+        self._mpi = MPI
+        self._value = np.zeros(1, dtype=np.int64)
+        self.win = MPI.Win.Create(self._value if comm.rank == 0 else None, disp_unit=8, comm=comm)
+        comm.Barrier()
+
+    def take(self):
+        """The counter's value before this call's increment (called by one rank of a group)."""
+        one, got = np.ones(1, dtype=np.int64), np.zeros(1, dtype=np.int64)
+        self.win.Lock(0, self._mpi.LOCK_SHARED)
+        self.win.Fetch_and_op(one, got, 0, 0, self._mpi.SUM)
+        self.win.Unlock(0)
+        return int(got[0])
+
+    def free(self):
+        self.win.Free()
+
+
 def run_groups(sweep, directory, comm, retry_failed=False, stream=None) -> dict:
     """Run the points to do on groups of ``ranks_per_run`` ranks of ``comm`` (in this process);
-    group g takes the points g, g + G, ... of the to-do list (a static deal)."""
+    each group takes the next point of the to-do list from a :class:`PointCounter` when it is
+    free, until none is left."""
     rpr = sweep.ranks_per_run
     if comm.size % rpr:
         raise InputError(f"mpiexec -n {comm.size} cannot be split into groups of ranks_per_run = "
@@ -446,12 +476,16 @@ def run_groups(sweep, directory, comm, retry_failed=False, stream=None) -> dict:
     todo = comm.bcast(todo, root=0)
     color = comm.rank // rpr
     sub = comm.Split(color, comm.rank)
+    counter = PointCounter(comm)
     stream = stream or sys.stderr
     start = time.perf_counter()
-    mine = [sweep.points[i] for i in todo[color::groups]]
     results = []
     try:
-        for p in mine:
+        while True:
+            slot = sub.bcast(counter.take() if sub.rank == 0 else None, root=0)
+            if slot >= len(todo):
+                break
+            p = sweep.points[todo[slot]]
             rec = run_point_here(sweep, p, directory, sub)
             results.append((p.index, rec.get("status", "?"), rec.get("wall_s", 0.0)))
             if sub.rank == 0:
@@ -459,6 +493,7 @@ def run_groups(sweep, directory, comm, retry_failed=False, stream=None) -> dict:
                              f"{rec.get('wall_s', 0.0):.1f} s\n")
                 stream.flush()
     finally:
+        counter.free()
         sub.Free()
     gathered = comm.gather(results if (comm.rank % rpr) == 0 else [], root=0)
     wall = time.perf_counter() - start
