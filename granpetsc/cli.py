@@ -288,8 +288,11 @@ def _params(spec) -> str:
 
 def format_summary(scene) -> str:
     """A few lines describing a validated scene (SI, lengths also in grain diameters d)."""
-    if scene.column is not None:
-        return _column_summary(scene)
+    from granpetsc.config import scene_layout
+
+    layout = scene_layout(scene.model)
+    if layout is not None:
+        return layout.describe(scene)
     g, c, n = scene.grains, scene.cell, scene.numerics
     d = g.diameter
     lines = [
@@ -310,21 +313,6 @@ def format_summary(scene) -> str:
         f"  output    {scene.output.path}" + (" (every phase)" if scene.output.every_phase else ""),
     ]
     return "\n".join(lines)
-
-
-def _column_summary(scene) -> str:
-    """:func:`format_summary` of a ``scaled_column`` scene (thesis ch. 7, scaled variables)."""
-    c = scene.column
-    nodes = "automatic" if c.nodes is None else str(c.nodes)
-    return "\n".join([
-        f"scene OK: {scene.source_path or '<dict>'}",
-        f"  model     {scene.model_name}",
-        f"  column    N* = {c.N_star:g}, Fr = {c.Fr:g}, e = {c.restitution:g}, a = {c.a:g} ({c.a_source})",
-        f"  variants  gravity {c.gravity}, collisional conductivity {c.collisional_conductivity}",
-        f"  numerics  Chebyshev nodes {nodes}, Newton tolerance {c.tolerance:g}; profile of "
-        f"{c.profile_points} heights up to {c.profile_mass_fraction:g} of the grains above",
-        f"  output    {scene.output.path}",
-    ])
 
 
 # ----------------------------------------------------------------------------- plugins
@@ -635,10 +623,15 @@ def cmd_run(args, petsc_args) -> int:
         _warn_unused(scene, petsc_args, comm)
         log.info("done in %.1f s (status %s); wrote %s", wall, summary.get("status", "?"), outdir)
         if summary.get("status") == "truncated":
-            log.warning("the run stopped at t = %.6g s, before its goal t = %.6g s (a PETSc option "
-                        "such as -ts_max_steps or -ts_max_time ended it; PETSc times are in units "
-                        "of sqrt(d/g)): exit code %d", summary.get("truncated_at_s", float("nan")),
-                        summary.get("goal_s", float("nan")), EXIT_TRUNCATED)
+            if summary.get("truncated_by") == "wall_time_limit":
+                why = (f"numerics.wall_time_limit_s = {scene.numerics.wall_time_limit_s:g} s "
+                       f"ended it; continue it with granpetsc run {args.scene} -o {outdir} --resume")
+            else:
+                why = ("a PETSc option such as -ts_max_steps or -ts_max_time ended it; PETSc "
+                       "times are in units of sqrt(d/g)")
+            log.warning("the run stopped at t = %.6g s, before its goal t = %.6g s (%s): exit "
+                        "code %d", summary.get("truncated_at_s", float("nan")),
+                        summary.get("goal_s", float("nan")), why, EXIT_TRUNCATED)
             return EXIT_TRUNCATED
         return 0
     finally:

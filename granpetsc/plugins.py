@@ -23,7 +23,7 @@ from granpetsc.errors import InputError, shorten
 
 #: Every entry-point group granpetsc reads, in display order.
 GROUPS = ("granpetsc.models", "granpetsc.closures", "granpetsc.walls", "granpetsc.forcing",
-          "granpetsc.sections", "granpetsc.commands")
+          "granpetsc.sections", "granpetsc.scene_layouts", "granpetsc.commands")
 
 _KIND = {
     "granpetsc.models": "model",
@@ -31,6 +31,7 @@ _KIND = {
     "granpetsc.walls": "wall model",
     "granpetsc.forcing": "forcing",
     "granpetsc.sections": "scene section",
+    "granpetsc.scene_layouts": "scene layout",
     "granpetsc.commands": "command",
 }
 

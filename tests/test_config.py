@@ -401,7 +401,7 @@ def test_packing_message_gives_minimum_height(scene_dict):
 @pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml")), ids=lambda p: p.name)
 def test_every_bundled_scene_is_valid_and_builds_its_plugins(path):
     scene = load_scene(path)
-    if scene.column is not None:  # the ch. 7 column has no cell: tests/test_scaled_column_scene.py
+    if scene.section("column") is not None:  # the ch. 7 column has no cell: tests/test_scaled_column_scene.py
         assert scene.model_name == "scaled_column" and scene.grains is None
         return
     forcing = build_forcing(scene)

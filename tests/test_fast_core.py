@@ -51,7 +51,7 @@ def cycle_average(model):
     """Global cycle-averaged (φ, θ) of the last cycle, natural order, on every rank."""
     from granpetsc.hydro.output import gather_owned
 
-    fields = gather_owned(model, model.tracker.last_cycle["average"])
+    fields = gather_owned(model, model.simulation.tracker.last_cycle["average"])
     return model.grid.comm.tompi4py().bcast(None if fields is None else fields[..., :2], root=0)
 
 
@@ -208,13 +208,13 @@ def test_one_and_all_ranks_agree_with_a_fixed_step(tmp_path):
     try:
         model = KineticRZModel(scene_from_dict(d), comm=PETSc.COMM_WORLD)
         model.run(str(shared_dir(tmp_path, "all")))
-        everyone = gather_owned(model, model.tracker.last_cycle["average"])
+        everyone = gather_owned(model, model.simulation.tracker.last_cycle["average"])
         alone = None
         if comm.rank == 0:
             single = KineticRZModel(scene_from_dict(d), comm=PETSc.COMM_SELF)
             (tmp_path / "one").mkdir()
             single.run(str(tmp_path / "one"))
-            alone = gather_owned(single, single.tracker.last_cycle["average"])
+            alone = gather_owned(single, single.simulation.tracker.last_cycle["average"])
         comm.barrier()
     finally:
         for key, _ in fixed:

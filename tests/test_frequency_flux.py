@@ -276,7 +276,7 @@ def test_carrier_averaged_run_lags_the_envelope_as_a_first_order_lag(tmp_path):
     model = KineticRZModel(scene_from_dict(copy.deepcopy(d)))
     summary = model.run(str(shared_dir(tmp_path)))
     assert summary["cycles_run"] == 12
-    series = model.tracker.series_arrays()
+    series = model.simulation.tracker.series_arrays()
     s = model.scales
     t = series["t"] * s.time
     dt = series["dt"][1:] * s.time

@@ -199,8 +199,8 @@ def test_vibrating_column_equals_2d_with_fixed_step(tmp_path):
     one, s1 = run(KineticZModel, d, tmp_path, "z", opts)
     two, s2 = run(KineticRZModel, as_2d(d), tmp_path, "rz", opts)
     assert s1["steps"] == s2["steps"] and s1["cycles_run"] == s2["cycles_run"] == 2
-    a = natural(one, one.tracker.last_cycle["average"])
-    b = natural(two, two.tracker.last_cycle["average"])
+    a = natural(one, one.simulation.tracker.last_cycle["average"])
+    b = natural(two, two.simulation.tracker.last_cycle["average"])
     for c in (PHI, THETA, V):
         for i in range(2):
             diff = np.max(np.abs(a[:, 0, c] - b[:, i, c])) / np.max(np.abs(b[..., c]))
@@ -241,7 +241,7 @@ def cycle_average_on(comm, d, outdir):
     (rank 0 of ``comm``; None elsewhere)."""
     model = KineticZModel(scene_from_dict(d), comm=comm)
     model.run(outdir)
-    return gather_owned(model, model.tracker.last_cycle["average"])
+    return gather_owned(model, model.simulation.tracker.last_cycle["average"])
 
 
 def test_one_and_all_ranks_agree_with_a_fixed_step(tmp_path):

@@ -134,12 +134,28 @@ def test_model_kit_catches_a_bad_constructor():
 def test_declared_sections_parse_their_defaults(scene_dict):
     from granpetsc.config import scene_from_dict
 
+    owner = {section: model for model in ENTRY_POINTS["granpetsc.scene_layouts"]
+             for section in plugins.load("granpetsc.scene_layouts", model).sections}
     for name in ENTRY_POINTS["granpetsc.sections"]:
         parse = plugins.load("granpetsc.sections", name)
-        scene = scene_from_dict({**scene_dict, name: {}})
+        # a section of a scene layout without a cell (ch. 7 column) sits in that model's scene
+        base = {"model": owner[name]} if name in owner else scene_dict
+        scene = scene_from_dict({**base, name: {}})
         value = scene.section(name)
         assert value is not None and value.to_dict() == parse({}, scene.grains).to_dict()
         assert scene_from_dict(scene.to_dict()) == scene     # the section round-trips
+
+
+def test_declared_scene_layouts_make_scenes_without_a_cell():
+    from granpetsc.config import scene_from_dict, scene_layout
+
+    for model in ENTRY_POINTS["granpetsc.scene_layouts"]:
+        layout = plugins.load("granpetsc.scene_layouts", model)
+        scene = scene_from_dict({"model": model})
+        assert scene_layout(model) is layout and scene.grains is None and scene.cell is None
+        assert set(scene.sections) == set(layout.sections)
+        assert f"model     {model}" in layout.describe(scene)
+        assert scene_from_dict(scene.to_dict()) == scene
 
 
 def test_declared_commands_have_the_command_interface():

@@ -97,6 +97,7 @@ def test_resume_from_cycle_end_repeats_the_run(tmp_path):
     from granpetsc.config import scene_from_dict
     from granpetsc.hydro import checkpoint
     from granpetsc.hydro.model import KineticRZModel
+    from granpetsc.simulation.continuum import ContinuumSimulation
 
     comm = MPI.COMM_WORLD
     base = Path(comm.bcast(str(tmp_path), root=0))
@@ -109,7 +110,7 @@ def test_resume_from_cycle_end_repeats_the_run(tmp_path):
     comm.barrier()
     kept = []
 
-    class Keeping(KineticRZModel):
+    class Keeping(ContinuumSimulation):
         """Keeps a copy of the checkpoint written at the end of cycle 2."""
 
         def write_checkpoint(self, X, t, step, dt, reason, newton_iterations=None):
@@ -121,7 +122,7 @@ def test_resume_from_cycle_end_repeats_the_run(tmp_path):
                 comm.barrier()
             return path
 
-    ref = Keeping(scene_from_dict(copy.deepcopy(d))).run(str(ref_dir))
+    ref = Keeping(KineticRZModel(scene_from_dict(copy.deepcopy(d))), str(ref_dir)).run()
     assert kept and ref["cycles_run"] == 4
     resumed = KineticRZModel(scene_from_dict(copy.deepcopy(d))).run(
         str(resumed_dir), resume=str(resumed_dir / checkpoint.CHECKPOINT))

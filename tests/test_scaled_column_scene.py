@@ -9,7 +9,9 @@ import pytest
 import yaml
 from mpi4py import MPI
 
-from granpetsc.config import Column, load_scene, scene_from_dict
+from granpetsc_column.scene import Column
+
+from granpetsc.config import load_scene, scene_from_dict
 from granpetsc.errors import InputError
 from granpetsc.io.hdf5 import read_result
 
@@ -32,7 +34,7 @@ def column(**kw):
 def test_minimal_scene_defaults_and_round_trip():
     scene = scene_from_dict({"model": "scaled_column", "column": {}})
     assert scene.grains is None and scene.cell is None and scene.walls == {}
-    c = scene.column
+    c = scene.section("column")
     assert (c.N_star, c.Fr, c.restitution, c.a, c.gravity, c.collisional_conductivity) == (
         1.0, 4.0, 0.85, 5.31, "physical", "printed")
     d = scene.to_dict()
@@ -43,15 +45,15 @@ def test_minimal_scene_defaults_and_round_trip():
 
 @pytest.mark.parametrize("e, a", [(0.98, 5.97), (0.85, 5.31), (0.70, 4.14)])
 def test_a_defaults_to_the_thesis_fit(e, a):
-    c = scene_from_dict(column(restitution=e)).column
+    c = scene_from_dict(column(restitution=e)).section("column")
     assert c.a == a and c.a_source.startswith("thesis fit")
 
 
 def test_a_interpolated_between_fits_and_says_so():
-    c = scene_from_dict(column(restitution=0.80)).column
+    c = scene_from_dict(column(restitution=0.80)).section("column")
     assert c.a == pytest.approx(4.14 + (0.10 / 0.15) * (5.31 - 4.14))
     assert "interpolated" in c.a_source
-    assert scene_from_dict(column(restitution=0.80, a=3.0)).column.a_source == "scene"
+    assert scene_from_dict(column(restitution=0.80, a=3.0)).section("column").a_source == "scene"
 
 
 @pytest.mark.parametrize("change, key, words", [
@@ -100,8 +102,8 @@ def test_cell_scene_still_needs_its_sections(scene_dict):
 @pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("ch7_*.yaml")), ids=lambda p: p.name)
 def test_bundled_ch7_scenes(path):
     scene = load_scene(path)
-    assert scene.model_name == "scaled_column" and isinstance(scene.column, Column)
-    assert scene.column.gravity == "physical" and scene.column.collisional_conductivity == "printed"
+    assert scene.model_name == "scaled_column" and isinstance(scene.section("column"), Column)
+    assert scene.section("column").gravity == "physical" and scene.section("column").collisional_conductivity == "printed"
 
 
 def test_model_in_process_every_rank_gets_the_summary(tmp_path):
@@ -122,7 +124,7 @@ def test_model_in_process_every_rank_gets_the_summary(tmp_path):
     comm.Barrier()
     res = read_result(out / "result.h5")
     prof = res["groups"]["profile"]
-    assert prof["T_star"].shape == (scene.column.profile_points, 1)
+    assert prof["T_star"].shape == (scene.section("column").profile_points, 1)
     assert np.allclose(res["z"], summary["profiles"]["z_star"])
     assert prof["T_star"][0, 0] == pytest.approx(summary["T0_star"], rel=1e-10)
     assert prof["phi"][0, 0] == pytest.approx(summary["phi0"], rel=1e-10)
@@ -141,7 +143,7 @@ def test_cli_run_serial_and_two_ranks(tmp_path):
     assert one["model"] == "scaled_column" and two["ranks"] == 2
     for name in ("result.h5", "result.xdmf", "scene.yaml", "run.log", "summary.json"):
         assert (tmp_path / "one" / name).exists()
-    assert load_scene(tmp_path / "one" / "scene.yaml").column == load_scene(scene).column
+    assert load_scene(tmp_path / "one" / "scene.yaml").section("column") == load_scene(scene).section("column")
 
 
 @pytest.mark.serial_only

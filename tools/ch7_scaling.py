@@ -64,7 +64,7 @@ def grid_rows(nstar, nfr, es):
 def problem_for(column, e, n_star, fr):
     from dataclasses import replace
 
-    from granpetsc.config import column_a
+    from granpetsc_column.scene import column_a
     from granpetsc_column.model import problem_from_column
 
     return problem_from_column(replace(column, restitution=e, a=column_a(e), N_star=n_star, Fr=fr))
@@ -124,7 +124,7 @@ def profile_cases():
     for path in sorted((_simrun.REPO / "configs").glob("ch7_column_*.yaml")):
         scene = load_scene(path)
         sol = ScaledColumnModel(scene).solve()
-        c = scene.column
+        c = scene.section("column")
         cases.append({"scene": path.name, "N_star": c.N_star, "Fr": c.Fr, "e": c.restitution,
                       **figures(sol), "profile": profile_of(sol)})
     return sorted(cases, key=lambda r: (r["N_star"], r["Fr"]))
@@ -223,7 +223,7 @@ def main(argv=None) -> int:
     from granpetsc_column.scaling import fit_limits
 
     comm = MPI.COMM_WORLD
-    column = load_scene(args.scene).column
+    column = load_scene(args.scene).section("column")
     if column is None:
         raise SystemExit(f"error: {args.scene} is not a scaled_column scene")
     start = time.perf_counter()

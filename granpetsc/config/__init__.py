@@ -5,20 +5,17 @@
 """
 
 from .build import build_closure, build_forcing, build_wall, build_walls
-from .scene import (
-    COLUMN_A_FITS, MAX_PACKING, WALL_NAMES, Cell, Column, Grains, Numerics,
-    Output, PluginSpec, Scene, column_a,
-)
+from .scene import MAX_PACKING, WALL_NAMES, Cell, Grains, Numerics, Output, PluginSpec, Scene
 from .units import parse_length
-from .validate import apply_overrides, load_scene, scene_from_dict, validate_plugins
+from .validate import (
+    apply_overrides, load_scene, scene_from_dict, scene_layout, validate_plugins,
+)
 from .yamlio import dump_yaml, load_yaml
 
 __all__ = [
-    "COLUMN_A_FITS",
     "MAX_PACKING",
     "WALL_NAMES",
     "Cell",
-    "Column",
     "Grains",
     "Numerics",
     "Output",
@@ -29,11 +26,11 @@ __all__ = [
     "build_forcing",
     "build_wall",
     "build_walls",
-    "column_a",
     "dump_yaml",
     "load_scene",
     "load_yaml",
     "parse_length",
     "scene_from_dict",
+    "scene_layout",
     "validate_plugins",
 ]

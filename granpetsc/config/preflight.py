@@ -3,7 +3,8 @@
 :func:`preflight` (after :func:`~granpetsc.config.load_scene`):
 
 1. the model is a registered ``granpetsc.models`` plugin with a ``run`` method;
-2. the model's own checks: ``Model.validate(scene, ranks=...)`` if it has one (the DEM checks its
+2. the run-control keys the model honours (:func:`check_run_control`) and the model's own checks:
+   ``Model.validate(scene, ranks=...)`` if it has one (the DEM checks its
    time step, initial lattice and restart file there);
 3. the PETSc option values of ``numerics.petsc`` and the command line
    (:func:`granpetsc.petsc_options.validate_options`);
@@ -146,11 +147,23 @@ def check_resources(scene, model_cls, ranks=1, ranks_on_node=1):
         raise InputError("; ".join(problems) + ". " + fix, key=key)
 
 
+def check_run_control(scene, cls):
+    """InputError unless the model honours the scene's run-control keys: a model whose class
+    does not set ``wall_time_limit = True`` (a :class:`ContinuumSimulation`'s stop criterion)
+    would silently ignore ``numerics.wall_time_limit_s``."""
+    if scene.numerics.wall_time_limit_s is not None and not getattr(cls, "wall_time_limit", False):
+        raise InputError(
+            f"model {scene.model_name} does not stop at a wall-clock limit (only the continuum "
+            "models' Simulation does): remove numerics.wall_time_limit_s, and bound the run by "
+            "its own length settings instead.", key="numerics.wall_time_limit_s")
+
+
 def preflight(scene, petsc_args=(), ranks=1, ranks_on_node=1):
     """Run every check of the list above; returns the model class."""
     from granpetsc.petsc_options import validate_options
 
     cls = model_class(scene)
+    check_run_control(scene, cls)
     validate = getattr(cls, "validate", None)
     if callable(validate):
         validate(scene, ranks=ranks)

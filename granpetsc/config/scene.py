@@ -108,7 +108,9 @@ class Numerics:
     the steady equations with pseudo-transient continuation, the default) or ``march`` (time
     marching until the window change falls below ``periodic_tol``); ``min_cells_per_rank`` the
     fewest grid cells a rank gets: a run launched on more ranks than nr·nz/min_cells_per_rank
-    solves on that many and lets the others sleep (small problems are slower on more ranks).
+    solves on that many and lets the others sleep (small problems are slower on more ranks);
+    ``wall_time_limit_s`` wall seconds after which a continuum run stops, checkpointed and
+    resumable (status ``truncated``, e.g. inside an allocation's time limit), or None.
     """
 
     grid: tuple = (16, 64)
@@ -124,10 +126,12 @@ class Numerics:
     periodic_acceleration: str = "anderson"
     steady_solver: str = "newton"
     min_cells_per_rank: int = 4096
+    wall_time_limit_s: float | None = None
 
     def to_dict(self) -> dict:
-        """Plain dict; ``grid`` as a list."""
-        return {
+        """Plain dict; ``grid`` as a list; ``wall_time_limit_s`` only when set (a run-control
+        key that resolved scenes of earlier versions do not have)."""
+        out = {
             "grid": list(self.grid),
             "cycles": self.cycles,
             "min_cycles": self.min_cycles,
@@ -142,6 +146,9 @@ class Numerics:
             "steady_solver": self.steady_solver,
             "min_cells_per_rank": self.min_cells_per_rank,
         }
+        if self.wall_time_limit_s is not None:
+            out["wall_time_limit_s"] = self.wall_time_limit_s
+        return out
 
 
 @dataclass(frozen=True)
@@ -172,76 +179,13 @@ class Output:
         return out
 
 
-#: The thesis's fits of a in C_φ = 1 + aηχ (§7.8, Figs. 7.16–7.18), by restitution e.
-COLUMN_A_FITS = {0.70: 4.14, 0.85: 5.31, 0.98: 5.97}
-
-
-def column_a(restitution: float):
-    """a of C_φ for ``restitution``: the thesis's fit at e = 0.70, 0.85, 0.98, piecewise-linear
-    between them; None outside [0.70, 0.98]."""
-    es = sorted(COLUMN_A_FITS)
-    if not es[0] <= restitution <= es[-1]:
-        return None
-    for lo, hi in zip(es, es[1:]):
-        if restitution <= hi:
-            t = (restitution - lo) / (hi - lo)
-            return COLUMN_A_FITS[lo] + t * (COLUMN_A_FITS[hi] - COLUMN_A_FITS[lo])
-    return COLUMN_A_FITS[es[-1]]
-
-
-@dataclass(frozen=True)
-class Column:
-    """The chapter-7 scaled column (section ``column``, read by the ``scaled_column`` model).
-
-    ``N_star`` = N d² √(1−e²) (N grains per unit base area), ``Fr`` = ⟨V²⟩/(gd), ``restitution``
-    e (enters only through ``a``), ``a`` of C_φ = 1 + aη0χ(η0) (Eq. 7.16; default
-    :func:`column_a`), ``gravity`` 'physical' (Eq. 7.12 with the π/6 restored) or 'literal',
-    ``collisional_conductivity`` 'printed' (72/π^{3/2}, Eq. 7.7) or 'enskog' (24/π^{3/2});
-    numerics: ``nodes`` Chebyshev nodes in the mass coordinate (None: chosen automatically until
-    the series has converged), Newton ``tolerance`` on ln T*; output: ``profile_points`` heights from
-    the base to where only ``profile_mass_fraction`` of the grains lie above.
-    """
-
-    N_star: float = 1.0
-    Fr: float = 4.0
-    restitution: float = 0.85
-    a: float = 5.31
-    gravity: str = "physical"
-    collisional_conductivity: str = "printed"
-    nodes: int | None = None
-    tolerance: float = 1.0e-11
-    profile_points: int = 201
-    profile_mass_fraction: float = 1.0e-4
-
-    GRAVITY = ("physical", "literal")
-    CONDUCTIVITY = ("printed", "enskog")
-
-    @property
-    def a_source(self) -> str:
-        """Where ``a`` comes from: the thesis's fit, an interpolation between fits, or the scene."""
-        fit = column_a(self.restitution)
-        if fit is not None and math.isclose(self.a, fit, rel_tol=0.0, abs_tol=1e-12):
-            if self.restitution in COLUMN_A_FITS:
-                return f"thesis fit at e = {self.restitution:g} (§7.8)"
-            return ("interpolated linearly between the thesis fits at e = 0.70, 0.85, 0.98 "
-                    "(§7.8): not a fit of its own")
-        return "scene"
-
-    def to_dict(self) -> dict:
-        """Plain dict."""
-        return {"N_star": self.N_star, "Fr": self.Fr, "restitution": self.restitution, "a": self.a,
-                "gravity": self.gravity, "collisional_conductivity": self.collisional_conductivity,
-                "nodes": self.nodes, "tolerance": self.tolerance,
-                "profile_points": self.profile_points,
-                "profile_mass_fraction": self.profile_mass_fraction}
-
-
 @dataclass(frozen=True)
 class Scene:
     """A validated scene; ``source_path`` (the YAML file, or None) does not take part in equality.
 
-    A ``scaled_column`` scene has ``column`` and no cell: ``grains``, ``cell``, ``forcing`` and
-    ``closure`` are None and ``walls`` is empty.
+    The scene of a model with its own layout (:func:`granpetsc.config.validate.scene_layout`,
+    e.g. ``scaled_column``) has no cell: ``grains``, ``cell``, ``forcing`` and ``closure`` are
+    None, ``walls`` is empty and its settings are plugin sections.
     """
 
     model: object
@@ -254,7 +198,6 @@ class Scene:
     output: Output = field(default_factory=Output)
     #: sections declared by plugins (entry-point group ``granpetsc.sections``), {name: value}
     sections: dict = field(default_factory=dict)
-    column: Column | None = None
     source_path: Path | None = field(default=None, compare=False)
 
     def section(self, name: str):
@@ -292,9 +235,8 @@ class Scene:
         }
         for name, value in self.sections.items():
             out[name] = value.to_dict()
-        if self.column is not None:
-            out["column"] = self.column.to_dict()
-            if self.numerics == Numerics():  # the r–z numerics mean nothing to the column
+        if self.grains is None:   # a scene without a cell (its own layout)
+            if self.numerics == Numerics():  # the r–z numerics mean nothing to it
                 del out["numerics"]
             out = {k: v for k, v in out.items() if v not in (None, {})}
         return out

@@ -16,27 +16,22 @@ from granpetsc import plugins
 from granpetsc.errors import InputError, shorten
 
 from . import build
-from .scene import (
-    MAX_PACKING, WALL_NAMES, Cell, Column, Grains, Numerics, Output,
-    PluginSpec, Scene, column_a,
-)
+from .scene import MAX_PACKING, WALL_NAMES, Cell, Grains, Numerics, Output, PluginSpec, Scene
 from .units import _show
 from .yamlio import check_depth, load_yaml_file, parse_value
 
 #: The core's sections; plugins add theirs (entry-point group ``granpetsc.sections``).
-CORE_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output",
-             "column")
+CORE_KEYS = ("model", "grains", "cell", "walls", "forcing", "closure", "numerics", "output")
 SECTION_GROUP = "granpetsc.sections"
+#: Models whose scenes have their own layout (no cell) declare it here, by model name.
+LAYOUT_GROUP = "granpetsc.scene_layouts"
 GRAINS_KEYS = ("count", "diameter", "mass", "density", "restitution")
 CELL_KEYS = ("radius", "height")
-NUMERICS_KEYS = tuple(Numerics().to_dict())
+NUMERICS_KEYS = (*Numerics().to_dict(), "wall_time_limit_s")
 #: numerics.periodic_acceleration and numerics.steady_solver values (the first is the default)
 PERIODIC_ACCELERATIONS = ("anderson", "none")
 STEADY_SOLVERS = ("newton", "march")
 OUTPUT_KEYS = ("path", "every_phase", "plots", "profiles_at_r_star", "checkpoint_interval_s")
-COLUMN_KEYS = tuple(Column().to_dict())
-#: The model that reads the ``column`` section (a scene with it has no cell).
-COLUMN_MODEL = "scaled_column"
 
 #: The 1-D column of the continuum model: ``numerics.grid`` is [nz], no side wall (adiabatic slip).
 COLUMN_Z_MODEL = "kinetic_z"
@@ -250,6 +245,9 @@ def _numerics(raw, grid_dims: int = 2) -> Numerics:
         steady_solver=_choice(base["steady_solver"], k + "steady_solver", STEADY_SOLVERS),
         min_cells_per_rank=_integer(base["min_cells_per_rank"], k + "min_cells_per_rank",
                                     "fewest grid cells per rank", minimum=1),
+        wall_time_limit_s=_number(base.get("wall_time_limit_s"), k + "wall_time_limit_s",
+                                  "wall seconds before the run stops resumably", minimum=0.0,
+                                  null=True),
     )
 
 
@@ -330,71 +328,33 @@ def _plugin_sections(d, grains) -> dict:
             for name in plugins.available(SECTION_GROUP) if d.get(name) is not None}
 
 
-def _column(raw) -> Column:
-    """The ``column`` section of a ``scaled_column`` scene (thesis ch. 7)."""
-    d = _mapping(raw if raw is not None else {}, "column", "scaled-column settings (thesis ch. 7)")
-    _check_keys(d, "column", COLUMN_KEYS)
-    k = "column."
-    base = Column().to_dict()
-    base.update(d)
-    e = _number(base["restitution"], k + "restitution",
-                "grain restitution e, 0 < e < 1 (the scaling divides by 1 - e^2)", minimum=0.0)
-    if e >= 1.0:
-        raise InputError(f"must satisfy 0 < e < 1 (the scaled variables of Eq. 7.10-7.11 divide by "
-                         f"sqrt(1 - e^2)), got {e!r}.", key=k + "restitution")
-    if "a" in d:
-        a = _number(d["a"], k + "a", "coefficient a of C_phi = 1 + a eta0 chi(eta0), Eq. 7.16",
-                    minimum=0.0, exclusive=False)
-    else:
-        a = column_a(e)
-        if a is None:
-            raise InputError(
-                f"no default for a at e = {e:g}: the thesis fits a = 4.14, 5.31, 5.97 only at e = "
-                "0.70, 0.85, 0.98 (interpolated between them); give column.a explicitly for e "
-                "outside [0.70, 0.98].", key=k + "a")
-    choices = {"gravity": Column.GRAVITY, "collisional_conductivity": Column.CONDUCTIVITY}
-    for name, allowed in choices.items():
-        if base[name] not in allowed:
-            raise InputError(f"must be one of {', '.join(allowed)}, got {_show(base[name])}.",
-                             key=k + name)
-    nodes = base["nodes"]
-    if nodes is not None:
-        nodes = _integer(nodes, k + "nodes", "Chebyshev nodes in the mass coordinate, or null",
-                         minimum=8)
-    fraction = _number(base["profile_mass_fraction"], k + "profile_mass_fraction",
-                       "fraction of the grains above the top of the output profile", minimum=0.0)
-    if fraction >= 1.0:
-        raise InputError(f"must be < 1 (fraction of the grains above the profile's top), got "
-                         f"{fraction!r}.", key=k + "profile_mass_fraction")
-    return Column(
-        N_star=_number(base["N_star"], k + "N_star", "scaled loading N d^2 sqrt(1 - e^2)", minimum=0.0),
-        Fr=_number(base["Fr"], k + "Fr", "Froude number <V^2>/(g d)", minimum=0.0),
-        restitution=e, a=a, gravity=base["gravity"],
-        collisional_conductivity=base["collisional_conductivity"], nodes=nodes,
-        tolerance=_number(base["tolerance"], k + "tolerance", "Newton tolerance on ln T*",
-                          minimum=0.0, maximum=1e-3),
-        profile_points=_integer(base["profile_points"], k + "profile_points",
-                                "heights in the output profile", minimum=2),
-        profile_mass_fraction=fraction,
-    )
+def scene_layout(model):
+    """The scene layout a model plugin declares (entry point group ``granpetsc.scene_layouts``,
+    by the model's name; a model class may carry it as ``scene_layout``), or None for a cell
+    scene. A layout names the ``core_sections`` its scenes have besides ``model``, its own
+    ``sections`` {name: parse(raw, grains=None)}, what to say of an ``absent`` section, and
+    ``describe(scene)`` for ``granpetsc check``."""
+    if not isinstance(model, str):
+        return getattr(model, "scene_layout", None)
+    if model in plugins.available(LAYOUT_GROUP):
+        return plugins.load(LAYOUT_GROUP, model)
+    return None
 
 
-def _column_scene(d, model, source_path) -> Scene:
-    """A ``scaled_column`` scene: model, column, numerics and output; no cell."""
-    if isinstance(model, str) and ":" not in model and model != COLUMN_MODEL:
-        raise InputError(f"the 'column' section is read only by model {COLUMN_MODEL!r}; this scene's "
-                         f"model is {model!r}. Remove 'column' or set model: {COLUMN_MODEL}.",
-                         key="column")
-    for name in ("grains", "cell", "walls", "forcing", "closure", *plugins.available(SECTION_GROUP)):
-        if name in d:
-            raise InputError(
-                f"model {COLUMN_MODEL} is the scaled semi-infinite column of thesis ch. 7: it has no "
-                f"'{name}' section (loading, drive and restitution are column.N_star, column.Fr and "
-                "column.restitution). Remove it.", key=name)
+def _layout_scene(d, model, layout, source_path) -> Scene:
+    """A scene of a model with its own ``layout``: the core sections it names and its own
+    sections; no grains, cell, walls, forcing or closure."""
+    allowed = ("model", *layout.core_sections, *layout.sections)
+    name = model if isinstance(model, str) else getattr(model, "name", model)
+    for section in d:
+        if section not in allowed:
+            raise InputError(f"model {name} has no '{section}' section: {layout.absent}. Remove "
+                             "it.", key=section)
+    core = {"numerics": _numerics, "output": _output}
+    given = {k: core[k](d.get(k)) for k in layout.core_sections}
     return Scene(model=model, grains=None, cell=None, walls={}, forcing=None, closure=None,
-                 numerics=_numerics(d.get("numerics")), output=_output(d.get("output")),
-                 column=_column(d.get("column")),
-                 source_path=Path(source_path) if source_path is not None else None)
+                 sections={k: parse(d.get(k), None) for k, parse in layout.sections.items()},
+                 source_path=Path(source_path) if source_path is not None else None, **given)
 
 
 def _model(raw):
@@ -446,8 +406,9 @@ def scene_from_dict(d, source_path=None, *, check_plugins: bool = True) -> Scene
     d = _mapping(d, "", f"sections ({', '.join(top_keys)})")
     _check_keys(d, "", top_keys)
     model = _model(d.get("model"))
-    if "column" in d or model == COLUMN_MODEL:
-        return _column_scene(d, model, source_path)
+    layout = scene_layout(model)
+    if layout is not None:
+        return _layout_scene(d, model, layout, source_path)
     _check_keys(d, "", top_keys, required=("grains", "cell", "walls", "forcing"))
     grains = _grains(d["grains"])
     cell = _cell(d["cell"], grains)

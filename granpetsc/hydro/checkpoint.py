@@ -8,17 +8,19 @@ order, so it does not depend on the rank count of the run that wrote it):
   and residual/Jacobian evaluations so far and the segment (drive cycle) the time is in;
 - ``tracker``: the whole :class:`~granpetsc.diagnostics.cycles.CycleTracker` (time series, the open
   cycle's running integrals and phase states, the last closed cycle, the cycle changes);
+- ``simulation``: the stop criteria's own state (the collapse guard's count of tiny steps);
 - ``anderson``: the :class:`~granpetsc.hydro.periodic.PeriodAccelerator` history, if any;
 - ``scene_sha256``: a hash of the resolved scene (:func:`scene_hash`), so that ``--resume`` refuses
   the checkpoint of another scene.
 
 Exact resume. TSBDF keeps its history (the previous solutions and step sizes) inside PETSc,
-with no interface to read or set it, and SNES's Jacobian lag counter is private too. The model
+with no interface to read or set it, and SNES's Jacobian lag counter is private too. The Simulation
 therefore integrates each drive cycle (each averaging window of a static cell) with a fresh
 time stepper that starts from the cycle-start state, its time, step number and proposed step:
 a checkpoint at a cycle end holds everything that determines the rest of the run, and a
 resumed run repeats the uninterrupted one operation for operation (equal results, not merely
-close). A checkpoint taken within a cycle (``output.checkpoint_interval_s`` or a signal) holds
+close). A checkpoint taken within a cycle (or when a run is truncated mid-cycle by ``numerics.wall_time_limit_s`` or a PETSc option), at ``output.checkpoint_interval_s`` or on a
+signal, holds
 the same data at that step; a run resumed from it restarts the BDF history there, a valid
 integration that differs from the uninterrupted one at the level of the time-step tolerance.
 """
@@ -37,9 +39,11 @@ from granpetsc.errors import InputError
 #: File name of the checkpoint in the output directory (the same as the DEM model's).
 CHECKPOINT = "checkpoint.h5"
 FORMAT = "granpetsc.kinetic_rz.checkpoint"
-VERSION = 2   # 2: the tracker's series hold kinetic_energy
+VERSION = 3   # 2: the tracker's series hold kinetic_energy; 3: the stop criteria's state apart
+#: Versions this granpetsc resumes from (a version-2 tracker's extra attributes are ignored).
+READABLE_VERSIONS = (2, 3)
 #: Scene keys a resumed run may change: they do not enter the hash.
-UNHASHED = (("output", "checkpoint_interval_s"),)
+UNHASHED = (("output", "checkpoint_interval_s"), ("numerics", "wall_time_limit_s"))
 ATTRS = ("format", "version", "scene_sha256", "t", "dt", "step", "newton_iterations",
          "function_evaluations", "jacobian_evaluations", "segment", "status")
 
@@ -127,15 +131,15 @@ class Loaded:
 
 # ------------------------------------------------------------------ write / read
 
-def write(path, model, X, t, step, dt, newton_iterations, segment, reason):
-    """Write the checkpoint of ``model`` with state ``X`` (global Vec) at scaled time ``t``;
-    collective over the model's communicator, rank 0 writes ``path`` atomically."""
+def write(path, simulation, X, t, step, dt, newton_iterations, segment, reason):
+    """Write the checkpoint of a :class:`~granpetsc.simulation.continuum.ContinuumSimulation`
+    with state ``X`` (global Vec) at scaled time ``t``; collective over the model's
+    communicator, rank 0 writes ``path`` atomically."""
+    model = simulation.model
     grid = model.grid
     fields = Fields(grid)
     fields.array("state", grid.owned(X))
-    model.tracker.save(fields)
-    if model.accelerator is not None:
-        model.accelerator.save(fields)
+    simulation.save(fields)
     if grid.comm.getRank() != 0:
         return
     import h5py
@@ -143,7 +147,7 @@ def write(path, model, X, t, step, dt, newton_iterations, segment, reason):
     from granpetsc.io.atomic import atomic_output
 
     s = model.scales
-    root = {"format": FORMAT, "version": VERSION, "scene_sha256": model.scene_sha256,
+    root = {"format": FORMAT, "version": VERSION, "scene_sha256": simulation.scene_sha256,
             "model": model.name, "t": float(t), "dt": float(dt), "step": int(step),
             "newton_iterations": int(newton_iterations),
             "function_evaluations": int(model.disc.function_evaluations),
@@ -188,9 +192,9 @@ def read_attrs(path):
         what = f"lacks {', '.join(missing)}" if missing else f"is a {attrs.get('format')!r} file"
         raise InputError(f"--resume: {str(path)!r} is not a kinetic_rz checkpoint (it {what}). "
                          f"{fix}")
-    if int(attrs["version"]) != VERSION:
+    if int(attrs["version"]) not in READABLE_VERSIONS:
         raise InputError(f"--resume: {str(path)!r} has checkpoint format version "
-                         f"{attrs['version']}, this granpetsc reads version {VERSION}. {fix}")
+                         f"{attrs['version']}, this granpetsc reads versions {', '.join(map(str, READABLE_VERSIONS))}. {fix}")
     if attrs["status"] != "ok":
         raise InputError(f"--resume: {str(path)!r} holds the state of a failed run. {fix}")
     return attrs
@@ -204,7 +208,7 @@ def check(path, scene):
         raise InputError(
             f"--resume: the checkpoint {str(path)!r} was written by a run of another scene (its "
             f"scene hash {attrs['scene_sha256'][:12]}… differs from this scene's {want[:12]}…; "
-            f"every key counts except output.checkpoint_interval_s). Resume with the scene and "
+            f"every key counts except output.checkpoint_interval_s and numerics.wall_time_limit_s). Resume with the scene and "
             f"--set options of the run that wrote it (OUTDIR/scene.yaml is its resolved scene), "
             f"or start this scene afresh in another directory.")
     return attrs

@@ -200,14 +200,14 @@ class KineticZModel(KineticRZModel):
         total = nonzeros * 12.0 * 3.0 + unknowns * 8.0 * (40 + scene.numerics.output_phases + 2)
         return total / max(ranks, 1), f"the column of {nz} cells has {unknowns:,} unknowns, which"
 
-    def run(self, outdir):
-        """:meth:`KineticRZModel.run`; summary ``grid`` is [nz] and ``side_wall`` says there is
-        none. result.h5/xdmf hold the fields on a 1 × nz r–z grid (u = 0), as the 2-D model's."""
-        summary = super().run(outdir)
-        summary["grid"] = [self.grid.nz]
-        summary["side_wall"] = ("none: a laterally uniform 1-D column (no side losses, slip); "
-                                "profiles are those of the whole cross-section")
-        return summary
+    #: summary keys of a column run: it has no side wall (result.h5/xdmf hold the fields on a
+    #: 1 × nz r–z grid, u = 0, as the 2-D model's)
+    summary_extra = {"side_wall": "none: a laterally uniform 1-D column (no side losses, slip); "
+                                  "profiles are those of the whole cross-section"}
+
+    def summary_grid(self):
+        """The summary's ``grid``: [nz]."""
+        return [self.grid.nz]
 
 
 def check_column_scene(scene):

@@ -1,40 +1,31 @@
 """The axisymmetric kinetic-theory model (entry point ``granpetsc.models: kinetic_rz``).
 
-:class:`KineticRZModel` builds the plugins of a scene, the DMDA grid and the discretisation, then
-integrates in time with PETSc TS (BDF2 with step adaptivity by default) in the frame of the shaking
-cell, tracking grain count, energy budget, phase-resolved and cycle-averaged fields until the
-cycle-to-cycle change falls below ``numerics.periodic_tol`` (or ``numerics.cycles`` run out).
-Every PETSc option it sets is a default: the scene's ``numerics.petsc`` and the command line win.
+:class:`KineticRZModel` is the physics and its PETSc objects: it builds the plugins of a scene,
+the DMDA grid and the discretisation (residual, analytic Jacobian), the initial state and a
+configured PETSc TS (BDF2 with step adaptivity by default) in the frame of the shaking cell;
+:mod:`granpetsc.hydro.output` says what a state means. A run (time loop, stop criteria,
+callbacks, checkpoints, outputs) is a :class:`granpetsc.simulation.continuum.ContinuumSimulation`,
+which :meth:`KineticRZModel.run` makes. Every PETSc option the model sets is a default: the
+scene's ``numerics.petsc`` and the command line win.
 """
 
-import logging
 import math
-import os
-import time
 
 import numpy as np
 from petsc4py import PETSc
 
 from granpetsc.config.build import build_closure, build_forcing, build_walls
 from granpetsc.contracts import forcing_traits
-from granpetsc.diagnostics.cycles import STEADY_WINDOW, CycleTracker
-from granpetsc.errors import Interrupted, SolverError
+from granpetsc.errors import SolverError
 from granpetsc.grid import PHI, THETA, Grid
 from granpetsc.hydro import checkpoint
 from granpetsc.hydro.discretisation import PHI_MAX, RZDiscretisation
 from granpetsc.hydro.hydrostatic import hydrostatic_column
-from granpetsc.hydro.output import build_summary, gathered_states, write_outputs
-from granpetsc.hydro.periodic import PeriodAccelerator
-from granpetsc.hydro.steady import SteadySolver
 from granpetsc.hydro.scales import Scales
-from granpetsc.io import interrupt
 from granpetsc.petsc_options import set_default
-
-log = logging.getLogger("granpetsc.hydro")
 
 STEPS_PER_PERIOD_MIN = 40  # DESIGN §5: dt_max ≤ period/40
 STEADY_DT_MAX = 0.25       # √(d/g): static cells march to their steady state in larger steps
-STEADY_CHECKPOINT_STEPS = 10  # pseudo-steps of a steady solve between checkpoints
 DEFAULT_TS_RTOL = 1e-4
 NATURAL_ORDERING_MAX_NR = 16  # radial cells up to which the LU uses the natural ordering
 ITERATIVE_MIN_CELLS = 16384   # grids from 64 × 256 up use GMRES + ILU instead of direct LU
@@ -46,6 +37,10 @@ class KineticRZModel:
     name = "kinetic_rz"
     #: the discretisation on :meth:`make_grid`'s grid (a subclass may solve on another grid)
     discretisation_class = RZDiscretisation
+    #: the model's own constant summary keys (none)
+    summary_extra = {}
+    #: its runs honour numerics.wall_time_limit_s (:mod:`granpetsc.simulation.stop`)
+    wall_time_limit = True
 
     def __init__(self, scene, comm=None):
         if comm is None:
@@ -67,13 +62,10 @@ class KineticRZModel:
         periods = drive.periods
         #: Shortest drive period (dimensionless): a modulated drive's carrier bounds the step.
         self.shortest_period = min(periods) / s.time if periods else None
-        #: the Anderson accelerator of the last integration (None: plain march or steady solve)
-        self.accelerator = None
         #: "ksp+pc" of the last solve
         self.linear_solver = None
-        #: OUTDIR of the run in progress (None: no checkpoints, e.g. when a test integrates)
-        self._outdir = None
-        self._ts = None
+        #: the Simulation of the last :meth:`run`
+        self.simulation = None
         self.disc = self.discretisation_class(
             self.grid, s, self.closure, self.walls, self.frame_acceleration,
             phi_floor=scene.numerics.phi_floor,
@@ -203,109 +195,29 @@ class KineticRZModel:
         if post_step is not None:
             ts.setPostStep(post_step)
         ts.setFromOptions()
-        self._clear_own_defaults()
+        self.clear_own_defaults()
         ts.getSNES().setLineSearchPreCheck(self.disc.positive_step)
         ksp = ts.getSNES().getKSP()
         self.linear_solver = f"{ksp.getType()}+{ksp.getPC().getType()}"
         return ts
 
-    def _clear_own_defaults(self):
+    def clear_own_defaults(self):
         """Remove the defaults this model set (read by now): none leaks into the next model."""
         options = PETSc.Options()
         for key in self._own_defaults:
             options.delValue(key)
 
-    def integrate(self, X, t_end, dt0=None, tracker=None, resume=None):
-        """Advance global Vec ``X`` in place to scaled time ``t_end``; returns the (last) TS.
+    def integrate(self, X, t_end, dt0=None):
+        """Advance global Vec ``X`` in place from t = 0 to scaled time ``t_end`` by one TS solve
+        (no tracking, no stop criteria: a run is a :class:`ContinuumSimulation`); returns the TS.
+        Raises :class:`SolverError` if PETSc gives up."""
+        ts = self.make_ts(t_end, dt0)
+        self.solve_ts(ts, X)
+        return ts
 
-        Without ``tracker``: one TS.solve from t = 0. With ``tracker`` (a :class:`CycleTracker`,
-        which records the run after every step and may stop it) the run is integrated segment by
-        segment, one drive cycle (an averaging window of a static cell) each, every segment by a
-        fresh TS that starts from the segment's start state, time, step number and the step size
-        the previous one proposed: the end of a segment is then a restart point that a checkpoint
-        (:mod:`granpetsc.hydro.checkpoint`, written at every segment end) captures completely, so
-        a resumed run repeats the uninterrupted one exactly. ``resume`` is the
-        :class:`~granpetsc.hydro.checkpoint.Loaded` checkpoint to continue from (``X`` already
-        holds its state). A driven cell with ``numerics.periodic_acceleration: anderson``
-        replaces each cycle-end state by its Anderson extrapolation
-        (:class:`granpetsc.hydro.periodic.PeriodAccelerator`).
-        Raises :class:`SolverError` if PETSc gives up.
-        """
-        if tracker is None:
-            ts = self.make_ts(t_end, dt0)
-            self._solve(ts, X, None)
-            return ts
-        self.accelerator = None
-        if self.period and self.scene.numerics.periodic_acceleration == "anderson":
-            self.accelerator = PeriodAccelerator(self.grid, theta_floor=self.disc.theta_floor)
-        if resume is None:
-            t, step, dt = 0.0, 0, dt0
-        else:
-            a = resume.group("/")
-            t, step, dt = float(a["t"]), int(a["step"]), float(a["dt"])
-            tracker.newton_offset = int(a["newton_iterations"])
-            if self.accelerator is not None:
-                self.accelerator.load(resume)
-        length = tracker.period
-        while True:
-            ts = self.make_ts(t_end, dt, self._post_step)
-            t_stop = ts.getMaxTime()   # t_end, or an earlier -ts_max_time
-            ts.setTime(t)
-            ts.setStepNumber(step)
-            if resume is None and step == 0:
-                tracker.start(ts, X)
-                if self.accelerator is not None:
-                    self.accelerator.start(X)
-            self._ts = ts
-            if tracker.periodic or t >= t_stop * (1.0 - 1e-12):  # resumed from a run's end
-                return ts
-            segment = int(math.floor(t / length * (1.0 + 1e-12) + 1e-9))
-            ts.setMaxTime(min((segment + 1) * length, t_stop))
-            self._solve(ts, X, tracker)
-            t, step, dt = ts.getTime(), ts.getStepNumber(), ts.getTimeStep()
-            done = (ts.getConvergedReason() != PETSc.TS.ConvergedReason.CONVERGED_TIME
-                    or t >= t_stop * (1.0 - 1e-12))
-            if self.accelerator is not None and not done and not tracker.periodic:
-                if self.accelerator.update(X):
-                    tracker.restart(ts, X)
-            tracker.newton_offset += ts.getSNESIterations()
-            self.write_checkpoint(X, t, step, dt, "cycle_end")
-            if done or tracker.periodic:
-                return ts
-            ts.destroy()
-
-    def _post_step(self, ts):
-        """TS post-step: the tracker's bookkeeping, then (collectively) a pending SIGINT/SIGTERM
-        (raises :class:`~granpetsc.errors.Interrupted`) and the wall-clock checkpoint."""
-        self.tracker.post_step(ts)
-        if self._outdir is None:
-            return
-        interrupt.check(self._mpi)
-        interval = self.scene.output.checkpoint_interval_s
-        if interval is not None:
-            due = time.monotonic() - self._last_checkpoint >= interval
-            if self._mpi.size > 1:
-                due = self._mpi.bcast(due, root=0)
-            if due:
-                self.write_checkpoint(ts.getSolution(), ts.getTime(), ts.getStepNumber(),
-                                      ts.getTimeStep(), "interval",
-                                      self.tracker.newton_offset + ts.getSNESIterations())
-
-    def write_checkpoint(self, X, t, step, dt, reason, newton_iterations=None):
-        """OUTDIR/checkpoint.h5 of state ``X`` at scaled time ``t`` (collective; no-op outside
-        :meth:`run`)."""
-        if self._outdir is None:
-            return None
-        path = os.path.join(self._outdir, checkpoint.CHECKPOINT)
-        its = self.tracker.newton_offset if newton_iterations is None else newton_iterations
-        length = self.tracker.period
-        segment = int(math.floor(t / length * (1.0 + 1e-12) + 1e-9)) if length else 0
-        checkpoint.write(path, self, X, t, step, dt, its, segment, reason)
-        self._last_checkpoint = time.monotonic()
-        return path
-
-    def _solve(self, ts, X, tracker):
-        """One TS.solve; SolverError with what, where and when if PETSc gives up."""
+    def solve_ts(self, ts, X, collapsed=None):
+        """``ts.solve(X)``; :class:`SolverError` with what, where and when if PETSc gives up
+        (``collapsed()`` True: because the time step collapsed)."""
         try:
             ts.solve(X)
         except PETSc.Error as exc:
@@ -315,7 +227,7 @@ class KineticRZModel:
         reason = ts.getConvergedReason()
         if reason < 0:
             what = _reason_name(reason)
-            if tracker is not None and tracker.collapsed:
+            if collapsed is not None and collapsed():
                 what = f"the time step collapsed below {ts.getTimeStep() * self.scales.time:.2g} s"
             raise SolverError(self._failure_message(ts, X, what))
 
@@ -341,154 +253,19 @@ class KineticRZModel:
                 f"{ts.getTimeStep() * s.time:.3g} s.{where} Try a finer numerics.grid, a smaller "
                 f"-ts_adapt_dt_max, a larger numerics.theta_floor, or a gentler drive.")
 
-    def solve_steady(self, X, tracker, resumed=False):
-        """Solve the steady equations from ``X`` in place (:class:`SteadySolver`); the tracker
-        records every pseudo-step and then the steady state. Returns the solver.
-
-        In a run (:meth:`run`) the state is checkpointed every :data:`STEADY_CHECKPOINT_STEPS`
-        pseudo-steps (and every ``output.checkpoint_interval_s``); a pending signal is taken
-        after a pseudo-step. ``resumed``: ``X`` and the tracker come from a checkpoint, whose
-        pseudo-step count the numbering continues; the solve itself starts afresh from ``X``.
-        """
-        self.set_default_options(steady=True)
-        solver = SteadySolver(self, dt0=STEADY_DT_MAX)
-        first = self._pseudo_steps if resumed else 0
-        if not resumed:
-            tracker.record_pseudo_step(0, 0.0, 0, X)
-
-        def on_step(k, x):
-            _, dtau, residual, its = solver.history[-1]
-            self._pseudo_steps = first + k
-            tracker.record_pseudo_step(first + k, dtau, its, x)
-            if self.rank == 0:
-                log.log(logging.INFO if k % 10 == 0 else logging.DEBUG,
-                        "pseudo-step %d  dτ* = %.3g  steady residual %.3e  Newton its %d",
-                        first + k, dtau, residual, its)
-            if self._outdir is None:
-                return
-            self._X = x
-            interrupt.check(self._mpi)
-            interval = self.scene.output.checkpoint_interval_s
-            due = k % STEADY_CHECKPOINT_STEPS == 0
-            if interval is not None and not due:
-                due = time.monotonic() - self._last_checkpoint >= interval
-                if self._mpi.size > 1:
-                    due = self._mpi.bcast(due, root=0)
-            if due:
-                self.write_checkpoint(x, 0.0, first + k, 0.0, "pseudo_step")
-
-        try:
-            solver.solve(X, on_step=on_step)
-        finally:
-            self._clear_own_defaults()
-        tracker.close_steady(X)
-        self.write_checkpoint(X, 0.0, self._pseudo_steps, 0.0, "steady")
-        return solver
-
     # ---------------------------------------------------------------------- run
+    def summary_grid(self):
+        """The summary's ``grid``: [nr, nz]."""
+        return [self.grid.nr, self.grid.nz]
+
     def run(self, outdir, resume=None):
-        """Run the scene, write ``outdir``/result.h5 (+ .xdmf); return the summary dict.
+        """Run the scene by a :class:`~granpetsc.simulation.continuum.ContinuumSimulation` (kept
+        as :attr:`simulation`), which writes ``outdir``'s result files; returns the summary.
+        ``resume``: the path of a checkpoint of this scene to continue from."""
+        from granpetsc.simulation.continuum import ContinuumSimulation
 
-        ``outdir``/checkpoint.h5 is written at the end of every drive cycle (every averaging
-        window of a static cell, every :data:`STEADY_CHECKPOINT_STEPS` pseudo-steps of a steady
-        solve), every ``output.checkpoint_interval_s`` of wall time if set, and on SIGINT/SIGTERM,
-        which then raise :class:`~granpetsc.errors.Interrupted` with ``state_path`` and
-        ``time_s`` set (the run is integrated inside :func:`granpetsc.io.interrupt.deferred`;
-        the signal is taken collectively after a step). ``resume``: the path of a checkpoint of
-        this scene to continue from (``granpetsc run --resume``).
-        """
-        with interrupt.deferred():
-            try:
-                return self._run(outdir, resume)
-            except Interrupted as exc:
-                X, t, step, dt, its = self._live_state()
-                exc.state_path = self.write_checkpoint(X, t, step, dt, "signal", its)
-                exc.time_s = t * self.scales.time
-                if self.rank == 0:
-                    log.info("interrupted by %s at t = %.6g s (step %d): state written to %s",
-                             exc.signal_name, exc.time_s, step, exc.state_path)
-                raise
-
-    def _live_state(self):
-        """(X, t, step, dt, Newton iterations) of the time stepper or steady solve now."""
-        ts = self._ts
-        if ts is None:
-            return self._X, 0.0, self._pseudo_steps, 0.0, self.tracker.newton_offset
-        return (ts.getSolution(), ts.getTime(), ts.getStepNumber(), ts.getTimeStep(),
-                self.tracker.newton_offset + ts.getSNESIterations())
-
-    def _run(self, outdir, resume):
-        scene = self.scene
-        num = scene.numerics
-        wall_start = time.perf_counter()
-        self._outdir = outdir
-        self._mpi = self.comm.tompi4py()
-        self._last_checkpoint = time.monotonic()
-        self._ts = None
-        self._pseudo_steps = 0
-        self.scene_sha256 = checkpoint.scene_hash(scene)
-        X = self._X = self.hydrostatic_state()
-        if num.end_time is not None:
-            t_end = num.end_time / self.scales.time
-        elif self.period:
-            t_end = num.cycles * self.period
-        else:  # a static cell runs until steady (windows of √(d/g)), at most 10 windows a cycle
-            t_end = 10.0 * num.cycles * STEADY_WINDOW
-        tracker = self.tracker = CycleTracker(self, t_end)
-        loaded = None
-        if resume is not None:
-            loaded = checkpoint.read(resume, self)
-            with X as a:
-                a.reshape(self.grid.ny, self.grid.nx, 4)[...] = loaded.owned("state")
-            tracker.load(loaded)
-            attrs = loaded.group("/")
-            self._pseudo_steps = int(attrs["step"])
-            self.disc.function_evaluations = int(attrs["function_evaluations"])
-            self.disc.jacobian_evaluations = int(attrs["jacobian_evaluations"])
-            if self.rank == 0:
-                log.info("resumed from %s at t = %.6g s (step %d, %s)", resume, attrs["t_s"],
-                         attrs["step"], "exact: a cycle end" if attrs.get("exact_resume")
-                         else f"written at a {attrs.get('reason')}: the BDF history restarts")
-        steady = None
-        truncated = False
-        try:
-            if self.period is None and num.end_time is None and num.steady_solver == "newton":
-                steady = self.solve_steady(X, tracker, resumed=loaded is not None)
-                steps, t_final = len(steady.history) - 1, 0.0
-            else:
-                ts = self.integrate(X, t_end, tracker=tracker, resume=loaded)
-                steps, t_final = ts.getStepNumber(), ts.getTime()
-                truncated = not tracker.periodic and t_final < t_end * (1.0 - 1e-12)
-        except SolverError:
-            write_outputs(self, outdir, tracker, *gathered_states(self, tracker, X), failed=True)
-            raise
-        final, average = gathered_states(self, tracker, X)
-        summary = build_summary(self, tracker, steps, t_final, final, average)
-        if steady is not None:
-            summary["steady_solver"] = "newton"
-            summary["steady_residual"] = steady.history[-1][2]
-            summary["steady_residual_initial"] = steady.history[0][2]
-            summary["newton_iterations"] = steady.newton_iterations
-            summary["steady_stagnated"] = steady.stagnated
-        if truncated:   # a PETSc option (-ts_max_steps, -ts_max_time) ended the run early
-            summary["status"] = "truncated"
-            summary["truncated_at_s"] = t_final * self.scales.time
-            summary["goal_s"] = t_end * self.scales.time
-        summary["jacobian_evaluations"] = int(self.disc.jacobian_evaluations)
-        summary["linear_solver"] = self.linear_solver
-        if resume is not None:
-            summary["resumed_from_step"] = int(loaded.group("/")["step"])
-        if self.accelerator is not None:
-            summary["periodic_acceleration"] = {"method": "anderson",
-                                                "depth": self.accelerator.depth,
-                                                "updates": self.accelerator.updates,
-                                                "fallbacks": self.accelerator.fallbacks}
-        if self.rank == 0:
-            for warning in summary["warnings"]:
-                log.warning("%s", warning)
-        summary["wall_time_s"] = time.perf_counter() - wall_start
-        write_outputs(self, outdir, tracker, final, average, failed=False)
-        return summary
+        self.simulation = ContinuumSimulation(self, outdir, resume)
+        return self.simulation.run()
 
 
 def _reason_name(reason):

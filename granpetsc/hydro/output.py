@@ -1,18 +1,18 @@
-"""Results of a kinetic_rz run: summary.json contents and result.h5 / result.xdmf (DESIGN §11).
+"""What a kinetic_rz state means: the run record (summary.json and result.h5, DESIGN §11) of a run.
 
-Fields are gathered to rank 0 in natural order, so the files are the same whatever the rank count.
+:func:`run_record` turns a Simulation's outcome and the gathered states into a
+:class:`~granpetsc.simulation.record.RunRecord`, which the one builder of
+:mod:`granpetsc.simulation.record` writes. Fields are gathered to rank 0 in natural order, so the files are the same whatever the rank count.
 SI units in the files; starred quantities are scaled by d and g (z* = z/d, T* = θ/(g d)).
 """
 
 import math
-import os
 
 import numpy as np
 
 from granpetsc.contracts import forcing_traits
 from granpetsc.diagnostics import profiles
 from granpetsc.grid import PHI, THETA, U, V
-from granpetsc.io.hdf5 import write_result, write_xdmf, xdmf_groups
 
 
 def gather_owned(model, owned):
@@ -35,22 +35,6 @@ def si_fields(model, state):
     return {"phi": phi, "theta": theta * s.theta, "T_star": theta, "u": u_c * s.velocity,
             "v": v_c * s.velocity, "p": p, "u_face": state[..., U] * s.velocity,
             "v_face": state[..., V] * s.velocity, "vorticity_star": vorticity}
-
-
-def gathered_states(model, tracker, X):
-    """(final state, last cycle average or None) in natural order on rank 0 (None elsewhere)."""
-    last = tracker.last_cycle
-    average = gather_owned(model, last["average"]) if last is not None else None
-    return model.grid.gather_fields(X), average
-
-
-def gathered_phases(model, tracker):
-    """{phase k: natural-order state on rank 0 (None elsewhere)} of the last cycle (collective;
-    empty for a steady run or without ``output.every_phase``)."""
-    last = tracker.last_cycle
-    if last is None or not model.scene.output.every_phase or tracker.steady:
-        return {}
-    return {k: gather_owned(model, last["phases"][k]) for k in sorted(last["phases"])}
 
 
 def phase_diagnostics(model, phases, n, r, z):
@@ -84,20 +68,26 @@ def cycle_mean_velocity_gradient_sq(model, phases, r):
                     for x in phases.values()], axis=0)
 
 
-def build_summary(model, tracker, steps, t_end, final, average):
-    """The summary.json mapping of a run that took ``steps`` (time or pseudo-time) steps and
-    ended at scaled time ``t_end`` (identical on every rank)."""
+def run_record(model, outcome, final, average, phases):
+    """The :class:`~granpetsc.simulation.record.RunRecord` of a run of ``model`` (collective).
+
+    ``outcome``: the Simulation's :class:`~granpetsc.simulation.continuum.Outcome` (status,
+    steps, time series, cycles, the last cycle's budget); ``final``, ``average`` and ``phases``
+    ({k: state}) are natural-order scaled states on rank 0 (None elsewhere; ``average`` None and
+    ``phases`` empty before a cycle closed). What the states mean (profiles, sound speeds, base
+    values, the figures of thesis §4.4) is this model's; the rest is the run's.
+    """
+    from granpetsc.simulation.record import RunRecord
+
     s = model.scales
     grid = model.grid
     comm = grid.comm.tompi4py()
-    series = tracker.series_arrays()
-    grains0, grains1 = series["grains"][0], series["grains"][-1]
-    last = tracker.last_cycle
+    series = outcome.series
+    last = outcome.last_cycle
     source = "cycle_average" if last is not None else "final_state"
-    state = average if last is not None else final
-    phases = gathered_phases(model, tracker)
-    out = None
+    out, fields = None, None
     if comm.rank == 0:
+        state = average if average is not None else final
         r, z = grid.global_r(), grid.global_z()
         phi_prof = profiles.radial_average(state[..., PHI], r)
         T_prof = profiles.radial_average(state[..., THETA], r)
@@ -120,20 +110,23 @@ def build_summary(model, tracker, steps, t_end, final, average):
                          "velocity_gradient_sq_star": None if grad_u_sq is None else
                          profiles.radial_average(grad_u_sq, r).tolist()},
             "sound_speed_star_mean": float(np.mean(c_dilute[continuum])),
-            "sound_speed_general_star_mean": float(np.mean(c_general[continuum])),
-            "sound_speed_star_mean_column": float(np.mean(c_dilute)),
-            "sound_speed_general_star_mean_column": float(np.mean(c_general)),
-            "profiles_at_r_star": [
-                {"r_star": r_star, "T_star": profiles.at_radius(state[..., THETA], r, r_star).tolist(),
-                 "phi": profiles.at_radius(state[..., PHI], r, r_star).tolist()}
-                for r_star in model.scene.output.profiles_at_r_star],
-            "phases": phase_diagnostics(model, phases, max(tracker.phases, 1), r, z),
-            "continuum_limit_z_star": z_cont,
+            "extra": {
+                "sound_speed_general_star_mean": float(np.mean(c_general[continuum])),
+                "sound_speed_star_mean_column": float(np.mean(c_dilute)),
+                "sound_speed_general_star_mean_column": float(np.mean(c_general)),
+                "profiles_at_r_star": [
+                    {"r_star": r_star,
+                     "T_star": profiles.at_radius(state[..., THETA], r, r_star).tolist(),
+                     "phi": profiles.at_radius(state[..., PHI], r, r_star).tolist()}
+                    for r_star in model.scene.output.profiles_at_r_star],
+                "phases": phase_diagnostics(model, phases, outcome.phases_per_cycle, r, z),
+                "continuum_limit_z_star": z_cont},
             "warnings": state_warnings(state, final, r, z, phi_prof),
         }
+        fields = result_fields(model, outcome, final, average, phases, grad_u_sq)
     out = comm.bcast(out, root=0)
     base_area = math.pi * grid.radius ** 2
-    budget = tracker.budget()
+    budget = outcome.budget
     if budget is not None:
         span = last["t_end"] - last["t_start"]
         base = {"T_star": budget["base_theta"] / base_area / span,
@@ -145,7 +138,6 @@ def build_summary(model, tracker, steps, t_end, final, average):
             "wall_loss": budget["wall_loss_rate"] * energy_scale,
             "dissipation": budget["dissipation_rate"] * energy_scale,
             "energy_change": budget["energy_change"] * energy_scale,
-            "imbalance_rel": budget["imbalance_rel"],
             "units": "J per cycle",
         }
     else:
@@ -153,38 +145,27 @@ def build_summary(model, tracker, steps, t_end, final, average):
                 "phi": series["base_phi"][-1] / base_area,
                 "heat_flux": series["base_flux_in"][-1] / base_area * s.heat_flux}
         energy_budget = None
-    status = ("steady" if tracker.steady else "periodic") if tracker.periodic else "end_time"
-    summary = {
-        "status": status,
-        "model": model.name,
-        "closure": model.scene.closure.name,
-        "ranks": grid.comm.getSize(),
-        "steps": int(steps),
-        "function_evaluations": int(model.disc.function_evaluations),
-        "t_end_s": float(t_end * s.time),
-        "grains": {"initial": grains0, "final": grains1,
-                   "relative_drift": abs(grains1 - grains0) / grains0},
-        "cycles_run": tracker.cycles_run,
-        "periodic_state": bool(tracker.periodic),
-        "cycle_change": tracker.cycle_change,
-        "cycle_changes": list(tracker.changes),
-        "base": base,
-        "energy_budget": energy_budget,
-        "grid": [grid.nr, grid.nz],
-        "drive": {"period_s": None if model.period is None else model.period * s.time,
-                  "gamma": forcing_traits(model.forcing).peak_acceleration / s.gravity},
-    }
-    summary.update(out)
-    if energy_budget is not None and energy_budget["imbalance_rel"] > IMBALANCE_WARNING:
-        summary["warnings"].append(
-            f"the energy budget does not close: imbalance {100 * energy_budget['imbalance_rel']:.3g} % "
-            f"of the input over the last cycle (> {100 * IMBALANCE_WARNING:g} %): refine "
-            f"numerics.grid or tighten -ts_rtol")
-    return summary
+    extra = {"function_evaluations": int(model.disc.function_evaluations),
+             "cycle_changes": list(outcome.changes)}
+    extra.update(out["extra"])
+    extra.update(outcome.extra)
+    extra["jacobian_evaluations"] = int(model.disc.jacobian_evaluations)
+    extra["linear_solver"] = model.linear_solver
+    extra.update(model.summary_extra)
+    return RunRecord(
+        model=model.name, closure=model.scene.closure.name, ranks=grid.comm.getSize(),
+        status=outcome.status, steps=outcome.steps, t_end_s=float(outcome.t_final * s.time),
+        grains={"initial": series["grains"][0], "final": series["grains"][-1]},
+        cycles_run=outcome.cycles_run, periodic_state=outcome.status in ("periodic", "steady"),
+        cycle_change=outcome.cycle_change, profiles=out["profiles"], base=base,
+        sound_speed_star_mean=out["sound_speed_star_mean"], energy_budget=energy_budget,
+        grid=model.summary_grid(),
+        drive={"period_s": None if model.period is None else model.period * s.time,
+               "gamma": forcing_traits(model.forcing).peak_acceleration / s.gravity},
+        extra=extra, warnings=out["warnings"],
+        fields=fields)
 
 
-#: Relative energy imbalance above which a run's summary warns.
-IMBALANCE_WARNING = 0.01
 #: Fewest cells that should hold the bed (90 % of its grains) vertically.
 BED_CELLS_WARNING = 4
 
@@ -211,42 +192,31 @@ def state_warnings(state, final, r, z, phi_profile):
     return warnings
 
 
-def write_outputs(model, outdir, tracker, final, average, failed):
-    """Write result.h5 and result.xdmf (or failed_checkpoint.h5 when ``failed``) on rank 0, from
-    the states of :func:`gathered_states`."""
+def result_fields(model, outcome, final, average, phases, grad_u_sq=None):
+    """result.h5's :class:`~granpetsc.simulation.record.ResultFields` (rank 0): the final state,
+    the last cycle's average (with the cycle-mean (∇u)² ``grad_u_sq`` of
+    :func:`cycle_mean_velocity_gradient_sq`, if any) and phases in SI, the time series."""
+    from granpetsc.simulation.record import ResultFields
+
     grid = model.grid
     s = model.scales
-    last = tracker.last_cycle
-    phase_states = gathered_phases(model, tracker)
-    if grid.comm.getRank() != 0:
-        return
+    last = outcome.last_cycle
     groups = {"final": si_fields(model, final)}
-    groups["final"]["_attrs"] = {"t_s": float(tracker.series["t"][-1] * s.time)}
+    groups["final"]["_attrs"] = {"t_s": float(outcome.series["t"][-1] * s.time)}
     if average is not None:
         groups["cycle_average"] = si_fields(model, average)
-        grad_u_sq = cycle_mean_velocity_gradient_sq(model, phase_states, grid.global_r())
         if grad_u_sq is not None:
             groups["cycle_average"]["velocity_gradient_sq_star"] = grad_u_sq
         groups["cycle_average"]["_attrs"] = {"t_start_s": last["t_start"] * s.time,
                                              "t_end_s": last["t_end"] * s.time}
-    n = max(tracker.phases, 1)
-    for k, state in phase_states.items():
+    n = outcome.phases_per_cycle
+    for k, state in phases.items():
         name = f"phase_{k:02d}"
         groups[name] = si_fields(model, state)
         groups[name]["_attrs"] = {"phase_rad": 2.0 * math.pi * k / n,
                                   "t_s": (last["t_start"] + k * model.period / n) * s.time}
-    series = tracker.series_arrays()
+    series = dict(outcome.series)
     series["t"] = series["t"] * s.time
     series["dt"] = series["dt"] * s.time
-    r = grid.global_r() * s.length
-    z = grid.global_z() * s.length
-    name = "failed_checkpoint" if failed else os.path.splitext(model.scene.output.path)[0]
-    h5_path = os.path.join(outdir, name + ".h5")
-    attrs = {"status": "failed" if failed else "complete", "model": model.name,
-             "closure": model.scene.closure.name, "ranks": grid.comm.getSize(),
-             "grid": [grid.nr, grid.nz], "diameter_m": s.length}
-    write_result(h5_path, r, z, groups, attrs=attrs, series=series)
-    if not failed:
-        write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5_path), grid.nr,
-                   grid.nz, np.linspace(0.0, grid.radius * s.length, grid.nr + 1),
-                   np.linspace(0.0, grid.height * s.length, grid.nz + 1), xdmf_groups(h5_path))
+    return ResultFields(r=grid.global_r() * s.length, z=grid.global_z() * s.length, groups=groups,
+                        series=series, attrs={"grid": [grid.nr, grid.nz], "diameter_m": s.length})

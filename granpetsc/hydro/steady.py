@@ -115,7 +115,8 @@ class SteadySolver:
     def solve(self, X, on_step=None):
         """Drive global Vec ``X`` in place to the steady state; returns ‖F(X, 0)‖₂.
 
-        ``on_step(k, X)`` is called after every accepted pseudo-step. Raises
+        ``on_step(k, X)`` is called after every accepted pseudo-step; a true return value ends
+        the solve there (the Simulation's wall-clock limit). Raises
         :class:`SolverError` (what stalled, where) when the residual stops falling.
         """
         snes = PETSc.SNES().create(self.grid.comm)
@@ -168,8 +169,8 @@ class SteadySolver:
             growth = min(max(SER_GROWTH * r / r_new, 0.1), 10.0)
             self._dtau = min(self._dtau * growth, MAX_PSEUDO_STEP)
             r = r_new
-            if on_step is not None:
-                on_step(step, X)
+            if on_step is not None and on_step(step, X):
+                break
             if r < (1.0 - STAGNATION_GAIN) * best:
                 best, best_step = r, step
             elif step - best_step >= STAGNATION_STEPS:

@@ -1,6 +1,6 @@
 """``scaled_column`` model: the thesis's chapter-7 steady, inviscid, semi-infinite column.
 
-``ScaledColumnModel(scene, comm).run(outdir)`` solves the column of ``scene.column`` (see
+``ScaledColumnModel(scene, comm).run(outdir)`` solves the column of ``scene.section("column")`` (see
 :mod:`granpetsc_column.solver` for the equations, Eq. 7.12–7.16) on rank 0, writes ``result.h5``
 (+ XDMF: group ``profile`` with T_star, phi, m on a uniform z* grid, one "radial" cell) and returns
 the summary (the same dict on every rank).  All quantities are in the scaled variables of
@@ -10,7 +10,6 @@ Eq. 7.10–7.11 (z* = z√(1−e²)/d, T* = T√(1−e²)/(gd)); the grid's leng
 from __future__ import annotations
 
 import logging
-import os
 import time
 
 import numpy as np
@@ -18,15 +17,21 @@ import numpy as np
 from granpetsc.constants import RANDOM_CLOSE_PACKING
 from granpetsc.errors import SolverError
 from granpetsc.ranks import world_if_none
+from granpetsc.simulation.record import ResultFields, RunRecord, finish
 
 from .closures import CONDUCTIVITY, ColumnClosure
+from .scene import ColumnScene
 from .solver import ColumnProblem, ColumnSolveError, solve
 
 log = logging.getLogger("granpetsc.column")
 
+#: The figures result.h5's root attributes repeat (the summary has all of :func:`figures`).
+FIGURE_KEYS = ("T0_star", "T_inf_star", "T0_over_Tinf", "phi0", "phi_max", "z_star_max",
+               "z_star_centre_of_mass", "base_heat_flux_star")
+
 
 def problem_from_column(column) -> ColumnProblem:
-    """The :class:`ColumnProblem` of a validated :class:`granpetsc.config.Column`."""
+    """The :class:`ColumnProblem` of a validated :class:`~granpetsc_column.scene.Column`."""
     return ColumnProblem(N_star=column.N_star, Fr=column.Fr, a=column.a, gravity=column.gravity,
                          closure=ColumnClosure(collisional=CONDUCTIVITY[column.collisional_conductivity]))
 
@@ -53,11 +58,13 @@ class ScaledColumnModel:
     """The ``scaled_column`` model of a scene with a ``column`` section."""
 
     name = "scaled_column"
+    #: its scenes' layout: no cell, a ``column`` section
+    scene_layout = ColumnScene
 
     def __init__(self, scene, comm=None):
         comm = world_if_none(comm)
         self.scene, self.comm = scene, comm
-        self.column = scene.column
+        self.column = scene.section("column")
         self.problem = problem_from_column(self.column)
 
     def solve(self):
@@ -101,49 +108,32 @@ class ScaledColumnModel:
         z = np.linspace(0.0, z_top, c.profile_points)
         m, T, eta = sol.profile(z)
         base_input, dissipation = sol.base_heat_flux, sol.dissipation
-        summary = {
-            "status": "steady",
-            "model": self.name,
-            "closure": f"ch7_{c.collisional_conductivity}",
-            "ranks": self.comm.size,
-            "steps": sol.iterations,
-            "cycles_run": None,
-            "periodic_state": False,
-            "cycle_change": None,
-            **fig,
-            "column": {**c.to_dict(), "a_source": c.a_source, "mass_M": M,
-                       "gravity_factor": self.problem.alpha},
-            "solver": {"method": "mapped Chebyshev collocation in the mass coordinate, Newton",
-                       "nodes": sol.grid.n + 1, "map_beta": sol.grid.beta,
-                       "newton_iterations": sol.iterations, "spectral_tail": sol.resolution(),
-                       "solve_time_s": solve_time},
-            "grains": {"initial": M, "final": mass, "relative_drift": abs(mass - M) / M,
-                       "units": "N* pi/6 = integral of eta dz* (Eq. 7.14)"},
-            "profiles": {"z_star": z.tolist(), "T_star": T.tolist(), "phi": eta.tolist(),
-                         "m": m.tolist()},
-            "base": {"T_star": fig["T0_star"], "phi": fig["phi0"],
-                     "heat_flux": base_input, "units": "scaled: q* = kappa_c sqrt(T*) dT*/dz*"},
-            "energy_budget": {"base_input": base_input, "wall_loss": 0.0,
-                              "dissipation": dissipation,
-                              "imbalance_rel": abs(base_input - dissipation) / base_input},
-            "sound_speed_star_mean": None,
-        }
-        self._write(outdir, z, T, eta, m, summary)
-        return summary
-
-    def _write(self, outdir, z, T, eta, m, summary):
-        from granpetsc.io.hdf5 import edges_from_centres, write_result, write_xdmf, xdmf_groups
-
-        name = os.path.splitext(self.scene.output.path)[0]
-        h5 = os.path.join(outdir, name + ".h5")
+        closure = f"ch7_{c.collisional_conductivity}"
+        column = {**c.to_dict(), "a_source": c.a_source, "mass_M": M,
+                  "gravity_factor": self.problem.alpha}
         col = lambda a: np.asarray(a, dtype=float)[:, None]  # noqa: E731  (nz, nr = 1)
-        groups = {"profile": {"T_star": col(T), "phi": col(eta), "m": col(m),
-                              "_attrs": {"z_units": "z* = z sqrt(1-e^2)/d"}}}
-        attrs = {"status": "complete", "model": self.name, "closure": summary["closure"],
-                 "ranks": self.comm.size, "column": summary["column"],
-                 **{k: summary[k] for k in ("T0_star", "T_inf_star", "T0_over_Tinf", "phi0",
-                                            "phi_max", "z_star_max", "z_star_centre_of_mass",
-                                            "base_heat_flux_star")}}
-        write_result(h5, [0.0], z, groups, attrs=attrs, length_units="1 (z* and r* scaled)")
-        write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5), 1, z.size,
-                   edges_from_centres([0.0]), edges_from_centres(z), xdmf_groups(h5))
+        fields = ResultFields(
+            r=[0.0], z=z, length_units="1 (z* and r* scaled)",
+            groups={"profile": {"T_star": col(T), "phi": col(eta), "m": col(m),
+                                "_attrs": {"z_units": "z* = z sqrt(1-e^2)/d"}}},
+            attrs={"column": column, **{k: fig[k] for k in FIGURE_KEYS}})
+        record = RunRecord(
+            model=self.name, closure=closure, ranks=self.comm.size, status="steady",
+            steps=sol.iterations,
+            grains={"initial": M, "final": mass,
+                    "units": "N* pi/6 = integral of eta dz* (Eq. 7.14)"},
+            profiles={"z_star": z.tolist(), "T_star": T.tolist(), "phi": eta.tolist(),
+                      "m": m.tolist()},
+            base={"T_star": fig["T0_star"], "phi": fig["phi0"],
+                  "heat_flux": base_input, "units": "scaled: q* = kappa_c sqrt(T*) dT*/dz*"},
+            energy_budget={"base_input": base_input, "wall_loss": 0.0,
+                           "dissipation": dissipation,
+                           "imbalance_rel": abs(base_input - dissipation) / base_input},
+            extra={**fig, "column": column,
+                   "solver": {"method": "mapped Chebyshev collocation in the mass coordinate, "
+                                        "Newton",
+                              "nodes": sol.grid.n + 1, "map_beta": sol.grid.beta,
+                              "newton_iterations": sol.iterations,
+                              "spectral_tail": sol.resolution(), "solve_time_s": solve_time}},
+            fields=fields)
+        return finish(record, outdir, self.scene.output.path)

@@ -21,6 +21,7 @@ from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError, Interrupted, SolverError
 from granpetsc.io import interrupt
 from granpetsc.ranks import world_if_none
+from granpetsc.simulation.record import ResultFields, RunRecord, finish
 
 from . import checks, measure, vdist
 from .collision import collide, contacts_from_dem
@@ -314,8 +315,6 @@ class DEMModel:
     # ------------------------------------------------------------------ outputs
 
     def _outputs(self, outdir, n0, wall, steps_run):
-        from granpetsc.io.hdf5 import write_result, write_xdmf, xdmf_groups
-
         s, scene, dem = self.system, self.scene, self.dem
         g, c = scene.grains, scene.cell
         bins, ke, work = s.reduced()
@@ -356,39 +355,8 @@ class DEMModel:
         period = s.period or None
         c_star = np.sqrt(5.0 * np.asarray(prof["T_star"]) / 3.0)
         good = np.isfinite(c_star) & (prof["phi"] > 0)
-        summary = {
-            "status": "end_time",
-            "model": self.name,
-            "closure": None,
-            "ranks": self.comm.size,
-            "steps": int(s.k),
+        extra = {
             "steps_this_run": int(steps_run),
-            "t_end_s": s.k * s.dt,
-            "grains": {"initial": n0, "final": n1, "relative_drift": abs(n1 - n0) / max(n0, 1),
-                       "ids_conserved": ids_ok},
-            "cycles_run": (duration / period) if period else None,
-            "periodic_state": False,
-            "cycle_change": None,
-            "profiles": {"source": "time_average", "z_star": ((z_edges[:-1] + z_edges[1:]) / 2 / d).tolist(),
-                         "T_star": prof["T_star"].tolist(), "Tz_star": prof["Tz_star"].tolist(),
-                         "phi": prof["phi"].tolist(), "v": prof["v"].tolist(),
-                         "sound_speed_star": c_star.tolist()},
-            "sound_speed_star_mean": float(np.mean(c_star[good])) if np.any(good) else None,
-            "base": {"T_star": float(prof["T_star"][0]) if np.isfinite(prof["T_star"][0]) else None,
-                     "phi": float(prof["phi"][0]), "heat_flux": heat_flux,
-                     "base_work_flux": base_work_flux,
-                     "heat_flux_richman": richman,
-                     "heat_flux_over_richman": (heat_flux / richman) if richman else None,
-                     "restitution_richman": e_b},
-            "energy_budget": {"base_input": work[2] / (duration / period) if period else work[2],
-                              "base_work": work[0] / (duration / period) if period else work[0],
-                              "lid_work": work[1] / (duration / period) if period else work[1],
-                              "units": "J per cycle" if period else "J"},
-            "grid": [nr, nz],
-            "drive": {"period_s": period,
-                      "gamma": drive.peak_acceleration / grav
-                      if grav else None,
-                      "peak_velocity_m_s": peak, "rms_velocity_m_s": math.sqrt(vms)},
             "kinetic_energy": {"mean_J": float(ke.mean()) if nsamples else None,
                                "sample_interval_s": s.sample_every * s.dt,
                                "peaks": measure.peaks(freq, amp),
@@ -398,7 +366,7 @@ class DEMModel:
                     "particle_steps_per_s": n0 * steps_run / wall if wall > 0 else None,
                     "wall_time_s": wall},
         }
-        vd = None
+        writer = None
         if self.vd_spec:
             vd_hist, vd_mom = s.reduced_velocities()
             field_slots = {vdist.ALL: groups["cycle_average"]}
@@ -407,16 +375,39 @@ class DEMModel:
             vd = vdist.analyse(self.vd_spec, vd_hist, vd_mom, self.vd_half,
                                vdist.slot_names(s.nphase, self.vd_spec), field_slots, r_edges,
                                z_edges)
-            summary["velocity_distributions"] = vd[1]
+            extra["velocity_distributions"] = vd[1]
+            writer = lambda f: vdist.write_h5(f, *vd)  # noqa: E731
+        fields = None
         if self.comm.rank == 0:
-            name = os.path.splitext(scene.output.path)[0]
-            h5 = os.path.join(outdir, name + ".h5")
-            series = {"t": t, "kinetic_energy": ke, "fft_frequency": freq, "fft_amplitude": amp}
-            attrs = {"status": "complete", "model": self.name, "closure": "none",
-                     "ranks": self.comm.size, "grid": [nr, nz], "diameter_m": d}
-            write_result(h5, (r_edges[:-1] + r_edges[1:]) / 2, (z_edges[:-1] + z_edges[1:]) / 2,
-                         groups, attrs=attrs, series=series, r_edges=r_edges, z_edges=z_edges,
-                         writer=(lambda f: vdist.write_h5(f, *vd)) if vd else None)
-            write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5), nr, nz,
-                       r_edges, z_edges, xdmf_groups(h5))
-        return summary
+            fields = ResultFields(
+                r=(r_edges[:-1] + r_edges[1:]) / 2, z=(z_edges[:-1] + z_edges[1:]) / 2,
+                groups=groups, series={"t": t, "kinetic_energy": ke, "fft_frequency": freq,
+                                       "fft_amplitude": amp},
+                attrs={"diameter_m": d}, r_edges=r_edges, z_edges=z_edges, writer=writer)
+        record = RunRecord(
+            model=self.name, ranks=self.comm.size, status="end_time", steps=int(s.k),
+            t_end_s=s.k * s.dt,
+            grains={"initial": n0, "final": n1, "ids_conserved": ids_ok},
+            cycles_run=(duration / period) if period else None,
+            profiles={"source": "time_average",
+                      "z_star": ((z_edges[:-1] + z_edges[1:]) / 2 / d).tolist(),
+                      "T_star": prof["T_star"].tolist(), "Tz_star": prof["Tz_star"].tolist(),
+                      "phi": prof["phi"].tolist(), "v": prof["v"].tolist(),
+                      "sound_speed_star": c_star.tolist()},
+            sound_speed_star_mean=float(np.mean(c_star[good])) if np.any(good) else None,
+            base={"T_star": float(prof["T_star"][0]) if np.isfinite(prof["T_star"][0]) else None,
+                  "phi": float(prof["phi"][0]), "heat_flux": heat_flux,
+                  "base_work_flux": base_work_flux,
+                  "heat_flux_richman": richman,
+                  "heat_flux_over_richman": (heat_flux / richman) if richman else None,
+                  "restitution_richman": e_b},
+            energy_budget={"base_input": work[2] / (duration / period) if period else work[2],
+                           "base_work": work[0] / (duration / period) if period else work[0],
+                           "lid_work": work[1] / (duration / period) if period else work[1],
+                           "units": "J per cycle" if period else "J"},
+            grid=[nr, nz],
+            drive={"period_s": period,
+                   "gamma": drive.peak_acceleration / grav if grav else None,
+                   "peak_velocity_m_s": peak, "rms_velocity_m_s": math.sqrt(vms)},
+            extra=extra, fields=fields)
+        return finish(record, outdir, scene.output.path)

@@ -33,6 +33,7 @@ from granpetsc.config import build_forcing
 from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError
 from granpetsc.ranks import world_if_none
+from granpetsc.simulation.record import ResultFields, RunRecord, finish
 from granpetsc_dem import measure
 
 from . import kernels as K
@@ -196,8 +197,6 @@ class EDMDModel:
         return forcing_traits(self.forcing).period or 0.0
 
     def _outputs(self, outdir, res, wall):
-        from granpetsc.io.hdf5 import write_result, write_xdmf, xdmf_groups
-
         sc, ed = self.scene, self.ed
         g, c = sc.grains, sc.cell
         nr, nz = sc.numerics.grid
@@ -260,77 +259,69 @@ class EDMDModel:
         t_series = (res[0]["sample_k0"] + np.arange(ke0.size)) * ed.sample_interval
         tot = {key: int(sum(r["counts"][key] for r in res)) for key in res[0]["counts"]
                if key != "max_overlap_rel"}
-        summary = {
-            "status": "end_time",
-            "model": self.name,
-            "closure": None,
-            "ranks": self.comm.size,
-            "steps": None,
-            "grains": {"initial": g.count, "final": g.count, "relative_drift": 0.0},
-            "cycles_run": float(durations.sum() / period) if period else None,
-            "periodic_state": False,
-            "cycle_change": None,
-            "profiles": {"source": "time_average",
-                         "z_star": ((z_edges[:-1] + z_edges[1:]) / 2 / d).tolist(),
-                         "T_star": prof["T_star"].tolist(), "Tz_star": prof["Tz_star"].tolist(),
-                         "phi": prof["phi"].tolist(), "v": prof["v"].tolist(),
-                         "sound_speed_star": c_star.tolist(),
-                         "T_star_spread": spread["T_star"].tolist(),
-                         "phi_spread": spread["phi"].tolist()},
-            "sound_speed_star_mean": float(np.mean(c_star[good])) if np.any(good) else None,
-            "base": {"T_star": float(prof["T_star"][b]) if np.isfinite(prof["T_star"][b]) else None,
-                     "phi": eta0, "row": b, "z_star": float((z_edges[b] + z_edges[b + 1]) / 2 / d),
-                     "heat_flux": heat_flux,
-                     "heat_flux_spread": float(np.nanstd(flux_each)) if len(res) > 1 else None,
-                     "heat_flux_richman": richman,
-                     "heat_flux_over_richman": heat_flux / richman if richman and heat_flux else None,
-                     "restitution_richman": e_b,
-                     "J_b_star": jb_star, "eta0": eta0, "Fr": fr, "C_phi": c_phi},
-            "energy_budget": {"base_input": float(base_in.sum() / (durations.sum() / period))
-                              if period and durations.sum() > 0 else float(base_in.sum()),
-                              "dissipation": float(sum(r["acc"][K.DISSIPATED] for r in res)
-                                                   / (durations.sum() / period))
-                              if period and durations.sum() > 0
-                              else float(sum(r["acc"][K.DISSIPATED] for r in res)),
-                              "units": "J per cycle" if period else "J"},
-            "energy": {"initial": float(e0.mean()), "final": float(e1.mean()),
-                       "relative_drift": float(np.max(np.abs(e1 - e0) / np.abs(e0))),
-                       "units": "J, mean over realisations; drift the largest over the sampled part"},
-            "collisions": int(sampled.sum()),
-            "collisions_per_second": run_coll / loop_wall if loop_wall > 0 else None,
-            "collisions_per_cpu_second": run_coll / loop_cpu if loop_cpu > 0 else None,
-            "events_per_second": (sum(r["events_run"] for r in res) / loop_wall
-                                  if loop_wall > 0 else None),
-            "grid": [nr, nz],
-            "drive": {"period_s": period or None,
-                      "gamma": drive.peak_acceleration / grav,
-                      "peak_velocity_m_s": drive.peak_velocity,
-                      "rms_velocity_m_s": math.sqrt(vms)},
-            "kinetic_energy": {"mean_J": float(np.mean(np.concatenate([r["ke"] for r in res])))
-                               if nsamp else None,
-                               "sample_interval_s": ed.sample_interval,
-                               "peaks": measure.peaks(freq, amp),
-                               "drive": measure.drive_response(ke0, t_series, self.forcing)},
-            "edmd": {**ed.to_dict(), "realisations": len(res),
-                     "seeds": [r["seed"] for r in res], "counts": tot,
-                     "events_sampled": sum(r["events_sampled"] for r in res),
-                     "tc_fraction": tot["tc_collisions"] / max(tot["collisions"], 1),
-                     "slow_elastic_fraction": tot["slow_elastic_collisions"]
-                     / max(tot["collisions"], 1),
-                     "max_overlap_rel": max(r["counts"]["max_overlap_rel"] for r in res),
-                     "sampled_time_s": durations.tolist(), "wall_time_s": wall,
-                     "virial_sum_m2_s": [float(r["acc"][K.VIRIAL]) for r in res]},
-        }
-        name = os.path.splitext(sc.output.path)[0]
-        h5 = os.path.join(outdir, name + ".h5")
         series = {"t": t_series, "kinetic_energy": ke0, "fft_frequency": freq, "fft_amplitude": amp}
         for r in res[1:]:
             series[f"kinetic_energy_r{r['k']:03d}"] = r["ke"]
-        attrs = {"status": "complete", "model": self.name, "closure": "none",
-                 "ranks": self.comm.size, "grid": [nr, nz], "diameter_m": d,
-                 "realisations": len(res)}
-        write_result(h5, (r_edges[:-1] + r_edges[1:]) / 2, (z_edges[:-1] + z_edges[1:]) / 2,
-                     groups, attrs=attrs, series=series, r_edges=r_edges, z_edges=z_edges)
-        write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5), nr, nz,
-                   r_edges, z_edges, xdmf_groups(h5))
-        return summary
+        fields = ResultFields(r=(r_edges[:-1] + r_edges[1:]) / 2, z=(z_edges[:-1] + z_edges[1:]) / 2,
+                              groups=groups, series=series,
+                              attrs={"diameter_m": d, "realisations": len(res)},
+                              r_edges=r_edges, z_edges=z_edges)
+        record = RunRecord(
+            model=self.name, ranks=self.comm.size, status="end_time",
+            t_end_s=float(max(r["t1"] for r in res)),
+            grains={"initial": g.count, "final": g.count},
+            cycles_run=float(durations.sum() / period) if period else None,
+            profiles={"source": "time_average",
+                      "z_star": ((z_edges[:-1] + z_edges[1:]) / 2 / d).tolist(),
+                      "T_star": prof["T_star"].tolist(), "Tz_star": prof["Tz_star"].tolist(),
+                      "phi": prof["phi"].tolist(), "v": prof["v"].tolist(),
+                      "sound_speed_star": c_star.tolist(),
+                      "T_star_spread": spread["T_star"].tolist(),
+                      "phi_spread": spread["phi"].tolist()},
+            sound_speed_star_mean=float(np.mean(c_star[good])) if np.any(good) else None,
+            base={"T_star": float(prof["T_star"][b]) if np.isfinite(prof["T_star"][b]) else None,
+                  "phi": eta0, "row": b, "z_star": float((z_edges[b] + z_edges[b + 1]) / 2 / d),
+                  "heat_flux": heat_flux,
+                  "heat_flux_spread": float(np.nanstd(flux_each)) if len(res) > 1 else None,
+                  "heat_flux_richman": richman,
+                  "heat_flux_over_richman": heat_flux / richman if richman and heat_flux else None,
+                  "restitution_richman": e_b,
+                  "J_b_star": jb_star, "eta0": eta0, "Fr": fr, "C_phi": c_phi},
+            energy_budget={"base_input": float(base_in.sum() / (durations.sum() / period))
+                           if period and durations.sum() > 0 else float(base_in.sum()),
+                           "dissipation": float(sum(r["acc"][K.DISSIPATED] for r in res)
+                                                / (durations.sum() / period))
+                           if period and durations.sum() > 0
+                           else float(sum(r["acc"][K.DISSIPATED] for r in res)),
+                           "units": "J per cycle" if period else "J"},
+            grid=[nr, nz],
+            drive={"period_s": period or None,
+                   "gamma": drive.peak_acceleration / grav,
+                   "peak_velocity_m_s": drive.peak_velocity,
+                   "rms_velocity_m_s": math.sqrt(vms)},
+            extra={
+                "energy": {"initial": float(e0.mean()), "final": float(e1.mean()),
+                           "relative_drift": float(np.max(np.abs(e1 - e0) / np.abs(e0))),
+                           "units": "J, mean over realisations; drift the largest over the "
+                                    "sampled part"},
+                "collisions": int(sampled.sum()),
+                "collisions_per_second": run_coll / loop_wall if loop_wall > 0 else None,
+                "collisions_per_cpu_second": run_coll / loop_cpu if loop_cpu > 0 else None,
+                "events_per_second": (sum(r["events_run"] for r in res) / loop_wall
+                                      if loop_wall > 0 else None),
+                "kinetic_energy": {"mean_J": float(np.mean(np.concatenate([r["ke"] for r in res])))
+                                   if nsamp else None,
+                                   "sample_interval_s": ed.sample_interval,
+                                   "peaks": measure.peaks(freq, amp),
+                                   "drive": measure.drive_response(ke0, t_series, self.forcing)},
+                "edmd": {**ed.to_dict(), "realisations": len(res),
+                         "seeds": [r["seed"] for r in res], "counts": tot,
+                         "events_sampled": sum(r["events_sampled"] for r in res),
+                         "tc_fraction": tot["tc_collisions"] / max(tot["collisions"], 1),
+                         "slow_elastic_fraction": tot["slow_elastic_collisions"]
+                         / max(tot["collisions"], 1),
+                         "max_overlap_rel": max(r["counts"]["max_overlap_rel"] for r in res),
+                         "sampled_time_s": durations.tolist(), "wall_time_s": wall,
+                         "virial_sum_m2_s": [float(r["acc"][K.VIRIAL]) for r in res]}},
+            fields=fields)
+        return finish(record, outdir, sc.output.path)
