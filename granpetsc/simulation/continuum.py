@@ -245,16 +245,22 @@ class ContinuumSimulation:
             ts.setMaxTime(min(cycle_end, t_stop))
             model.solve_ts(ts, X, collapsed=lambda: self.collapse.collapsed)
             t, step, dt = ts.getTime(), ts.getStepNumber(), ts.getTimeStep()
-            at_cycle_end = t >= min(cycle_end, t_stop) * (1.0 - 1e-12)
-            done = (self.stop_reason is not None or not at_cycle_end
-                    or t >= t_stop * (1.0 - 1e-12))
+            reached_cycle_end = t >= cycle_end * (1.0 - 1e-12)
+            reached_stop = t >= t_stop * (1.0 - 1e-12)
+            done = (self.stop_reason is not None or reached_stop
+                    or not reached_cycle_end)   # a PETSc option (-ts_max_steps) stopped it
             periodic = self.periodic.reached(tracker)
             if self.accelerator is not None and not done and not periodic:
                 if self.accelerator.update(X):
                     tracker.restart(ts, X)
             tracker.newton_offset += ts.getSNESIterations()
-            self.fire(Instant("segment_end", t, X, step, dt, ts=ts, reason="cycle_end"
-                              if at_cycle_end else (self.stop_reason or "stop")))
+            if reached_cycle_end:
+                reason = "cycle_end"
+            elif reached_stop:
+                reason = "end_time"
+            else:
+                reason = self.stop_reason or "petsc_option"
+            self.fire(Instant("segment_end", t, X, step, dt, ts=ts, reason=reason))
             if done or periodic:
                 return ts
             ts.destroy()

@@ -27,8 +27,8 @@ class Instant:
     """One instant of a run (scaled time ``t``; ``X`` the state there, a PETSc Vec, None at a
     phase instant, which falls within a step: the tracker holds its sampled state; ``ts`` the
     time stepper, None in a steady solve; ``phase`` the phase index of a ``phase`` instant;
-    ``step`` the step or pseudo-step number; ``reason`` why a segment ended: ``cycle_end``, or
-    the stop criterion's name, or ``steady``)."""
+    ``step`` the step or pseudo-step number; ``reason`` why a segment ended: ``cycle_end`` (an
+    exact restart point), ``end_time``, ``steady``, ``wall_time_limit`` or ``petsc_option``)."""
 
     event: str
     t: float
