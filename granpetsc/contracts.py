@@ -165,8 +165,16 @@ class ModelPlugin(Protocol):
     """Group ``granpetsc.models``: ``Model(scene, comm=None)`` then ``run(outdir) -> summary``.
 
     ``run`` writes OUTDIR's result files and returns the summary dict (DESIGN §11: status,
-    wall_time_s, grains, ...). Optional: ``useful_ranks(scene, size)`` (static; how many of
-    ``size`` ranks the scene can use, default all: :mod:`granpetsc.ranks`).
+    wall_time_s, grains, ...): the built-in models fill a
+    :class:`~granpetsc.simulation.record.RunRecord` and return
+    :func:`~granpetsc.simulation.record.finish`'s summary, which checks the contract keys.
+    Optional (defaults: absent): ``useful_ranks(scene, size)`` (static; how many of ``size``
+    ranks the scene can use, default all: :mod:`granpetsc.ranks`); ``validate(scene, ranks)``
+    and ``memory_estimate(scene, ranks)`` (static; :mod:`granpetsc.config.preflight`);
+    ``check_resume(scene, path)`` (static; the model continues a checkpoint with ``run
+    --resume``, then ``run(outdir, resume=path)``); ``wall_time_limit`` (True: its runs honour
+    ``numerics.wall_time_limit_s``, default False: the key is refused); ``scene_layout`` (a
+    scene without a cell, :func:`granpetsc.config.validate.scene_layout`).
     """
 
     def run(self, outdir: str) -> dict[str, Any]: ...
