@@ -22,7 +22,7 @@ import traceback
 from pathlib import Path
 
 from granpetsc import __version__
-from granpetsc.errors import GranpetscError, InputError, Interrupted, SolverError
+from granpetsc.errors import EXIT_TRUNCATED, GranpetscError, InputError, Interrupted, SolverError
 
 PROG = "granpetsc"
 #: Entry-point group of the subcommands plugins add (e.g. the DEM's dem-restitution).
@@ -542,10 +542,6 @@ def _interrupted(exc) -> int:
         except Exception:
             pass
     return exc.exit_code
-
-
-#: Exit code of a run that a PETSc option ended before its scene's goal (outputs written).
-EXIT_TRUNCATED = 4
 
 
 def cmd_run(args, petsc_args) -> int:

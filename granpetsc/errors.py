@@ -12,6 +12,11 @@ def shorten(value, limit: int = ECHO_LIMIT) -> str:
     return f"{text[:limit]}... ({len(text)} characters)"
 
 
+#: Exit code of a run that ended before its goal, outputs written (status ``truncated``: a PETSc
+#: option or ``numerics.wall_time_limit_s``); also of a sweep with a point stopped that way.
+EXIT_TRUNCATED = 4
+
+
 class GranpetscError(Exception):
     """Base class of every error granpetsc reports to a user."""
 

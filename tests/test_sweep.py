@@ -307,3 +307,34 @@ def test_mpi_sweep_resumes_points_from_their_exact_checkpoints(reference, tmp_pa
     assert "resumed_from_step" in json.loads((point / "summary.json").read_text())
     run_sweep("collect", out)
     assert table(out) == table(ref_out)
+
+
+@pytest.mark.serial_only
+@pytest.mark.parametrize("ranks", [1, 2])
+def test_points_stopped_at_their_wall_time_limit_continue_on_rerun(reference, tmp_path, ranks):
+    """A sweep whose points all stop at a 1 ns numerics.wall_time_limit_s (after one step) ends
+    with exit 4 and its points to do; rerun without the limit (the limit is not part of a point's
+    identity), it continues them from their checkpoints to the uninterrupted sweep's table,
+    within the time integration's tolerance (the BDF history restarts after the first step)."""
+    sweep, ref_out, _ = reference
+    spec = yaml.safe_load(sweep.read_text())
+    limited = tmp_path / "limited.yaml"
+    limited.write_text(yaml.safe_dump({**spec, "set": {**spec["set"],
+                                                       "numerics.wall_time_limit_s": 1e-9}}))
+    out = tmp_path / "out"
+    first = run_sweep(limited, "-o", out, *(("--jobs", 2) if ranks == 1 else ()), ranks=ranks,
+                      check=False)
+    assert first.returncode == 4, first.stdout[-2000:] + first.stderr[-2000:]
+    assert "4 point(s) stopped at numerics.wall_time_limit_s" in first.stdout
+    status = run_sweep("status", out).stdout
+    assert "0 done, 0 running, 0 failed, 4 to do" in status
+    assert status.count("(wall-time limit: resumable)") == 4
+    run_sweep(sweep, "-o", out, ranks=ranks)
+    got, want = table(out), table(ref_out)
+    assert set(got) == set(want)
+    for key, row in want.items():
+        assert got[key]["status"] == row["status"]
+        for column in ("base.T_star", "sound_speed_star_mean", "grains.final"):
+            assert abs(float(got[key][column]) - float(row[column])) <= 2e-3 * abs(float(row[column]))
+    records = [json.loads((out / k / "sweep_point.json").read_text()) for k in got]
+    assert all(r["resumed"] for r in records)

@@ -1,7 +1,8 @@
 """``granpetsc sweep``: the command (argument parsing lives in :mod:`granpetsc.cli`).
 
 Exit codes: 0 every point done, 2 invalid sweep or point (nothing run), 3 some point failed
-(the others ran; rerun with --retry-failed), 130/143 interrupted (rerun to continue).
+(the others ran; rerun with --retry-failed), 4 some point stopped at its numerics.wall_time_limit_s
+(rerun to continue it), 130/143 interrupted (rerun to continue).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from granpetsc.errors import InputError, Interrupted
+from granpetsc.errors import EXIT_TRUNCATED, InputError, Interrupted
 
 USAGE = ("granpetsc sweep SWEEP.yaml -o DIR [--jobs N] [--point I] [--slurm] [--retry-failed] | "
          "granpetsc sweep collect DIR | granpetsc sweep status DIR")
@@ -132,6 +133,8 @@ def run_sweep(sweep_file, directory, jobs=None, point=None, slurm=False, retry_f
         if rank == 0:
             out(f"point {point} ({p.label()}): {record.get('status')} in {record.get('wall_s', 0):.1f} s "
                 f"-> {directory / p.dirname}")
+        if record.get("exit_code") == EXIT_TRUNCATED:   # stopped at its wall-time limit
+            return EXIT_TRUNCATED
         return 0 if record.get("status") == "done" else 3
     if comm is not None:
         timing = runner.run_groups(sweep, directory, comm, retry_failed=retry_failed, stream=err)
@@ -165,8 +168,10 @@ def run_sweep(sweep_file, directory, jobs=None, point=None, slurm=False, retry_f
 
     write_json(directory / "sweep_timing.json", record)
     counts = {s: 0 for s in state.STATES}
-    for st, _ in state.states(directory, sweep.points).values():
+    limited = 0
+    for st, info in state.states(directory, sweep.points).values():
         counts[st] += 1
+        limited += bool(info.get("wall_limited"))
     out(f"sweep {sweep_file}: {counts['done']} done, {counts['failed']} failed, {counts['todo']} to do, "
         f"{counts['running']} running elsewhere; wrote {directory / 'table.csv'}{nc}")
     if timing["ran"]:
@@ -178,6 +183,10 @@ def run_sweep(sweep_file, directory, jobs=None, point=None, slurm=False, retry_f
         out(f"{counts['failed']} point(s) failed: see `granpetsc sweep status {directory}`; rerun "
             "with --retry-failed to run them again.")
         return 3
+    if limited:
+        out(f"{limited} point(s) stopped at numerics.wall_time_limit_s: rerun the same command "
+            "(with the same or another limit) to continue them from their checkpoints.")
+        return EXIT_TRUNCATED
     return 0
 
 

@@ -181,7 +181,9 @@ def status(directory, out=print) -> int:
     for p in manifest["points"]:
         st, info = found[p["index"]]
         extra = ""
-        if st == "todo" and info.get("resumable"):
+        if st == "todo" and info.get("wall_limited"):
+            extra = " (wall-time limit: resumable)"
+        elif st == "todo" and info.get("resumable"):
             extra = " (checkpoint: resumable)"
         elif st == "failed":
             extra = f" (exit {info.get('record', {}).get('exit_code')})"

@@ -4,7 +4,8 @@
   ``granpetsc run`` subprocesses (``mpiexec -n ranks_per_run`` in front when it is > 1), each in
   its own session, with ``PR_SET_PDEATHSIG`` so that a kill -9 of the sweep ends them too (with
   SIGTERM: they save their state).  A point whose OUTDIR has a cycle-end checkpoint.h5
-  (:func:`exact_checkpoint`) is continued with ``granpetsc run ... --resume``; any other point
+  (:func:`exact_checkpoint`), or that its ``numerics.wall_time_limit_s`` stopped, is continued
+  with ``granpetsc run ... --resume`` (:func:`continues`); any other point
   without a complete summary is rerun with ``--overwrite``, so a killed and rerun sweep gives the
   table of an uninterrupted one.
 - :func:`run_groups` (``mpiexec -n K granpetsc sweep ...``): COMM_WORLD split into K /
@@ -28,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from granpetsc.errors import GranpetscError, InputError, Interrupted
+from granpetsc.errors import EXIT_TRUNCATED, GranpetscError, InputError, Interrupted
 
 from . import state
 
@@ -52,6 +53,17 @@ def exact_checkpoint(path) -> bool:
             return bool(f.attrs.get("exact_resume", False))
     except OSError:
         return False
+
+
+def continues(outdir) -> bool:
+    """Whether a point's OUTDIR is continued with ``--resume`` rather than rerun: it holds an
+    exact (cycle-end) checkpoint, or the checkpoint of a run its wall-time limit stopped (a
+    valid restart, as ``granpetsc run --resume`` makes it; the BDF history restarts there)."""
+    outdir = Path(outdir)
+    if exact_checkpoint(outdir / "checkpoint.h5"):
+        return True
+    return ((outdir / "checkpoint.h5").is_file()
+            and state.stopped_at_wall_limit(state.summary_complete(outdir)))
 
 
 def resume_supported() -> bool:
@@ -228,8 +240,7 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
             while pending and len(running) < jobs and not _Interrupt.signum:
                 p = pending.pop(0)
                 outdir = directory / p.dirname
-                resume = (resume_ok and p.index not in no_resume
-                          and exact_checkpoint(outdir / "checkpoint.h5"))
+                resume = resume_ok and p.index not in no_resume and continues(outdir)
                 outdir.mkdir(parents=True, exist_ok=True)
                 logfile = open(outdir / "sweep_run.log", "w", encoding="utf-8")
                 proc = subprocess.Popen(
@@ -253,9 +264,12 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
                     no_resume.add(p.index)  # the checkpoint could not be resumed: run afresh
                     pending.insert(0, p)
                     continue
-                ok = proc.returncode in (0, 4) and state.summary_complete(outdir) is not None
+                summary = state.summary_complete(outdir)
+                ok = proc.returncode in (0, 4) and summary is not None
                 if proc.returncode in (130, 143) or proc.returncode < 0:
                     status = "interrupted"
+                elif ok and state.stopped_at_wall_limit(summary):
+                    status = "wall_limited"
                 else:
                     status = "done" if ok else "failed"
                 state.write_record(outdir, p, status, exit_code=proc.returncode, wall_s=wall,
@@ -270,6 +284,9 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
                     progress.failed += 1
                     note = (f"point {p.index} ({p.label()}) failed with exit code {proc.returncode}: "
                             f"see {outdir / 'sweep_run.log'}")
+                elif status == "wall_limited":
+                    note = (f"point {p.index} ({p.label()}) stopped at its "
+                            "numerics.wall_time_limit_s: rerun the sweep to continue it")
                 progress.show(note)
     finally:
         if running:  # interrupted: stop the runs in flight (they save their state), wait for them
@@ -376,7 +393,7 @@ def run_point_here(sweep, point, directory, comm) -> dict:
     checkpoint = outdir / "checkpoint.h5"
     check = getattr(model_cls, "check_resume", None)
     resume = check is not None and comm.bcast(
-        exact_checkpoint(checkpoint) if comm.rank == 0 else None, root=0)
+        continues(outdir) if comm.rank == 0 else None, root=0)
     if resume:
         try:
             _agree(comm, lambda: check(scene, checkpoint))
@@ -418,7 +435,8 @@ def run_point_here(sweep, point, directory, comm) -> dict:
             wall = time.perf_counter() - start
             summary = write_summary(scene, summary, comm, wall, outdir)
             log.info("done in %.1f s (status %s)", wall, summary.get("status", "?"))
-            record = {"status": "done", "exit_code": 0}
+            record = ({"status": "wall_limited", "exit_code": EXIT_TRUNCATED}
+                      if state.stopped_at_wall_limit(summary) else {"status": "done", "exit_code": 0})
     finally:
         if handler is not None:
             log.removeHandler(handler)

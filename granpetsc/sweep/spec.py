@@ -257,10 +257,16 @@ def plugins_cached():
 
 
 def scene_hash(scene) -> str:
-    """Short hash of the fully resolved scene (``Scene.to_dict``), stable across processes."""
+    """Short hash of the fully resolved scene (``Scene.to_dict``), stable across processes.
+
+    ``numerics.wall_time_limit_s`` does not enter it: a point stopped at its wall-time limit is
+    the same point when the sweep is rerun with another limit (or none) to continue it."""
     from granpetsc.io.atomic import to_builtin
 
-    text = json.dumps(to_builtin(scene.to_dict(), nan="keep"), sort_keys=True, separators=(",", ":"))
+    d = scene.to_dict()
+    if isinstance(d.get("numerics"), dict):
+        d["numerics"] = {k: v for k, v in d["numerics"].items() if k != "wall_time_limit_s"}
+    text = json.dumps(to_builtin(d, nan="keep"), sort_keys=True, separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:HASH_DIGITS]
 
 

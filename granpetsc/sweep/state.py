@@ -5,7 +5,8 @@ to do), read from the files the runs and the sweep driver leave (nothing is kept
   and OUTDIR/scene.yaml resolves to the point's scene hash;
 - running: OUTDIR/.granpetsc.lock names a live process on this host (the lock is not touched);
 - failed: the sweep driver recorded a failed attempt in OUTDIR/sweep_point.json;
-- to do: anything else (never started, or interrupted: ``resumable`` when a checkpoint.h5 is there).
+- to do: anything else (never started, interrupted, or stopped at its ``numerics.wall_time_limit_s``:
+  ``resumable`` when a checkpoint.h5 is there).
 """
 
 from __future__ import annotations
@@ -81,6 +82,13 @@ def summary_complete(outdir: Path):
     return s if isinstance(s, dict) and "status" in s else None
 
 
+def stopped_at_wall_limit(summary) -> bool:
+    """Whether ``summary`` is that of a run ``numerics.wall_time_limit_s`` stopped (status
+    truncated, resumable from its checkpoint): its point is still to do."""
+    return (isinstance(summary, dict) and summary.get("status") == "truncated"
+            and summary.get("truncated_by") == "wall_time_limit")
+
+
 def scene_hash_of(outdir: Path):
     """The scene hash of OUTDIR/scene.yaml (None if missing or no longer valid)."""
     from granpetsc.config import load_scene
@@ -124,6 +132,9 @@ def point_state(directory, point_hash) -> tuple[str, dict]:
     summary = summary_complete(outdir)
     if summary is not None:
         if _recorded_hash(outdir, record) == point_hash or scene_hash_of(outdir) == point_hash:
+            if stopped_at_wall_limit(summary):
+                info["wall_limited"] = True
+                return "todo", info
             info["summary"] = summary
             return "done", info
         info["stale"] = True
