@@ -625,9 +625,13 @@ def cmd_run(args, petsc_args) -> int:
             else:
                 why = ("a PETSc option such as -ts_max_steps or -ts_max_time ended it; PETSc "
                        "times are in units of sqrt(d/g)")
-            log.warning("the run stopped at t = %.6g s, before its goal t = %.6g s (%s): exit "
-                        "code %d", summary.get("truncated_at_s", float("nan")),
-                        summary.get("goal_s", float("nan")), why, EXIT_TRUNCATED)
+            if "truncated_at_pseudo_step" in summary:
+                where = (f"the steady solve stopped after pseudo-step "
+                         f"{summary['truncated_at_pseudo_step']}, before its steady state")
+            else:
+                where = (f"the run stopped at t = {summary.get('truncated_at_s', float('nan')):.6g} "
+                         f"s, before its goal t = {summary.get('goal_s', float('nan')):.6g} s")
+            log.warning("%s (%s): exit code %d", where, why, EXIT_TRUNCATED)
             return EXIT_TRUNCATED
         return 0
     finally:

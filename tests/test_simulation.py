@@ -145,6 +145,10 @@ def test_wall_time_limit_truncates_resumably(tmp_path, granpetsc_exe, scene, fie
     assert "numerics.wall_time_limit_s = 1e-09 s ended it" in proc.stdout + proc.stderr and "--resume" in proc.stdout + proc.stderr
     first = _summary(cut)
     assert first["status"] == "truncated" and first["truncated_by"] == "wall_time_limit"
+    if scene == STEADY:
+        assert first["truncated_at_pseudo_step"] == 1 and "after pseudo-step 1" in proc.stdout
+    else:
+        assert 0.0 < first["truncated_at_s"] < first["goal_s"]
     assert first["steps"] <= 1 and (cut / "checkpoint.h5").is_file()
     proc = _run(granpetsc_exe, scene, cut, "--resume")
     assert proc.returncode == 0, proc.stderr

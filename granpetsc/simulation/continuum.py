@@ -369,9 +369,12 @@ class ContinuumSimulation:
             raise
         status = self._status(steady, t_final)
         if status == "truncated":
-            extra["truncated_at_s"] = t_final * model.scales.time
-            extra["goal_s"] = self.end.t_end * model.scales.time
             extra["truncated_by"] = self.stop_reason or "petsc_option"
+            if steady:
+                extra["truncated_at_pseudo_step"] = self._pseudo_steps
+            else:
+                extra["truncated_at_s"] = t_final * model.scales.time
+                extra["goal_s"] = self.end.t_end * model.scales.time
         if loaded is not None:
             extra["resumed_from_step"] = int(loaded.group("/")["step"])
         if self.accelerator is not None:
