@@ -6,14 +6,18 @@ the wall's e_w, the base and the lid moving with the drive z_b(t).  Each grain k
 ``pos[i]``, ``vel[i]`` are valid at ``tl[i]`` and a grain is moved only when it takes part in an
 event (lazy update, no O(N) work per event).
 
-Event calendar: a binary min-heap of (time, i, j, count_i, count_j).  Every grain has exactly one
-*own* entry (``hi == i``) carrying its collision counter ``cnt[i]`` at prediction time; the entry is
-stale when ``cnt[i]`` changed since (discarded on pop), and when only its partner's counter changed
-the grain is re-predicted (lazy invalidation, Lubachevsky / Rapaport).  ``j`` codes: ≥ 0 a grain,
-:data:`BASE`, :data:`SIDE`, :data:`LID`, :data:`CROSS0` − face (cell crossing through face 0..5:
-−x, +x, −y, +y, −z, +z) and :data:`NONE` (re-predict).  Cell lists: a uniform grid of cells at
-least one diameter wide, doubly linked lists per cell, a crossing event when a grain leaves its
-cell, so a pair is searched only over the 27 neighbouring cells.
+Event calendar: one entry per grain (Rapaport; Lubachevsky), its earliest predicted event, in
+an indexed binary min-heap (``hkey`` times in heap order, ``heap`` their grains, ``hpos`` each
+grain's place), updated in place whenever the grain is re-predicted.  The event is the grain's
+cell crossing through face ``ef[i]`` (0..5: −x, +x, −y, +y, −z, +z) or, when ``ef[i]`` is −1, its
+remembered earliest other event: time ``bt[i]``, partner ``bp[i]`` (≥ 0 a grain, :data:`BASE`,
+:data:`SIDE`, :data:`LID` or :data:`NONE`: re-predict) and the partner's collision counter
+``bc[i]`` at prediction; when that counter has changed since, the event is void and the grain
+is re-predicted then (lazy invalidation).  Cell lists: a uniform grid of cells at least one
+diameter wide (``cell[i]`` the coordinates of grain i's cell), doubly linked lists per cell, a
+crossing event when a grain leaves its cell, so a pair is searched only over the 27 neighbouring
+cells; after a crossing only the 9 newly neighbouring cells.  The base and the lid are searched
+only up to the grain's next crossing (and again after it).
 
 Exact event times: pairs from the quadratic |r + v τ| = d (gravity is common, so the relative
 motion is straight); side wall |x_⊥ + v_⊥ τ| = R − d/2; the base from the first root of
@@ -56,9 +60,9 @@ DTS, PERIOD, NPHASE, DEBUG, VMIN = range(25, 30)
 FM, RATIO, DUTY, WIDTH = range(30, 34)
 
 # integer state ``ist``
-HSIZE, EVENTS, NPAIR, NBASE, NSIDE, NLID, NCROSS, NTC, SAMPLE_K, NSAMP, STALE, OVERLAPS, NLOG, \
-    REPREDICT, COMPACT, SAMPLE_K0, NSLOW, NROOT = range(18)
-NIST = 18
+EVENTS, NPAIR, NBASE, NSIDE, NLID, NCROSS, NTC, SAMPLE_K, NSAMP, OVERLAPS, NLOG, REPREDICT, \
+    SAMPLE_K0, NSLOW, NROOT = range(15)
+NIST = 15
 # float state ``fst``
 T_NOW = 0
 NFST = 1
@@ -68,10 +72,10 @@ NACC = 6
 # log columns
 LOG_COLS = 8  # t, i, j, e used, v_n before, v_n after, v_z(i) after, z(i)
 
-BASE, SIDE, LID, CROSS0, NONE = -1, -2, -3, -4, -10
+BASE, SIDE, LID, NONE = -1, -2, -3, -10
 INF = 1.0e300
 # return codes of :func:`advance`
-DONE_COLLISIONS, DONE_TIME, KE_FULL, LOG_FULL, HEAP_FULL = range(5)
+DONE_COLLISIONS, DONE_TIME, KE_FULL, LOG_FULL = range(4)
 
 
 # ----------------------------------------------------------------------------- base motion
@@ -340,27 +344,25 @@ def pair_time(P, rx, ry, rz, vx, vy, vz, t):
 
 
 @njit(cache=True)
-def cell_coords(P, c):
-    ncx, ncy = int(P[NCX]), int(P[NCY])
-    cx = c % ncx
-    cy = (c // ncx) % ncy
-    cz = c // (ncx * ncy)
-    return cx, cy, cz
+def cell_index(P, cx, cy, cz):
+    """Linear index of the cell with coordinates (cx, cy, cz)."""
+    return cx + int(P[NCX]) * (cy + int(P[NCY]) * cz)
 
 
 @njit(cache=True)
 def cell_of(P, x, y, z):
-    """Cell index of a point (clamped to the grid; periodic coordinates are assumed wrapped)."""
-    ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
-    cx = min(max(int(math.floor((x - P[X0]) / P[CWX])), 0), ncx - 1)
-    cy = min(max(int(math.floor((y - P[Y0]) / P[CWY])), 0), ncy - 1)
-    cz = min(max(int(math.floor((z - P[Z0]) / P[CWZ])), 0), ncz - 1)
-    return cx + ncx * (cy + ncy * cz)
+    """Cell coordinates of a point (clamped to the grid; periodic coordinates are assumed wrapped)."""
+    cx = min(max(int(math.floor((x - P[X0]) / P[CWX])), 0), int(P[NCX]) - 1)
+    cy = min(max(int(math.floor((y - P[Y0]) / P[CWY])), 0), int(P[NCY]) - 1)
+    cz = min(max(int(math.floor((z - P[Z0]) / P[CWZ])), 0), int(P[NCZ]) - 1)
+    return cx, cy, cz
 
 
 @njit(cache=True)
-def cell_insert(head, nxt, prv, cell, i, c):
-    cell[i] = c
+def cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz):
+    """Put grain i at the head of the list of cell (cx, cy, cz)."""
+    cell[i, 0], cell[i, 1], cell[i, 2] = cx, cy, cz
+    c = cell_index(P, cx, cy, cz)
     prv[i] = -1
     nxt[i] = head[c]
     if head[c] >= 0:
@@ -369,12 +371,12 @@ def cell_insert(head, nxt, prv, cell, i, c):
 
 
 @njit(cache=True)
-def cell_remove(head, nxt, prv, cell, i):
-    c = cell[i]
+def cell_remove(P, head, nxt, prv, cell, i):
+    """Take grain i out of its cell's list."""
     if prv[i] >= 0:
         nxt[prv[i]] = nxt[i]
     else:
-        head[c] = nxt[i]
+        head[cell_index(P, cell[i, 0], cell[i, 1], cell[i, 2])] = nxt[i]
     if nxt[i] >= 0:
         prv[nxt[i]] = prv[i]
     nxt[i] = -1
@@ -386,24 +388,20 @@ def build_cells(P, pos, head, nxt, prv, cell):
     """(Re)build the cell lists from the stored positions (grains in increasing index)."""
     head[:] = -1
     for i in range(pos.shape[0] - 1, -1, -1):
-        cell_insert(head, nxt, prv, cell, i, cell_of(P, pos[i, 0], pos[i, 1], pos[i, 2]))
+        cx, cy, cz = cell_of(P, pos[i, 0], pos[i, 1], pos[i, 2])
+        cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz)
 
 
 @njit(cache=True)
-def cross_time(P, s6, c, t):
-    """(time, face) at which a grain with state ``s6`` at t leaves cell c."""
-    cx, cy, cz = cell_coords(P, c)
-    ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
+def cross_time(P, s6, cell, i, t):
+    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell ``cell[i]``."""
     per = P[GEOM] == 1.0
     g = P[GRAV]
     best, face = INF, -1
     for ax in range(3):
-        if ax == 0:
-            ci, n, lo, w, q, v = cx, ncx, P[X0] + cx * P[CWX], P[CWX], s6[0], s6[3]
-        elif ax == 1:
-            ci, n, lo, w, q, v = cy, ncy, P[Y0] + cy * P[CWY], P[CWY], s6[1], s6[4]
-        else:
-            ci, n, lo, w, q, v = cz, ncz, P[Z0] + cz * P[CWZ], P[CWZ], s6[2], s6[5]
+        ci, n, w = cell[i, ax], int(P[NCX + ax]), P[CWX + ax]
+        lo = P[X0 + ax] + ci * w
+        q, v = s6[ax], s6[3 + ax]
         hi = lo + w
         if ax < 2 or g == 0.0:
             if v > 0.0 and (per or ci < n - 1):
@@ -426,88 +424,56 @@ def cross_time(P, s6, c, t):
     return t + best, face
 
 
-@njit(cache=True)
-def _step(q, n, d, L):
-    """Cell coordinate q + d on an axis of n cells, wrapped, and the periodic shift [m]."""
-    q += d
-    if q < 0:
-        return n - 1, L
-    if q >= n:
-        return 0, -L
-    return q, 0.0
+# ----------------------------------------------------------------------------- calendar
 
 
 @njit(cache=True)
-def neighbour_cell(P, c, face):
-    """(cell across ``face`` of c, periodic shift [m] of the coordinate crossing it)."""
-    cx, cy, cz = cell_coords(P, c)
-    ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
-    ax = face // 2
-    d = 1 if face % 2 == 1 else -1
-    shift = 0.0
-    if ax == 0:
-        cx, shift = _step(cx, ncx, d, P[BOX])
-    elif ax == 1:
-        cy, shift = _step(cy, ncy, d, P[BOX])
-    else:
-        cz, shift = _step(cz, ncz, d, P[BOX])
-    return cx + ncx * (cy + ncy * cz), shift
-
-
-# ----------------------------------------------------------------------------- heap
-
-
-@njit(cache=True)
-def heap_push(ht, hi, hj, hci, hcj, ist, t, i, j, ci, cj):
-    k = ist[HSIZE]
-    ist[HSIZE] = k + 1
+def _sift_up(hkey, heap, hpos, k):
+    t, i = hkey[k], heap[k]
     while k > 0:
         p = (k - 1) >> 1
-        if ht[p] <= t:
+        if hkey[p] <= t:
             break
-        ht[k], hi[k], hj[k], hci[k], hcj[k] = ht[p], hi[p], hj[p], hci[p], hcj[p]
+        hkey[k] = hkey[p]
+        heap[k] = heap[p]
+        hpos[heap[k]] = k
         k = p
-    ht[k], hi[k], hj[k], hci[k], hcj[k] = t, i, j, ci, cj
+    hkey[k] = t
+    heap[k] = i
+    hpos[i] = k
 
 
 @njit(cache=True)
-def _sift_down(ht, hi, hj, hci, hcj, n, k):
-    t, i, j, ci, cj = ht[k], hi[k], hj[k], hci[k], hcj[k]
+def _sift_down(hkey, heap, hpos, k):
+    n = heap.shape[0]
+    t, i = hkey[k], heap[k]
     while True:
         c = 2 * k + 1
         if c >= n:
             break
-        if c + 1 < n and ht[c + 1] < ht[c]:
+        if c + 1 < n and hkey[c + 1] < hkey[c]:
             c += 1
-        if ht[c] >= t:
+        if hkey[c] >= t:
             break
-        ht[k], hi[k], hj[k], hci[k], hcj[k] = ht[c], hi[c], hj[c], hci[c], hcj[c]
+        hkey[k] = hkey[c]
+        heap[k] = heap[c]
+        hpos[heap[k]] = k
         k = c
-    ht[k], hi[k], hj[k], hci[k], hcj[k] = t, i, j, ci, cj
+    hkey[k] = t
+    heap[k] = i
+    hpos[i] = k
 
 
 @njit(cache=True)
-def heap_pop(ht, hi, hj, hci, hcj, ist):
-    n = ist[HSIZE] - 1
-    ist[HSIZE] = n
-    if n > 0:
-        ht[0], hi[0], hj[0], hci[0], hcj[0] = ht[n], hi[n], hj[n], hci[n], hcj[n]
-        _sift_down(ht, hi, hj, hci, hcj, n, 0)
-
-
-@njit(cache=True)
-def heap_compact(ht, hi, hj, hci, hcj, ist, cnt):
-    """Drop the entries whose own grain collided since they were predicted, then re-heapify."""
-    n = ist[HSIZE]
-    k = 0
-    for q in range(n):
-        if hci[q] == cnt[hi[q]]:
-            ht[k], hi[k], hj[k], hci[k], hcj[k] = ht[q], hi[q], hj[q], hci[q], hcj[q]
-            k += 1
-    ist[HSIZE] = k
-    for q in range(k // 2 - 1, -1, -1):
-        _sift_down(ht, hi, hj, hci, hcj, k, q)
-    ist[COMPACT] += 1
+def schedule(hkey, heap, hpos, i, t):
+    """Set the time of grain i's one calendar entry to t [s] and restore the heap order."""
+    k = hpos[i]
+    old = hkey[k]
+    hkey[k] = t
+    if t < old:
+        _sift_up(hkey, heap, hpos, k)
+    else:
+        _sift_down(hkey, heap, hpos, k)
 
 
 # ----------------------------------------------------------------------------- prediction
@@ -541,27 +507,40 @@ def _wrap(q, n, per):
 
 
 @njit(cache=True)
-def _push_best(P, cnt, cell, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t, si, best, partner):
-    """Remember grain i's earliest non-crossing event, add its cell crossing, push the earlier."""
+def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
+                   walls):
+    """Finish grain i's prediction from its earliest pair / side event (``best``, ``partner``):
+    with ``walls``, the base and the lid searched only up to its cell crossing (it is
+    re-predicted there, so a later impact need not be found now); remember the earliest
+    non-crossing event in ``bt``, ``bp``, ``bc`` and schedule it or the earlier crossing."""
+    tcross, face = cross_time(P, si, cell, i, t)
+    if walls:
+        tb = base_time(P, si, t, min(best, tcross), ist)
+        if tb < best:
+            best, partner = tb, BASE
+        if P[HASLID] != 0.0:
+            tlid = lid_time(P, si, t, min(best, tcross), ist)
+            if tlid < best:
+                best, partner = tlid, LID
     bt[i] = best
     bp[i] = partner
-    tcross, face = cross_time(P, si, cell[i], t)
+    bc[i] = cnt[partner] if partner >= 0 else 0
+    ef[i] = -1
     if tcross < best:
-        best, partner = tcross, CROSS0 - face
-    if best >= INF:
-        best, partner = t + 1.0, NONE
-    cj = cnt[partner] if partner >= 0 else 0
-    heap_push(ht, hi, hj, hci, hcj, ist, best, i, partner, cnt[i], cj)
+        best, ef[i] = tcross, face
+    elif best >= INF:
+        best = t + 1.0
+    schedule(hkey, heap, hpos, i, best)
 
 
 @njit(cache=True)
-def predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t,
-            si, sj):
-    """Push grain i's earliest event after time t (its own calendar entry): pairs over the 27
-    cells around it, the walls, its cell crossing."""
+def predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t,
+            si):
+    """Schedule grain i's earliest event after time t: pairs over the 27 cells around it, the
+    walls, its cell crossing."""
     at_time(pos, vel, tl, i, t, P[GRAV], si)
     best, partner = INF, NONE
-    cx, cy, cz = cell_coords(P, cell[i])
+    cx, cy, cz = cell[i, 0], cell[i, 1], cell[i, 2]
     ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
     per = P[GEOM] == 1.0
     for dz in range(-1, 2):
@@ -578,33 +557,28 @@ def predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt
                     continue
                 best, partner = _scan_cell(P, pos, vel, tl, head, nxt, i, t,
                                            x + ncx * (y + ncy * z), si, best, partner)
-    if P[GEOM] == 0.0:
+    if not per:
         ts = side_time(P, si, t)
         if ts < best:
             best, partner = ts, SIDE
-        tb = base_time(P, si, t, best, ist)
-        if tb < best:
-            best, partner = tb, BASE
-        if P[HASLID] != 0.0:
-            tlid = lid_time(P, si, t, best, ist)
-            if tlid < best:
-                best, partner = tlid, LID
-    _push_best(P, cnt, cell, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t, si, best, partner)
+    _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
+                   not per)
 
 
 @njit(cache=True)
-def predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt,
-                           bp, bc, i, t, face, si, sj):
-    """Re-predict grain i after it crossed ``face`` into its current cell: its trajectory is
-    unchanged, so its remembered non-crossing event still holds and only the 9 cells that have
-    just come into range (the slab beyond the new cell) are searched."""
+def predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt,
+                           bp, bc, i, t, face, si):
+    """Re-schedule grain i after it crossed ``face`` into its current cell: its trajectory is
+    unchanged, so its remembered non-crossing event still holds, only the 9 cells that have
+    just come into range (the slab beyond the new cell) are searched, and the base and lid
+    again up to the next crossing unless the remembered event is one of them."""
     if bp[i] >= 0 and bc[i] != cnt[bp[i]]:  # the remembered partner has collided since
-        predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t,
-                si, sj)
+        predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
+                t, si)
         return
     at_time(pos, vel, tl, i, t, P[GRAV], si)
     best, partner = bt[i], bp[i]
-    cx, cy, cz = cell_coords(P, cell[i])
+    cx, cy, cz = cell[i, 0], cell[i, 1], cell[i, 2]
     ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
     per = P[GEOM] == 1.0
     ax = face // 2
@@ -624,7 +598,9 @@ def predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hc
                 continue
             best, partner = _scan_cell(P, pos, vel, tl, head, nxt, i, t, x + ncx * (y + ncy * z),
                                        si, best, partner)
-    _push_best(P, cnt, cell, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, t, si, best, partner)
+    walls = not per and bp[i] != BASE and bp[i] != LID
+    _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
+                   walls)
 
 
 # ----------------------------------------------------------------------------- collisions
@@ -735,11 +711,17 @@ def collide_wall(P, pos, vel, tl, lastc, i, kind, t, acc, ist, log):
 def crossing(P, pos, vel, tl, cell, head, nxt, prv, i, face, t):
     """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box)."""
     move(pos, vel, tl, i, t, P[GRAV])
-    c, shift = neighbour_cell(P, cell[i], face)
-    if shift != 0.0:
-        pos[i, face // 2] += shift
-    cell_remove(head, nxt, prv, cell, i)
-    cell_insert(head, nxt, prv, cell, i, c)
+    cell_remove(P, head, nxt, prv, cell, i)
+    ax = face // 2
+    q, n = cell[i, ax] + (1 if face % 2 == 1 else -1), int(P[NCX + ax])
+    if q < 0:
+        q = n - 1
+        pos[i, ax] += P[BOX]
+    elif q >= n:
+        q = 0
+        pos[i, ax] -= P[BOX]
+    cell[i, ax] = q
+    cell_insert(P, head, nxt, prv, cell, i, cell[i, 0], cell[i, 1], cell[i, 2])
 
 
 @njit(cache=True)
@@ -824,20 +806,22 @@ def kinetic_temperature(P, pos, vel, tl, t):
 
 
 @njit(cache=True)
-def initialise(P, pos, vel, tl, cnt, cell, head, nxt, prv, ht, hi, hj, hci, hcj, ist, fst, bt, bp,
+def initialise(P, pos, vel, tl, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst, bt, bp,
                bc):
     """Cell lists and one calendar entry per grain at the current time."""
     build_cells(P, pos, head, nxt, prv, cell)
-    ist[HSIZE] = 0
-    si = np.empty(6)
-    sj = np.empty(6)
+    hkey[:] = INF
     for i in range(pos.shape[0]):
-        predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i,
-                fst[T_NOW], si, sj)
+        heap[i] = i
+        hpos[i] = i
+    si = np.empty(6)
+    for i in range(pos.shape[0]):
+        predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
+                fst[T_NOW], si)
 
 
 @njit(cache=True)
-def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, ht, hi, hj, hci, hcj, ist, fst,
+def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
             bt, bp, bc, acc, bins, ke, log, stop_collisions, t_end, sampling):
     """Process events until ``stop_collisions`` collisions in total, time ``t_end``, a full KE
     buffer or log; returns the reason (:data:`DONE_COLLISIONS`, ...).
@@ -850,15 +834,10 @@ def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, ht, hi, hj, hci, 
     sj = np.empty(6)
     dts = P[DTS]
     debug = P[DEBUG] != 0.0
-    cap = ht.shape[0]
     while True:
         if ist[NPAIR] + ist[NBASE] + ist[NSIDE] + ist[NLID] >= stop_collisions:
             return DONE_COLLISIONS
-        if ist[HSIZE] + 2 >= cap:
-            heap_compact(ht, hi, hj, hci, hcj, ist, cnt)
-            if ist[HSIZE] + 2 >= cap:
-                return HEAP_FULL
-        te = ht[0]
+        te = hkey[0]
         if sampling:
             while ist[SAMPLE_K] * dts <= te and ist[SAMPLE_K] * dts <= t_end:
                 if ist[NSAMP] >= ke.shape[0]:
@@ -872,17 +851,24 @@ def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, ht, hi, hj, hci, 
             return DONE_TIME
         if log.shape[0] > 0 and ist[NLOG] >= log.shape[0]:
             return LOG_FULL
-        i, j, ci, cj = hi[0], hj[0], hci[0], hcj[0]
-        heap_pop(ht, hi, hj, hci, hcj, ist)
-        if ci != cnt[i]:
-            ist[STALE] += 1
-            continue
+        i = heap[0]
         fst[T_NOW] = te
+        if ef[i] >= 0:
+            face = ef[i]
+            crossing(P, pos, vel, tl, cell, head, nxt, prv, i, face, te)
+            ist[NCROSS] += 1
+            ist[EVENTS] += 1
+            if debug:
+                overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
+            predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef,
+                                   ist, bt, bp, bc, i, te, face, si)
+            continue
+        j = bp[i]
         if j >= 0:
-            if cj != cnt[j]:
+            if bc[i] != cnt[j]:
                 ist[REPREDICT] += 1
-                predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc,
-                        i, te, si, sj)
+                predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp,
+                        bc, i, te, si)
                 continue
             collide_pair(P, pos, vel, tl, lastc, i, j, te, acc, ist, log)
             cnt[i] += 1
@@ -891,28 +877,19 @@ def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, ht, hi, hj, hci, 
             if debug:
                 overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
                 overlap_check(P, pos, vel, tl, j, te, acc, ist, si, sj)
-            predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i,
-                    te, si, sj)
-            predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, j,
-                    te, si, sj)
+            predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc,
+                    i, te, si)
+            predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc,
+                    j, te, si)
             continue
-        if j == BASE or j == SIDE or j == LID:
+        if j != NONE:
             collide_wall(P, pos, vel, tl, lastc, i, j, te, acc, ist, log)
             cnt[i] += 1
-        elif j <= CROSS0 and j > NONE:
-            crossing(P, pos, vel, tl, cell, head, nxt, prv, i, CROSS0 - j, te)
-            ist[NCROSS] += 1
-            ist[EVENTS] += 1
-            if debug:
-                overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
-            predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj,
-                                   ist, bt, bp, bc, i, te, CROSS0 - j, si, sj)
-            continue
         ist[EVENTS] += 1
         if debug:
             overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
-        predict(P, pos, vel, tl, cnt, cell, head, nxt, ht, hi, hj, hci, hcj, ist, bt, bp, bc, i, te,
-                si, sj)
+        predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
+                te, si)
 
 
 # ----------------------------------------------------------------------------- insertion
@@ -947,8 +924,7 @@ def insert(P, cand, pos, nplaced, head, nxt, prv, cell):
         if nplaced >= pos.shape[0]:
             break
         x, y, z = cand[q, 0], cand[q, 1], cand[q, 2]
-        c = cell_of(P, x, y, z)
-        cx, cy, cz = cell_coords(P, c)
+        cx, cy, cz = cell_of(P, x, y, z)
         ok = True
         for dz in range(-1, 2):
             for dy in range(-1, 2):
@@ -959,6 +935,6 @@ def insert(P, cand, pos, nplaced, head, nxt, prv, cell):
                         ok = not _overlaps(P, pos, head, nxt, x, y, z, xx + ncx * (yy + ncy * zz))
         if ok:
             pos[nplaced, 0], pos[nplaced, 1], pos[nplaced, 2] = x, y, z
-            cell_insert(head, nxt, prv, cell, nplaced, c)
+            cell_insert(P, head, nxt, prv, cell, nplaced, cx, cy, cz)
             nplaced += 1
     return nplaced

@@ -129,14 +129,17 @@ class EDMDSystem:
         self.tl = np.zeros(self.n)
         self.cnt = np.zeros(self.n, np.int64)
         self.lastc = np.full(self.n, -1.0e300)
-        self.cell = np.zeros(self.n, np.int64)
+        self.cell = np.zeros((self.n, 3), np.int64)
         self.head = np.full(ncell, -1, np.int64)
         self.nxt = np.full(self.n, -1, np.int64)
         self.prv = np.full(self.n, -1, np.int64)
         self.bt = np.zeros(self.n)
         self.bp = np.zeros(self.n, np.int64)
         self.bc = np.zeros(self.n, np.int64)
-        self._heap(4 * self.n + 64)
+        self.hkey = np.full(self.n, K.INF)
+        self.heap = np.arange(self.n, dtype=np.int64)
+        self.hpos = np.arange(self.n, dtype=np.int64)
+        self.ef = np.full(self.n, -1, np.int64)
         self.ist = np.zeros(K.NIST, np.int64)
         self.fst = np.zeros(K.NFST)
         self.acc = np.zeros(K.NACC)
@@ -154,15 +157,6 @@ class EDMDSystem:
             return max(float(cell_size), diameter)
         per_d3 = self.n * diameter**3 / volume
         return diameter * min(3.0, max(1.0, (self.GRAINS_PER_CELL / max(per_d3, 1e-12)) ** (1 / 3)))
-
-    def _heap(self, cap, keep=0):
-        old = getattr(self, "ht", None)
-        arrays = (np.full(cap, np.inf), np.zeros(cap, np.int64), np.zeros(cap, np.int64),
-                  np.zeros(cap, np.int64), np.zeros(cap, np.int64))
-        if old is not None and keep:
-            for new, o in zip(arrays, (self.ht, self.hi, self.hj, self.hci, self.hcj)):
-                new[:keep] = o[:keep]
-        self.ht, self.hi, self.hj, self.hci, self.hcj = arrays
 
     # ------------------------------------------------------------------ state
 
@@ -215,11 +209,11 @@ class EDMDSystem:
         self.lastc[:] = -1.0e300
         self.ist[:] = 0
         K.initialise(self.P, self.pos, self.vel, self.tl, self.cnt, self.cell, self.head, self.nxt,
-                     self.prv, self.ht, self.hi, self.hj, self.hci, self.hcj, self.ist, self.fst, self.bt,
+                     self.prv, self.hkey, self.heap, self.hpos, self.ef, self.ist, self.fst, self.bt,
                      self.bp, self.bc)
 
-    ARRAYS = ("pos", "vel", "tl", "cnt", "lastc", "cell", "head", "nxt", "prv", "ht", "hi", "hj",
-              "hci", "hcj", "ist", "fst", "bt", "bp", "bc", "acc", "bins", "ke", "P")
+    ARRAYS = ("pos", "vel", "tl", "cnt", "lastc", "cell", "head", "nxt", "prv", "hkey", "heap",
+              "hpos", "ef", "ist", "fst", "bt", "bp", "bc", "acc", "bins", "ke", "P")
 
     def state(self):
         """Every array of the realisation (copies), for a checkpoint."""
@@ -248,17 +242,15 @@ class EDMDSystem:
 
     def run(self, stop_collisions, t_end=math.inf, sampling=False):
         """Advance until ``stop_collisions`` collisions in total (or time ``t_end``); returns the
-        kernel's reason code.  Grows the KE buffer and the calendar as needed."""
+        kernel's reason code.  Grows the KE buffer as needed."""
         while True:
             code = K.advance(self.P, self.pos, self.vel, self.tl, self.cnt, self.lastc, self.cell,
-                             self.head, self.nxt, self.prv, self.ht, self.hi, self.hj, self.hci,
-                             self.hcj, self.ist, self.fst, self.bt, self.bp, self.bc, self.acc,
+                             self.head, self.nxt, self.prv, self.hkey, self.heap, self.hpos,
+                             self.ef, self.ist, self.fst, self.bt, self.bp, self.bc, self.acc,
                              self.bins, self.ke, self.log,
                              int(stop_collisions), float(min(t_end, 1e300)), bool(sampling))
             if code == K.KE_FULL:
                 self.ke = np.concatenate([self.ke, np.zeros(self.ke.size)])
-            elif code == K.HEAP_FULL:
-                self._heap(2 * self.ht.size, keep=int(self.ist[K.HSIZE]))
             else:
                 return code
 
@@ -289,5 +281,5 @@ class EDMDSystem:
                 "side": int(i[K.NSIDE]), "lid": int(i[K.NLID]), "cell_crossings": int(i[K.NCROSS]),
                 "events": int(i[K.EVENTS]), "tc_collisions": int(i[K.NTC]),
                 "slow_elastic_collisions": int(i[K.NSLOW]), "root_iterations": int(i[K.NROOT]),
-                "stale_entries": int(i[K.STALE]), "repredictions": int(i[K.REPREDICT]),
+                "repredictions": int(i[K.REPREDICT]),
                 "overlaps": int(i[K.OVERLAPS]), "max_overlap_rel": float(self.acc[K.MAX_OVERLAP])}
