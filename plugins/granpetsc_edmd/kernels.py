@@ -7,7 +7,7 @@ the wall's e_w, the base and the lid moving with the drive z_b(t).  Each grain k
 event (lazy update, no O(N) work per event).
 
 Event calendar: one entry per grain (Rapaport; Lubachevsky), its earliest predicted event, in
-an indexed binary min-heap (``hkey`` times in heap order, ``heap`` their grains, ``hpos`` each
+an indexed 4-ary min-heap (``hkey`` times in heap order, ``heap`` their grains, ``hpos`` each
 grain's place), updated in place whenever the grain is re-predicted.  The event is the grain's
 cell crossing through face ``ef[i]`` (0..5: −x, +x, −y, +y, −z, +z) or, when ``ef[i]`` is −1, its
 remembered earliest other event: time ``bt[i]``, partner ``bp[i]`` (≥ 0 a grain, :data:`BASE`,
@@ -431,7 +431,7 @@ def cross_time(P, s6, cell, i, t):
 def _sift_up(hkey, heap, hpos, k):
     t, i = hkey[k], heap[k]
     while k > 0:
-        p = (k - 1) >> 1
+        p = (k - 1) >> 2
         if hkey[p] <= t:
             break
         hkey[k] = hkey[p]
@@ -448,17 +448,19 @@ def _sift_down(hkey, heap, hpos, k):
     n = heap.shape[0]
     t, i = hkey[k], heap[k]
     while True:
-        c = 2 * k + 1
+        c = 4 * k + 1
         if c >= n:
             break
-        if c + 1 < n and hkey[c + 1] < hkey[c]:
-            c += 1
-        if hkey[c] >= t:
+        m, tm = c, hkey[c]
+        for q in range(c + 1, min(c + 4, n)):
+            if hkey[q] < tm:
+                m, tm = q, hkey[q]
+        if tm >= t:
             break
-        hkey[k] = hkey[c]
-        heap[k] = heap[c]
+        hkey[k] = tm
+        heap[k] = heap[m]
         hpos[heap[k]] = k
-        k = c
+        k = m
     hkey[k] = t
     heap[k] = i
     hpos[i] = k
