@@ -317,7 +317,7 @@ def side_time(P, s6, t):
     return t + tau
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def pair_time(P, rx, ry, rz, vx, vy, vz, t):
     """Time of the next contact |r + v τ| = d of two grains whose separation r = r_i − r_j and
     relative velocity v are given at time t; INF if none."""
@@ -392,7 +392,7 @@ def build_cells(P, pos, head, nxt, prv, cell):
         cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def cross_time(P, s6, cell, i, t):
     """(time [s], face) at which grain i with state ``s6`` at t leaves its cell ``cell[i]``."""
     per = P[GEOM] == 1.0
@@ -466,7 +466,7 @@ def _sift_down(hkey, heap, hpos, k):
     hpos[i] = k
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def schedule(hkey, heap, hpos, i, t):
     """Set the time of grain i's one calendar entry to t [s] and restore the heap order."""
     k = hpos[i]
@@ -481,7 +481,7 @@ def schedule(hkey, heap, hpos, i, t):
 # ----------------------------------------------------------------------------- prediction
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _scan_cell(P, pos, vel, tl, head, nxt, i, t, c, si, best, partner):
     """Earliest pair event of grain i (state ``si`` at t) with the grains of cell c."""
     g = P[GRAV]
@@ -508,7 +508,7 @@ def _wrap(q, n, per):
     return q if 0 <= q < n else -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
                    walls):
     """Finish grain i's prediction from its earliest pair / side event (``best``, ``partner``):
