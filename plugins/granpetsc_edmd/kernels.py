@@ -3,8 +3,9 @@
 Grains fly on parabolas under gravity between instantaneous binary collisions (thesis §2.2):
 grain–grain by Eq. 2.10 with restitution e, grain–wall (base, cylinder side, lid) by Eq. 2.9 with
 the wall's e_w, the base and the lid moving with the drive z_b(t).  Each grain keeps its own clock:
-``pos[i]``, ``vel[i]`` are valid at ``tl[i]`` and a grain is moved only when it takes part in an
-event (lazy update, no O(N) work per event).
+its state, one row ``gs[i]`` of position (columns 0–2), velocity (3–5) valid at the time ``gs[i, T_STATE]``
+and the time of its last collision ``gs[i, T_LAST]``, is moved only when it takes part in an
+event (lazy update, no O(N) work per event); one row is one cache line.
 
 Event calendar: one entry per grain (Rapaport; Lubachevsky), its earliest predicted event, in
 an indexed 4-ary min-heap (``hkey`` times in heap order, ``heap`` their grains, ``hpos`` each
@@ -59,6 +60,9 @@ FKIND, AMP, OMEGA, GEOM, BOX, HASLID, NCX, NCY, NCZ, X0, Y0, Z0, CWX, CWY, CWZ =
 DTS, PERIOD, NPHASE, DEBUG, VMIN = range(25, 30)
 FM, RATIO, DUTY, WIDTH = range(30, 34)
 
+# columns of the grain states ``gs`` after position (0-2) and velocity (3-5)
+T_STATE, T_LAST = 6, 7
+NGS = 8
 # integer state ``ist``
 EVENTS, NPAIR, NBASE, NSIDE, NLID, NCROSS, NTC, SAMPLE_K, NSAMP, OVERLAPS, NLOG, REPREDICT, \
     SAMPLE_K0, NSLOW, NROOT = range(15)
@@ -151,27 +155,27 @@ def _zb_bound(P):
 
 
 @njit(cache=True)
-def at_time(pos, vel, tl, i, t, g, out):
+def at_time(gs, i, t, g, out):
     """Position and velocity of grain i at time t (parabola) into ``out`` (6,)."""
-    tau = t - tl[i]
-    out[0] = pos[i, 0] + vel[i, 0] * tau
-    out[1] = pos[i, 1] + vel[i, 1] * tau
-    out[2] = pos[i, 2] + vel[i, 2] * tau - 0.5 * g * tau * tau
-    out[3] = vel[i, 0]
-    out[4] = vel[i, 1]
-    out[5] = vel[i, 2] - g * tau
+    tau = t - gs[i, T_STATE]
+    out[0] = gs[i, 0] + gs[i, 3] * tau
+    out[1] = gs[i, 1] + gs[i, 4] * tau
+    out[2] = gs[i, 2] + gs[i, 5] * tau - 0.5 * g * tau * tau
+    out[3] = gs[i, 3]
+    out[4] = gs[i, 4]
+    out[5] = gs[i, 5] - g * tau
 
 
 @njit(cache=True)
-def move(pos, vel, tl, i, t, g):
+def move(gs, i, t, g):
     """Advance grain i's stored state to time t."""
-    tau = t - tl[i]
+    tau = t - gs[i, T_STATE]
     if tau != 0.0:
-        pos[i, 0] += vel[i, 0] * tau
-        pos[i, 1] += vel[i, 1] * tau
-        pos[i, 2] += vel[i, 2] * tau - 0.5 * g * tau * tau
-        vel[i, 2] -= g * tau
-        tl[i] = t
+        gs[i, 0] += gs[i, 3] * tau
+        gs[i, 1] += gs[i, 4] * tau
+        gs[i, 2] += gs[i, 5] * tau - 0.5 * g * tau * tau
+        gs[i, 5] -= g * tau
+        gs[i, T_STATE] = t
 
 
 @njit(cache=True)
@@ -384,11 +388,11 @@ def cell_remove(P, head, nxt, prv, cell, i):
 
 
 @njit(cache=True)
-def build_cells(P, pos, head, nxt, prv, cell):
+def build_cells(P, gs, head, nxt, prv, cell):
     """(Re)build the cell lists from the stored positions (grains in increasing index)."""
     head[:] = -1
-    for i in range(pos.shape[0] - 1, -1, -1):
-        cx, cy, cz = cell_of(P, pos[i, 0], pos[i, 1], pos[i, 2])
+    for i in range(gs.shape[0] - 1, -1, -1):
+        cx, cy, cz = cell_of(P, gs[i, 0], gs[i, 1], gs[i, 2])
         cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz)
 
 
@@ -482,18 +486,18 @@ def schedule(hkey, heap, hpos, i, t):
 
 
 @njit(cache=True, inline="always")
-def _scan_cell(P, pos, vel, tl, head, nxt, i, t, c, si, best, partner):
+def _scan_cell(P, gs, head, nxt, i, t, c, si, best, partner):
     """Earliest pair event of grain i (state ``si`` at t) with the grains of cell c."""
     g = P[GRAV]
     k = head[c]
     while k >= 0:
         if k != i:
-            tau = t - tl[k]
-            rx = si[0] - (pos[k, 0] + vel[k, 0] * tau)
-            ry = si[1] - (pos[k, 1] + vel[k, 1] * tau)
-            rz = si[2] - (pos[k, 2] + (vel[k, 2] - 0.5 * g * tau) * tau)
-            tk = pair_time(P, rx, ry, rz, si[3] - vel[k, 0], si[4] - vel[k, 1],
-                           si[5] - (vel[k, 2] - g * tau), t)
+            tau = t - gs[k, T_STATE]
+            rx = si[0] - (gs[k, 0] + gs[k, 3] * tau)
+            ry = si[1] - (gs[k, 1] + gs[k, 4] * tau)
+            rz = si[2] - (gs[k, 2] + (gs[k, 5] - 0.5 * g * tau) * tau)
+            tk = pair_time(P, rx, ry, rz, si[3] - gs[k, 3], si[4] - gs[k, 4],
+                           si[5] - (gs[k, 5] - g * tau), t)
             if tk < best:
                 best, partner = tk, k
         k = nxt[k]
@@ -536,11 +540,11 @@ def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si
 
 
 @njit(cache=True)
-def predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t,
+def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t,
             si):
     """Schedule grain i's earliest event after time t: pairs over the 27 cells around it, the
     walls, its cell crossing."""
-    at_time(pos, vel, tl, i, t, P[GRAV], si)
+    at_time(gs, i, t, P[GRAV], si)
     best, partner = INF, NONE
     cx, cy, cz = cell[i, 0], cell[i, 1], cell[i, 2]
     ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
@@ -557,7 +561,7 @@ def predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt
                 x = _wrap(cx + dx, ncx, per)
                 if x < 0:
                     continue
-                best, partner = _scan_cell(P, pos, vel, tl, head, nxt, i, t,
+                best, partner = _scan_cell(P, gs, head, nxt, i, t,
                                            x + ncx * (y + ncy * z), si, best, partner)
     if not per:
         ts = side_time(P, si, t)
@@ -568,17 +572,17 @@ def predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt
 
 
 @njit(cache=True)
-def predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt,
+def predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt,
                            bp, bc, i, t, face, si):
     """Re-schedule grain i after it crossed ``face`` into its current cell: its trajectory is
     unchanged, so its remembered non-crossing event still holds, only the 9 cells that have
     just come into range (the slab beyond the new cell) are searched, and the base and lid
     again up to the next crossing unless the remembered event is one of them."""
     if bp[i] >= 0 and bc[i] != cnt[bp[i]]:  # the remembered partner has collided since
-        predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
+        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
                 t, si)
         return
-    at_time(pos, vel, tl, i, t, P[GRAV], si)
+    at_time(gs, i, t, P[GRAV], si)
     best, partner = bt[i], bp[i]
     cx, cy, cz = cell[i, 0], cell[i, 1], cell[i, 2]
     ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
@@ -598,7 +602,7 @@ def predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hp
             z = _wrap(z, ncz, per)
             if x < 0 or y < 0 or z < 0:
                 continue
-            best, partner = _scan_cell(P, pos, vel, tl, head, nxt, i, t, x + ncx * (y + ncy * z),
+            best, partner = _scan_cell(P, gs, head, nxt, i, t, x + ncx * (y + ncy * z),
                                        si, best, partner)
     walls = not per and bp[i] != BASE and bp[i] != LID
     _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
@@ -618,12 +622,12 @@ def _log(log, ist, t, i, j, e, vn0, vn1, vz, z):
 
 
 @njit(cache=True)
-def _restitution(P, lastc, i, j, t, e, vn, ist):
+def _restitution(P, gs, i, j, t, e, vn, ist):
     """The restitution of a collision of grains i, j (j < 0: a wall) at time t, approaching at
     normal speed |vn|: 1 when a grain collided less than t_c before (the TC model, counted in
     ``ist[NTC]``) or when |vn| < v_min (counted in ``ist[NSLOW]``), else ``e``."""
     tc = P[TC]
-    if tc > 0.0 and (t - lastc[i] < tc or (j >= 0 and t - lastc[j] < tc)):
+    if tc > 0.0 and (t - gs[i, T_LAST] < tc or (j >= 0 and t - gs[j, T_LAST] < tc)):
         ist[NTC] += 1
         return 1.0
     if abs(vn) < P[VMIN]:
@@ -633,110 +637,110 @@ def _restitution(P, lastc, i, j, t, e, vn, ist):
 
 
 @njit(cache=True)
-def collide_pair(P, pos, vel, tl, lastc, i, j, t, acc, ist, log):
+def collide_pair(P, gs, i, j, t, acc, ist, log):
     """Eq. 2.10 for grains i, j at time t."""
     g = P[GRAV]
-    move(pos, vel, tl, i, t, g)
-    move(pos, vel, tl, j, t, g)
+    move(gs, i, t, g)
+    move(gs, j, t, g)
     L = P[BOX]
-    rx, ry, rz = pos[i, 0] - pos[j, 0], pos[i, 1] - pos[j, 1], pos[i, 2] - pos[j, 2]
+    rx, ry, rz = gs[i, 0] - gs[j, 0], gs[i, 1] - gs[j, 1], gs[i, 2] - gs[j, 2]
     if P[GEOM] == 1.0:
         rx -= L * math.floor(rx / L + 0.5)
         ry -= L * math.floor(ry / L + 0.5)
         rz -= L * math.floor(rz / L + 0.5)
     r = math.sqrt(rx * rx + ry * ry + rz * rz)
     nx, ny, nz = rx / r, ry / r, rz / r
-    vn = (vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny + (vel[i, 2] - vel[j, 2]) * nz
-    e = _restitution(P, lastc, i, j, t, P[E_PP], vn, ist)
+    vn = (gs[i, 3] - gs[j, 3]) * nx + (gs[i, 4] - gs[j, 4]) * ny + (gs[i, 5] - gs[j, 5]) * nz
+    e = _restitution(P, gs, i, j, t, P[E_PP], vn, ist)
     if vn < 0.0:
         dv = 0.5 * (1.0 + e) * vn
-        vel[i, 0] -= dv * nx
-        vel[i, 1] -= dv * ny
-        vel[i, 2] -= dv * nz
-        vel[j, 0] += dv * nx
-        vel[j, 1] += dv * ny
-        vel[j, 2] += dv * nz
+        gs[i, 3] -= dv * nx
+        gs[i, 4] -= dv * ny
+        gs[i, 5] -= dv * nz
+        gs[j, 3] += dv * nx
+        gs[j, 4] += dv * ny
+        gs[j, 5] += dv * nz
         acc[VIRIAL] += -r * dv
         acc[DISSIPATED] += 0.25 * P[MASS] * (1.0 - e * e) * vn * vn
-    lastc[i] = t
-    lastc[j] = t
+    gs[i, T_LAST] = t
+    gs[j, T_LAST] = t
     ist[NPAIR] += 1
     if ist[NLOG] < log.shape[0]:
-        vn1 = ((vel[i, 0] - vel[j, 0]) * nx + (vel[i, 1] - vel[j, 1]) * ny
-               + (vel[i, 2] - vel[j, 2]) * nz)
-        _log(log, ist, t, i, j, e, vn, vn1, vel[i, 2], pos[i, 2])
+        vn1 = ((gs[i, 3] - gs[j, 3]) * nx + (gs[i, 4] - gs[j, 4]) * ny
+               + (gs[i, 5] - gs[j, 5]) * nz)
+        _log(log, ist, t, i, j, e, vn, vn1, gs[i, 5], gs[i, 2])
 
 
 @njit(cache=True)
-def collide_wall(P, pos, vel, tl, lastc, i, kind, t, acc, ist, log):
+def collide_wall(P, gs, i, kind, t, acc, ist, log):
     """Eq. 2.9 for grain i on the base, side wall or lid at time t (wall velocity z_b' ẑ)."""
     g, m = P[GRAV], P[MASS]
-    move(pos, vel, tl, i, t, g)
+    move(gs, i, t, g)
     if kind == SIDE:
-        rho = math.hypot(pos[i, 0], pos[i, 1])
-        nx, ny = pos[i, 0] / rho, pos[i, 1] / rho
-        vn = vel[i, 0] * nx + vel[i, 1] * ny          # outward normal speed (> 0 approaching)
-        e = _restitution(P, lastc, i, -1, t, P[E_SIDE], vn, ist)
-        k0 = vel[i, 0] ** 2 + vel[i, 1] ** 2
+        rho = math.hypot(gs[i, 0], gs[i, 1])
+        nx, ny = gs[i, 0] / rho, gs[i, 1] / rho
+        vn = gs[i, 3] * nx + gs[i, 4] * ny          # outward normal speed (> 0 approaching)
+        e = _restitution(P, gs, i, -1, t, P[E_SIDE], vn, ist)
+        k0 = gs[i, 3] ** 2 + gs[i, 4] ** 2
         if vn > 0.0:
-            vel[i, 0] -= (1.0 + e) * vn * nx
-            vel[i, 1] -= (1.0 + e) * vn * ny
-        acc[SIDE_IN] += 0.5 * m * (vel[i, 0] ** 2 + vel[i, 1] ** 2 - k0)
-        vn1 = vel[i, 0] * nx + vel[i, 1] * ny
+            gs[i, 3] -= (1.0 + e) * vn * nx
+            gs[i, 4] -= (1.0 + e) * vn * ny
+        acc[SIDE_IN] += 0.5 * m * (gs[i, 3] ** 2 + gs[i, 4] ** 2 - k0)
+        vn1 = gs[i, 3] * nx + gs[i, 4] * ny
         ist[NSIDE] += 1
         vn, vn1 = -vn, -vn1
     else:
         _, vb, _ab = base_motion(P, t)
-        w = vel[i, 2]
+        w = gs[i, 5]
         if kind == BASE:
             vn = w - vb                                # normal (+z) relative speed, < 0 approaching
-            e = _restitution(P, lastc, i, -1, t, P[E_BASE], vn, ist)
+            e = _restitution(P, gs, i, -1, t, P[E_BASE], vn, ist)
             if vn < 0.0:
-                vel[i, 2] = vb - e * vn
-            acc[BASE_IN] += 0.5 * m * (vel[i, 2] ** 2 - w * w)
+                gs[i, 5] = vb - e * vn
+            acc[BASE_IN] += 0.5 * m * (gs[i, 5] ** 2 - w * w)
             ist[NBASE] += 1
-            vn1 = vel[i, 2] - vb
+            vn1 = gs[i, 5] - vb
         else:
             vn = vb - w                                # normal (−z) relative speed
-            e = _restitution(P, lastc, i, -1, t, P[E_LID], vn, ist)
+            e = _restitution(P, gs, i, -1, t, P[E_LID], vn, ist)
             if vn < 0.0:
-                vel[i, 2] = vb + e * vn
-            acc[LID_IN] += 0.5 * m * (vel[i, 2] ** 2 - w * w)
+                gs[i, 5] = vb + e * vn
+            acc[LID_IN] += 0.5 * m * (gs[i, 5] ** 2 - w * w)
             ist[NLID] += 1
-            vn1 = vb - vel[i, 2]
-    lastc[i] = t
+            vn1 = vb - gs[i, 5]
+    gs[i, T_LAST] = t
     if ist[NLOG] < log.shape[0]:
-        _log(log, ist, t, i, kind, e, vn, vn1, vel[i, 2], pos[i, 2])
+        _log(log, ist, t, i, kind, e, vn, vn1, gs[i, 5], gs[i, 2])
 
 
 @njit(cache=True)
-def crossing(P, pos, vel, tl, cell, head, nxt, prv, i, face, t):
+def crossing(P, gs, cell, head, nxt, prv, i, face, t):
     """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box)."""
-    move(pos, vel, tl, i, t, P[GRAV])
+    move(gs, i, t, P[GRAV])
     cell_remove(P, head, nxt, prv, cell, i)
     ax = face // 2
     q, n = cell[i, ax] + (1 if face % 2 == 1 else -1), int(P[NCX + ax])
     if q < 0:
         q = n - 1
-        pos[i, ax] += P[BOX]
+        gs[i, ax] += P[BOX]
     elif q >= n:
         q = 0
-        pos[i, ax] -= P[BOX]
+        gs[i, ax] -= P[BOX]
     cell[i, ax] = q
     cell_insert(P, head, nxt, prv, cell, i, cell[i, 0], cell[i, 1], cell[i, 2])
 
 
 @njit(cache=True)
-def overlap_check(P, pos, vel, tl, i, t, acc, ist, si, sj):
+def overlap_check(P, gs, i, t, acc, ist, si, sj):
     """Debug: overlap of grain i at t with every other grain and the walls (relative to d)."""
     g, d = P[GRAV], P[DIAM]
-    at_time(pos, vel, tl, i, t, g, si)
+    at_time(gs, i, t, g, si)
     worst = 0.0
     L = P[BOX]
-    for k in range(pos.shape[0]):
+    for k in range(gs.shape[0]):
         if k == i:
             continue
-        at_time(pos, vel, tl, k, t, g, sj)
+        at_time(gs, k, t, g, sj)
         rx, ry, rz = si[0] - sj[0], si[1] - sj[1], si[2] - sj[2]
         if P[GEOM] == 1.0:
             rx -= L * math.floor(rx / L + 0.5)
@@ -760,14 +764,14 @@ def overlap_check(P, pos, vel, tl, i, t, acc, ist, si, sj):
 
 
 @njit(cache=True)
-def take_sample(P, pos, vel, tl, t, bins, k):
+def take_sample(P, gs, t, bins, k):
     """Bin every grain at time t (base frame, :func:`granpetsc_dem.kernels.sample`); returns KE [J]."""
-    n = pos.shape[0]
+    n = gs.shape[0]
     tp = np.empty((n, 3))
     tv = np.empty((n, 3))
     s6 = np.empty(6)
     for i in range(n):
-        at_time(pos, vel, tl, i, t, P[GRAV], s6)
+        at_time(gs, i, t, P[GRAV], s6)
         tp[i, 0], tp[i, 1], tp[i, 2] = s6[0], s6[1], s6[2]
         tv[i, 0], tv[i, 1], tv[i, 2] = s6[3], s6[4], s6[5]
     zb, vb, _ = base_motion(P, t)
@@ -778,25 +782,25 @@ def take_sample(P, pos, vel, tl, t, bins, k):
 
 
 @njit(cache=True)
-def energy(P, pos, vel, tl, t):
+def energy(P, gs, t):
     """Total energy Σ m|v|²/2 + m g z of the grains at time t [J]."""
     s6 = np.empty(6)
     e = 0.0
     m, g = P[MASS], P[GRAV]
-    for i in range(pos.shape[0]):
-        at_time(pos, vel, tl, i, t, g, s6)
+    for i in range(gs.shape[0]):
+        at_time(gs, i, t, g, s6)
         e += 0.5 * m * (s6[3] * s6[3] + s6[4] * s6[4] + s6[5] * s6[5]) + m * g * s6[2]
     return e
 
 
 @njit(cache=True)
-def kinetic_temperature(P, pos, vel, tl, t):
+def kinetic_temperature(P, gs, t):
     """θ = ⟨|c − ⟨c⟩|²⟩/3 of all grains at time t [m²/s²]."""
     s6 = np.empty(6)
-    n = pos.shape[0]
+    n = gs.shape[0]
     sx = sy = sz = s2 = 0.0
     for i in range(n):
-        at_time(pos, vel, tl, i, t, P[GRAV], s6)
+        at_time(gs, i, t, P[GRAV], s6)
         sx += s6[3]
         sy += s6[4]
         sz += s6[5]
@@ -808,22 +812,22 @@ def kinetic_temperature(P, pos, vel, tl, t):
 
 
 @njit(cache=True)
-def initialise(P, pos, vel, tl, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst, bt, bp,
+def initialise(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst, bt, bp,
                bc):
     """Cell lists and one calendar entry per grain at the current time."""
-    build_cells(P, pos, head, nxt, prv, cell)
+    build_cells(P, gs, head, nxt, prv, cell)
     hkey[:] = INF
-    for i in range(pos.shape[0]):
+    for i in range(gs.shape[0]):
         heap[i] = i
         hpos[i] = i
     si = np.empty(6)
-    for i in range(pos.shape[0]):
-        predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
+    for i in range(gs.shape[0]):
+        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
                 fst[T_NOW], si)
 
 
 @njit(cache=True)
-def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
+def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
             bt, bp, bc, acc, bins, ke, log, stop_collisions, t_end, sampling):
     """Process events until ``stop_collisions`` collisions in total, time ``t_end``, a full KE
     buffer or log; returns the reason (:data:`DONE_COLLISIONS`, ...).
@@ -845,7 +849,7 @@ def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, hkey, heap, hpos,
                 if ist[NSAMP] >= ke.shape[0]:
                     return KE_FULL
                 ts = ist[SAMPLE_K] * dts
-                ke[ist[NSAMP]] = take_sample(P, pos, vel, tl, ts, bins, ist[SAMPLE_K])
+                ke[ist[NSAMP]] = take_sample(P, gs, ts, bins, ist[SAMPLE_K])
                 ist[NSAMP] += 1
                 ist[SAMPLE_K] += 1
         if te > t_end:
@@ -857,40 +861,40 @@ def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, hkey, heap, hpos,
         fst[T_NOW] = te
         if ef[i] >= 0:
             face = ef[i]
-            crossing(P, pos, vel, tl, cell, head, nxt, prv, i, face, te)
+            crossing(P, gs, cell, head, nxt, prv, i, face, te)
             ist[NCROSS] += 1
             ist[EVENTS] += 1
             if debug:
-                overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
-            predict_after_crossing(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef,
+                overlap_check(P, gs, i, te, acc, ist, si, sj)
+            predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef,
                                    ist, bt, bp, bc, i, te, face, si)
             continue
         j = bp[i]
         if j >= 0:
             if bc[i] != cnt[j]:
                 ist[REPREDICT] += 1
-                predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp,
+                predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp,
                         bc, i, te, si)
                 continue
-            collide_pair(P, pos, vel, tl, lastc, i, j, te, acc, ist, log)
+            collide_pair(P, gs, i, j, te, acc, ist, log)
             cnt[i] += 1
             cnt[j] += 1
             ist[EVENTS] += 1
             if debug:
-                overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
-                overlap_check(P, pos, vel, tl, j, te, acc, ist, si, sj)
-            predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc,
+                overlap_check(P, gs, i, te, acc, ist, si, sj)
+                overlap_check(P, gs, j, te, acc, ist, si, sj)
+            predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc,
                     i, te, si)
-            predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc,
+            predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc,
                     j, te, si)
             continue
         if j != NONE:
-            collide_wall(P, pos, vel, tl, lastc, i, j, te, acc, ist, log)
+            collide_wall(P, gs, i, j, te, acc, ist, log)
             cnt[i] += 1
         ist[EVENTS] += 1
         if debug:
-            overlap_check(P, pos, vel, tl, i, te, acc, ist, si, sj)
-        predict(P, pos, vel, tl, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
+            overlap_check(P, gs, i, te, acc, ist, si, sj)
+        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
                 te, si)
 
 
@@ -898,13 +902,13 @@ def advance(P, pos, vel, tl, cnt, lastc, cell, head, nxt, prv, hkey, heap, hpos,
 
 
 @njit(cache=True)
-def _overlaps(P, pos, head, nxt, x, y, z, c):
+def _overlaps(P, gs, head, nxt, x, y, z, c):
     """True if the point (x, y, z) is closer than d to a grain of cell c."""
     d2 = P[DIAM] * P[DIAM]
     L = P[BOX]
     k = head[c]
     while k >= 0:
-        rx, ry, rz = x - pos[k, 0], y - pos[k, 1], z - pos[k, 2]
+        rx, ry, rz = x - gs[k, 0], y - gs[k, 1], z - gs[k, 2]
         if P[GEOM] == 1.0:
             rx -= L * math.floor(rx / L + 0.5)
             ry -= L * math.floor(ry / L + 0.5)
@@ -916,14 +920,14 @@ def _overlaps(P, pos, head, nxt, x, y, z, c):
 
 
 @njit(cache=True)
-def insert(P, cand, pos, nplaced, head, nxt, prv, cell):
+def insert(P, cand, gs, nplaced, head, nxt, prv, cell):
     """Random sequential insertion: accept candidate points (rows of ``cand``, in order) that
-    overlap no grain placed so far; returns the new count.  ``pos`` rows [0, nplaced) are placed;
+    overlap no grain placed so far; returns the new count.  ``gs`` rows [0, nplaced) are placed;
     the cell lists hold them."""
     ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
     per = P[GEOM] == 1.0
     for q in range(cand.shape[0]):
-        if nplaced >= pos.shape[0]:
+        if nplaced >= gs.shape[0]:
             break
         x, y, z = cand[q, 0], cand[q, 1], cand[q, 2]
         cx, cy, cz = cell_of(P, x, y, z)
@@ -934,9 +938,9 @@ def insert(P, cand, pos, nplaced, head, nxt, prv, cell):
                     xx, yy = _wrap(cx + dx, ncx, per), _wrap(cy + dy, ncy, per)
                     zz = _wrap(cz + dz, ncz, per)
                     if ok and xx >= 0 and yy >= 0 and zz >= 0:
-                        ok = not _overlaps(P, pos, head, nxt, x, y, z, xx + ncx * (yy + ncy * zz))
+                        ok = not _overlaps(P, gs, head, nxt, x, y, z, xx + ncx * (yy + ncy * zz))
         if ok:
-            pos[nplaced, 0], pos[nplaced, 1], pos[nplaced, 2] = x, y, z
+            gs[nplaced, 0], gs[nplaced, 1], gs[nplaced, 2] = x, y, z
             cell_insert(P, head, nxt, prv, cell, nplaced, cx, cy, cz)
             nplaced += 1
     return nplaced

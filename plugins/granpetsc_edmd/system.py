@@ -124,11 +124,8 @@ class EDMDSystem:
         self.nphase = int(P[K.NPHASE])
         ncell = int(np.prod(ncs))
         nz, nr = bins
-        self.pos = np.zeros((self.n, 3))
-        self.vel = np.zeros((self.n, 3))
-        self.tl = np.zeros(self.n)
+        self.gs = np.zeros((self.n, K.NGS))
         self.cnt = np.zeros(self.n, np.int64)
-        self.lastc = np.full(self.n, -1.0e300)
         self.cell = np.zeros((self.n, 3), np.int64)
         self.head = np.full(ncell, -1, np.int64)
         self.nxt = np.full(self.n, -1, np.int64)
@@ -161,6 +158,24 @@ class EDMDSystem:
     # ------------------------------------------------------------------ state
 
     @property
+    def pos(self):
+        """Stored positions [m] (a view of ``gs``; valid at each grain's own clock)."""
+        return self.gs[:, 0:3]
+
+    @pos.setter
+    def pos(self, value):
+        self.gs[:, 0:3] = value
+
+    @property
+    def vel(self):
+        """Stored velocities [m/s] (a view of ``gs``; valid at each grain's own clock)."""
+        return self.gs[:, 3:6]
+
+    @vel.setter
+    def vel(self, value):
+        self.gs[:, 3:6] = value
+
+    @property
     def time(self):
         """Current time t [s]."""
         return float(self.fst[K.T_NOW])
@@ -191,28 +206,27 @@ class EDMDSystem:
                 if zhi <= zlo:
                     raise ValueError("the cell is lower than a grain plus the drive's stroke")
                 cand = np.column_stack([r * np.cos(a), r * np.sin(a), rng.uniform(zlo, zhi, m)])
-            placed = K.insert(P, cand, self.pos, placed, self.head, self.nxt, self.prv, self.cell)
+            placed = K.insert(P, cand, self.gs, placed, self.head, self.nxt, self.prv, self.cell)
             tries += m
             if tries > 2000 * self.n + 100000:
                 raise ValueError(f"random insertion placed only {placed} of {self.n} grains: "
                                  "the cell is too full for random sequential insertion")
-        self.vel[:] = rng.normal(0.0, speed, size=(self.n, 3))
-        self.set_state(self.pos, self.vel, 0.0)
+        self.set_state(self.pos, rng.normal(0.0, speed, size=(self.n, 3)), 0.0)
 
     def set_state(self, pos, vel, t=0.0):
         """All grains at time t; resets counters and the calendar."""
-        self.pos[:] = pos
-        self.vel[:] = vel
-        self.tl[:] = t
+        self.gs[:, 0:3] = pos
+        self.gs[:, 3:6] = vel
+        self.gs[:, K.T_STATE] = t
         self.fst[K.T_NOW] = t
         self.cnt[:] = 0
-        self.lastc[:] = -1.0e300
+        self.gs[:, K.T_LAST] = -1.0e300
         self.ist[:] = 0
-        K.initialise(self.P, self.pos, self.vel, self.tl, self.cnt, self.cell, self.head, self.nxt,
+        K.initialise(self.P, self.gs, self.cnt, self.cell, self.head, self.nxt,
                      self.prv, self.hkey, self.heap, self.hpos, self.ef, self.ist, self.fst, self.bt,
                      self.bp, self.bc)
 
-    ARRAYS = ("pos", "vel", "tl", "cnt", "lastc", "cell", "head", "nxt", "prv", "hkey", "heap",
+    ARRAYS = ("gs", "cnt", "cell", "head", "nxt", "prv", "hkey", "heap",
               "hpos", "ef", "ist", "fst", "bt", "bp", "bc", "acc", "bins", "ke", "P")
 
     def state(self):
@@ -244,7 +258,7 @@ class EDMDSystem:
         """Advance until ``stop_collisions`` collisions in total (or time ``t_end``); returns the
         kernel's reason code.  Grows the KE buffer as needed."""
         while True:
-            code = K.advance(self.P, self.pos, self.vel, self.tl, self.cnt, self.lastc, self.cell,
+            code = K.advance(self.P, self.gs, self.cnt, self.cell,
                              self.head, self.nxt, self.prv, self.hkey, self.heap, self.hpos,
                              self.ef, self.ist, self.fst, self.bt, self.bp, self.bc, self.acc,
                              self.bins, self.ke, self.log,
@@ -258,15 +272,15 @@ class EDMDSystem:
 
     def energy(self):
         """Total energy Σ m|v|²/2 + m g z at the current time [J]."""
-        return float(K.energy(self.P, self.pos, self.vel, self.tl, self.time))
+        return float(K.energy(self.P, self.gs, self.time))
 
     def temperature(self):
         """Granular temperature θ of all grains at the current time [m²/s²]."""
-        return float(K.kinetic_temperature(self.P, self.pos, self.vel, self.tl, self.time))
+        return float(K.kinetic_temperature(self.P, self.gs, self.time))
 
     def snapshot(self):
         """(positions, velocities) of every grain at the current time."""
-        tau = self.time - self.tl
+        tau = self.time - self.gs[:, K.T_STATE]
         g = self.P[K.GRAV]
         pos = self.pos + self.vel * tau[:, None]
         pos[:, 2] -= 0.5 * g * tau**2
