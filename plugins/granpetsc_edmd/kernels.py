@@ -3,9 +3,10 @@
 Grains fly on parabolas under gravity between instantaneous binary collisions (thesis §2.2):
 grain–grain by Eq. 2.10 with restitution e, grain–wall (base, cylinder side, lid) by Eq. 2.9 with
 the wall's e_w, the base and the lid moving with the drive z_b(t).  Each grain keeps its own clock:
-its state, one row ``gs[i]`` of position (columns 0–2), velocity (3–5) valid at the time ``gs[i, T_STATE]``
-and the time of its last collision ``gs[i, T_LAST]``, is moved only when it takes part in an
-event (lazy update, no O(N) work per event); one row is one cache line.
+its state, the row ``gs[i]`` of position (columns 0–2) and velocity (3–5) valid at the time
+``gs[i, T_STATE]`` and the time of its last collision ``gs[i, T_LAST]`` (8 doubles, 64 bytes, so
+a pair test reads one contiguous row), is moved only when it takes part in an event (lazy
+update, no O(N) work per event).
 
 Event calendar: one entry per grain (Rapaport; Lubachevsky), its earliest predicted event, in
 an indexed 4-ary min-heap (``hkey`` times in heap order, ``heap`` their grains, ``hpos`` each
@@ -355,7 +356,7 @@ def cell_index(P, cx, cy, cz):
 
 @njit(cache=True)
 def cell_of(P, x, y, z):
-    """Cell coordinates of a point (clamped to the grid; periodic coordinates are assumed wrapped)."""
+    """Cell coordinates of a point (clamped to the grid; periodic coordinates assumed wrapped)."""
     cx = min(max(int(math.floor((x - P[X0]) / P[CWX])), 0), int(P[NCX]) - 1)
     cy = min(max(int(math.floor((y - P[Y0]) / P[CWY])), 0), int(P[NCY]) - 1)
     cz = min(max(int(math.floor((z - P[Z0]) / P[CWZ])), 0), int(P[NCZ]) - 1)

@@ -222,9 +222,9 @@ class EDMDSystem:
         self.cnt[:] = 0
         self.gs[:, K.T_LAST] = -1.0e300
         self.ist[:] = 0
-        K.initialise(self.P, self.gs, self.cnt, self.cell, self.head, self.nxt,
-                     self.prv, self.hkey, self.heap, self.hpos, self.ef, self.ist, self.fst, self.bt,
-                     self.bp, self.bc)
+        K.initialise(self.P, self.gs, self.cnt, self.cell, self.head, self.nxt, self.prv,
+                     self.hkey, self.heap, self.hpos, self.ef, self.ist, self.fst, self.bt, self.bp,
+                     self.bc)
 
     ARRAYS = ("gs", "cnt", "cell", "head", "nxt", "prv", "hkey", "heap",
               "hpos", "ef", "ist", "fst", "bt", "bp", "bc", "acc", "bins", "ke", "P")
