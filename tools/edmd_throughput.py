@@ -10,7 +10,8 @@ close-packed monolayer on the base (R = d √(N/2)), no lid, the ch. 5 drive
 ``--warmup`` collisions per grain, ``--collisions`` collisions per grain are timed (process CPU
 time and wall time).  The DEM (granpetsc_dem, Table 5-2 coefficients, the thesis dt = 1e-7 s) is
 timed for ``--dem-steps`` steps on the EDMD's final state, and its cost for the EDMD's simulated
-time is extrapolated: N × (t_sim/dt) / (particle-steps/s).  Prints a table; ``--json``.
+time is extrapolated: N × (t_sim/dt) / (particle-steps/s).  Prints a table (with the events per
+timed collision: all, and cell crossings); ``--json`` also has every event kind per collision.
 
   tools/edmd_throughput.py                       # 1 000 and 20 000 grains
   tools/edmd_throughput.py --grains 1000 --collisions 200 --dem-steps 2000
@@ -27,6 +28,9 @@ from pathlib import Path
 
 D, M = 2.3e-3, 6.47e-6
 FREQ, VPK = 11110.0, 0.74
+#: Event counters reported per timed collision (EDMDSystem.counts keys).
+EVENT_KINDS = ("events", "pair", "base", "side", "lid", "cell_crossings", "repredictions",
+               "root_iterations")
 
 
 def edmd_case(n, warmup, per_grain, v_min, seed=1):
@@ -40,19 +44,22 @@ def edmd_case(n, warmup, per_grain, v_min, seed=1):
                    lid_height=40 * D, lid=False)
     s.place_random(seed, 0.3)
     s.run(warmup * n)
-    c0, ev0, t_sim0 = s.collisions, s.counts()["events"], s.time
+    before, t_sim0 = s.counts(), s.time
+    c0, ev0 = before["collisions"], before["events"]
     cpu0, wall0 = time.process_time(), time.perf_counter()
     s.run(c0 + per_grain * n)
     cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
     counts = s.counts()
     coll = s.collisions - c0
+    per_collision = {k: (counts[k] - before[k]) / coll for k in EVENT_KINDS}
     res = {"grains": n, "radius_m": radius, "collisions": coll, "events": counts["events"] - ev0,
            "simulated_s": s.time - t_sim0, "cpu_s": cpu, "wall_s": wall,
            "collisions_per_cpu_s": coll / cpu, "collisions_per_wall_s": coll / wall,
            "events_per_cpu_s": (counts["events"] - ev0) / cpu,
            "tc_fraction": counts["tc_collisions"] / max(counts["collisions"], 1),
            "slow_fraction": counts["slow_elastic_collisions"] / max(counts["collisions"], 1),
-           "pair_fraction": counts["pair"] / max(counts["collisions"], 1)}
+           "pair_fraction": counts["pair"] / max(counts["collisions"], 1),
+           "per_collision": per_collision}
     return res, s
 
 
@@ -112,7 +119,10 @@ def format_row(row):
     text = (f"N={row['grains']:6d}  {row['collisions']:9d} collisions in {row['simulated_s']:.4g} s "
             f"simulated: {row['collisions_per_cpu_s'] / 1e6:.3f} M collisions/CPU-s "
             f"({row['collisions_per_wall_s'] / 1e6:.3f} M/wall-s), "
-            f"{row['events_per_cpu_s'] / 1e6:.3f} M events/CPU-s, pairs {row['pair_fraction']:.2f}, "
+            f"{row['events_per_cpu_s'] / 1e6:.3f} M events/CPU-s, "
+            f"{row['per_collision']['events']:.2f} events/collision "
+            f"({row['per_collision']['cell_crossings']:.2f} cell crossings), "
+            f"pairs {row['pair_fraction']:.2f}, "
             f"TC {row['tc_fraction']:.3f}, below v_min {row['slow_fraction']:.3f}")
     if "dem" in row:
         text += (f"; DEM {row['dem']['particle_steps_per_cpu_s'] / 1e6:.2f} M particle-steps/CPU-s "
