@@ -197,3 +197,76 @@ def test_atmosphere_profile_second_order(name):
     for errs in (emax, el2):
         orders = observed_orders(h, errs)
         assert np.all(orders >= MIN_ORDER), table
+
+
+# ------------------------------------------------------------------ the column solver itself
+def cs_pressure(floor):
+    """Scaled Carnahan–Starling pressure φθ(1 + 4φχ) on φ floored at ``floor``, counting calls."""
+    def pressure(phi, theta):
+        pressure.calls += 1
+        f = np.maximum(phi, floor)
+        return f * theta * (1.0 + 4.0 * f * (2.0 - f) / (2.0 * (1.0 - f) ** 3))
+    pressure.calls = 0
+    return pressure
+
+
+def march_reference(phi0, theta, dz, nz, pressure, gravity):
+    """The face balances marched row by row with brentq from φ_0 (an independent reference)."""
+    half = 0.5 * dz * gravity
+    lhs = lambda f: pressure(np.array([f]), np.array([theta]))[0] + half * f  # noqa: E731
+    column = np.zeros(nz)
+    column[0] = phi0
+    for j in range(nz - 1):
+        rhs = lhs(column[j]) - 2.0 * half * column[j]
+        if not (rhs > lhs(0.0) and column[j] > 0.0):
+            break
+        column[j + 1] = brentq(lambda f: lhs(f) - rhs, 0.0, column[j], xtol=1e-300, rtol=1e-15)
+    return column
+
+
+@pytest.mark.parametrize("theta, solid_height, nz, gravity", [
+    (0.05, 1.0, 120, 1.0),     # dense bed with a top well below the lid: rows above it empty
+    (1.0, 2.6, 48, 1.0),       # dense at the base, down to φ ~ 1e-3 at the lid
+    (4.0, 1e-6, 16, 1.0),      # dilute (ideal gas) over the whole cell
+    (1.0, 2.0, 24, 0.0),       # free fall: a uniform column
+])
+def test_column_solves_the_face_balances(theta, solid_height, nz, gravity):
+    """hydrostatic_column: every face balance p_{j+1} + hφ_{j+1} = p_j − hφ_j to round-off, the
+    march's top (rows above it 0), the grain count to 1e-14, the row-by-row march from its base
+    value to 1e-12, and a few closure calls in all (one per Newton iteration of the column)."""
+    from granpetsc.hydro.hydrostatic import hydrostatic_column
+
+    dz = 16.0 / nz
+    pressure = cs_pressure(1e-14)
+    column = hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=gravity)
+    calls = pressure.calls
+    assert abs(column.sum() * dz / solid_height - 1.0) <= 1e-14
+    half = 0.5 * dz * gravity
+    top = np.count_nonzero(column)
+    assert np.all(column[top:] == 0.0) and np.all(column[:top] > 0.0)
+    p = pressure(column, np.full(nz, theta))
+    lhs, rhs = p + half * column, p - half * column
+    scale = lhs[1:top] + p[:top - 1] + half * column[:top - 1]
+    assert np.max(np.abs(lhs[1:top] - rhs[:top - 1]) / scale, initial=0.0) <= 1e-15
+    floor = pressure(np.zeros(1), np.full(1, theta))[0]
+    assert np.all(rhs[:top - 1] > floor)
+    assert top == nz or rhs[top - 1] <= floor
+    reference = march_reference(column[0], theta, dz, nz, pressure, gravity)
+    assert np.count_nonzero(reference) == top
+    np.testing.assert_allclose(column, reference, rtol=1e-12, atol=0.0)
+    assert calls <= 10, calls
+    if gravity == 0.0:
+        np.testing.assert_allclose(column, solid_height / (nz * dz), rtol=1e-14)
+
+
+def test_column_refuses_what_no_column_holds():
+    """More grains than the cell holds, and a pressure that falls with φ: InputError with the key."""
+    from granpetsc.errors import InputError
+    from granpetsc.hydro.hydrostatic import hydrostatic_column
+
+    with pytest.raises(InputError, match="cell.height"):
+        hydrostatic_column(1.0, 0.5, 10, 0.64 * 5.0, cs_pressure(1e-14))
+    with pytest.raises(InputError, match="numerics.initial_temperature"):
+        hydrostatic_column(1.0, 0.5, 10, 1.0, lambda phi, theta: -10.0 * phi * theta)
+    with pytest.raises(InputError, match="numerics.initial_temperature"):   # base past φ = 0.6399
+        hydrostatic_column(0.05, 16.0 / 120, 120, 1.49, cs_pressure(1e-14))

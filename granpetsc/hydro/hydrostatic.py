@@ -6,18 +6,22 @@ With u = v = 0 and uniform θ the axial momentum balance on the face between cel
 discretisation keeps at rest to round-off (the well-balanced property, DESIGN §5).
 
 At uniform θ the pressure is a function of φ alone, so one closure call on a dense φ table gives
-the march's upward map to ~1e-8; the base value is found on that table, and the column is then
-marched once more with the closure itself (a Newton iteration per cell started from the table's
-value), its base corrected until the grain count holds to ~1e-14 relative. That costs a few closure
-calls per cell instead of hundreds.
+the march's upward map to ~1e-8 (a compiled march); the base value is found on that table. The
+tabulated column is then the start of a Newton iteration on the whole column at once, the face
+balances and the grain count together (a lower-bidiagonal system bordered by the mass row), one
+closure call per iteration, until the balance holds to round-off and the grain count to ~1e-14.
 """
 
 import numpy as np
+from numba import njit
 
 from granpetsc.errors import InputError
 
 PHI_CEILING = 0.6399
 TABLE_POINTS = 4097
+#: relative step of the pressure's forward difference in the column's Newton iteration
+SLOPE_STEP = 1e-7
+EPS = np.finfo(float).eps
 
 
 class _Balance:
@@ -34,64 +38,89 @@ class _Balance:
         self.table_phi = np.linspace(0.0, PHI_CEILING, TABLE_POINTS)
         self.table_p = pressure(self.table_phi, np.full(TABLE_POINTS, theta))
         self.table_lhs = self.table_p + self.half * self.table_phi
-        self.table_slope = np.diff(self.table_lhs) / np.diff(self.table_phi)
-        if not np.all(self.table_slope > 0.0):
+        self.floor = self.table_lhs[0]   # lhs(0): nothing above a cell whose rhs is below it
+        if not np.all(np.diff(self.table_lhs) > 0.0):
             raise InputError(
                 f"the pressure at T* = {theta:.4g} does not increase with φ, so no hydrostatic "
                 f"column exists; check the closure or set numerics.initial_temperature higher",
                 key="numerics.initial_temperature")
 
-    def lhs(self, phi):
-        """p(φ) + hφ with the closure's pressure."""
-        return self.pressure(phi, np.full_like(phi, self.theta)) + self.half * phi
-
-    def rhs(self, phi, exact):
-        """p(φ) − hφ of the cell below, from the closure or from the table."""
-        p = (self.pressure(phi, np.full_like(phi, self.theta)) if exact
-             else np.interp(phi, self.table_phi, self.table_p))
-        return p - self.half * phi
+    def table_march(self, phi_base, nz):
+        """Columns φ_j (shape (nz, k)) from k base values on the table; 0 above a column's top."""
+        return _table_march(np.atleast_1d(np.asarray(phi_base, dtype=float)), nz,
+                            self.table_phi, self.table_p, self.table_lhs, self.half)
 
     def up_table(self, rhs):
         """φ above from the table (linear inverse interpolation; clamped to the table's ends)."""
         return np.interp(rhs, self.table_lhs, self.table_phi)
 
-    def up_exact(self, rhs, guess, iterations=60):
-        """φ with lhs(φ) = rhs to round-off: safeguarded Newton from ``guess`` with the table's
-        slope (a chord iteration; converges as fast as the table is accurate)."""
-        top = self.table_lhs[-1]
-        target = np.minimum(rhs, top)
-        x = np.clip(guess, 0.0, PHI_CEILING)
-        lo, hi = np.zeros_like(x), np.full_like(x, PHI_CEILING)
-        for _ in range(iterations):
-            f = self.lhs(x) - target
-            lo = np.where(f < 0.0, x, lo)
-            hi = np.where(f < 0.0, hi, x)
-            k = np.clip(np.searchsorted(self.table_phi, x) - 1, 0, TABLE_POINTS - 2)
-            newton = x - f / self.table_slope[k]
-            inside = (newton >= lo) & (newton <= hi)
-            x_new = np.where(inside, newton, 0.5 * (lo + hi))
-            if np.all((np.abs(x_new - x) <= 1e-15 * np.abs(x)) | (f == 0.0)):
-                return np.where(rhs >= top, PHI_CEILING, x_new)
-            x = x_new
-        return np.where(rhs >= top, PHI_CEILING, x)
+    def pressure_and_slope(self, phi):
+        """p(φ) and dp/dφ (forward difference, step :data:`SLOPE_STEP` φ) in one closure call."""
+        step = SLOPE_STEP * np.maximum(phi, 1e-300)
+        both = self.pressure(np.concatenate((phi, phi + step)), np.full(2 * phi.size, self.theta))
+        p = both[:phi.size]
+        return p, (both[phi.size:] - p) / step
 
-    def march(self, phi_base, nz, exact):
-        """Columns φ_j (shape (nz,) + phi_base.shape) from base values; cells above a column's
-        top are 0. ``exact``: with the closure (round-off balance), else on the table."""
-        phi_base = np.atleast_1d(np.asarray(phi_base, dtype=float))
-        columns = np.zeros((nz,) + phi_base.shape)
-        columns[0] = phi_base
-        floor = self.table_lhs[0]   # lhs(0): nothing above a cell whose rhs is below it
+
+@njit(cache=True)
+def _interp(x, xp, fp):
+    """np.interp(x, xp, fp) of one x on increasing xp (clamped to the ends), by bisection."""
+    if x <= xp[0]:
+        return fp[0]
+    if x >= xp[-1]:
+        return fp[-1]
+    lo, hi = 0, xp.size - 1
+    while hi - lo > 1:
+        mid = (lo + hi) >> 1
+        if xp[mid] <= x:
+            lo = mid
+        else:
+            hi = mid
+    w = (x - xp[lo]) / (xp[hi] - xp[lo])
+    return fp[lo] + w * (fp[hi] - fp[lo])
+
+
+@njit(cache=True)
+def _table_march(phi_base, nz, table_phi, table_p, table_lhs, half):
+    """φ_{j+1} = lhs⁻¹(rhs(φ_j)) on the table (linear interpolation), column by column; p(φ)
+    read off the uniform φ nodes directly."""
+    columns = np.zeros((nz, phi_base.size))
+    floor = table_lhs[0]
+    last = table_phi.size - 1
+    spacing = table_phi[last] / last
+    for k in range(phi_base.size):
+        below = phi_base[k]
+        columns[0, k] = below
         for j in range(nz - 1):
-            below = columns[j]
-            rhs = self.rhs(below, exact)
-            alive = (rhs > floor) & (below > 0.0)
-            if not np.any(alive):
+            i = min(max(int(below / spacing), 0), last - 1)
+            w = min(max((below - table_phi[i]) / spacing, 0.0), 1.0)
+            rhs = table_p[i] + w * (table_p[i + 1] - table_p[i]) - half * below
+            if not (rhs > floor and below > 0.0):
                 break
-            guess = self.up_table(rhs)
-            above = self.up_exact(rhs, guess) if exact else guess
-            columns[j + 1] = np.where(alive, above, 0.0)
-        return columns
+            below = _interp(rhs, table_lhs, table_phi)
+            columns[j + 1, k] = below
+    return columns
+
+
+@njit(cache=True)
+def _bordered_step(residual, lhs_slope, rhs_slope):
+    """The face balances' Newton step lhs'_{j+1} δ_{j+1} − rhs'_j δ_j = −R_j (j < m − 1,
+    m = lhs_slope.size) as δ = a + δ_0 b, by forward substitution (a_0 = 0, b_0 = 1)."""
+    m = lhs_slope.size
+    a, b = np.zeros(m), np.zeros(m)
+    b[0] = 1.0
+    for j in range(m - 1):
+        a[j + 1] = (-residual[j] + rhs_slope[j] * a[j]) / lhs_slope[j + 1]
+        b[j + 1] = rhs_slope[j] * b[j] / lhs_slope[j + 1]
+    return a, b
+
+
+def _top(balance, column, p):
+    """Number of rows the march keeps nonzero above row 0 of ``column`` (pressures ``p``): the
+    first row whose rhs p − hφ is not above lhs(0), or whose φ is not positive, is the top."""
+    rhs = p - balance.half * column
+    dead = ~((rhs > balance.floor) & (column > 0.0))
+    return int(np.argmax(dead)) + 1 if dead.any() else column.size + 1
 
 
 def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0):
@@ -105,21 +134,10 @@ def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0):
     balance = _Balance(theta, dz, pressure, gravity)
 
     def table_mass(base):
-        return balance.march(base, nz, exact=False).sum(axis=0) * dz
+        return balance.table_march(base, nz).sum(axis=0) * dz
 
-    base = _table_base(table_mass, solid_height)
-    column = None
-    for _ in range(8):   # Newton on the exact column's mass, the slope from the table
-        column = balance.march(np.array([base]), nz, exact=True)[:, 0]
-        f = column.sum() * dz - solid_height
-        if abs(f) <= 1e-14 * solid_height:
-            break
-        step = 1e-7 * base
-        slope = (table_mass(np.array([base + step])) - table_mass(np.array([base - step])))[0]
-        slope /= 2.0 * step
-        if not slope > 0.0:
-            break
-        base = float(np.clip(base - f / slope, 0.0, PHI_CEILING))
+    column = balance.table_march(_table_base(table_mass, solid_height), nz)[:, 0]
+    _newton_column(balance, column, dz, solid_height)
     held = column.sum() * dz
     if abs(held - solid_height) > 1e-8 * solid_height:
         raise InputError(
@@ -127,6 +145,44 @@ def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0):
             f"of {held:.6g} d instead of {solid_height:.6g} d); set numerics.initial_temperature "
             f"higher or raise cell.height", key="numerics.initial_temperature")
     return column
+
+
+def _newton_column(balance, column, dz, solid_height, iterations=40):
+    """Newton on the whole ``column`` (in place, from the tabulated one): the face balances of
+    its rows 0..m−1 and the mass row Δz Σ φ_j = ``solid_height``, one closure call per iteration;
+    the top (rows above it 0) moved as the march would put it. The base stays in
+    [0, :data:`PHI_CEILING`]: where no base there holds the grains, the column is the one at
+    that end (the caller's mass check refuses it)."""
+    nz = column.size
+    m = int(np.count_nonzero(column)) or 1        # rows 0..m−1 hold grains
+    for _ in range(iterations):
+        phi = column[:m]
+        p, slope = balance.pressure_and_slope(phi)
+        top = min(_top(balance, phi, p), nz)
+        if top < m:                   # the march stops below row m: clear the rows above
+            column[top:] = 0.0
+            m = top
+            continue
+        if top > m:                   # row m holds grains: start it and those above on the table
+            above = balance.up_table(p[-1] - balance.half * phi[-1])
+            column[m:] = balance.table_march(above, nz - m)[:, 0]
+            m += int(np.count_nonzero(column[m:]))
+            continue
+        weight = balance.half * phi
+        lhs, rhs, lhs_slope = p + weight, p - weight, slope + balance.half
+        a, b = _bordered_step(lhs[1:] - rhs[:-1], lhs_slope, slope - balance.half)
+        if not b.sum() > 0.0:         # the grain count does not grow with the base value
+            return
+        base_step = (solid_height / dz - phi.sum() - a.sum()) / b.sum()   # Δz Σ(φ + δ) = H
+        base_step = min(max(phi[0] + base_step, 0.0), PHI_CEILING) - phi[0]
+        step = a + base_step * b
+        phi += step
+        np.clip(phi, 0.0, PHI_CEILING, out=phi)
+        # converged when every step is below the round-off of the face balance it solves
+        noise = 1e-15 * phi
+        noise[1:] += 4.0 * EPS * (lhs[1:] + p[:-1] + weight[:-1]) / lhs_slope[1:]
+        if np.all(np.abs(step) <= noise):
+            return
 
 
 def _table_base(table_mass, solid_height, rounds=3):
