@@ -7,6 +7,9 @@ subcommand: name → an object with ``help``, ``description``, ``add_arguments(p
 ``run(args, echo)``).
 Built-in plugins register through the same groups as third-party ones (``pyproject.toml``).
 The registry is lazy: listing never imports a plugin module; :func:`load` imports only the one named.
+Each group's entry points are read once per process (a scan of every installed distribution costs
+~4 ms, and a run looks plugins up a dozen times); :func:`refresh` reads them again, for code that
+installs or removes plugins while it runs.
 
 >>> Closure = load("granpetsc.closures", "jenkins_richman")   # doctest: +SKIP
 >>> load("granpetsc.closures", MyClosure) is MyClosure        # classes pass through  # doctest: +SKIP
@@ -37,6 +40,8 @@ _KIND = {
 
 # Duplicates already warned about, so each conflict warns once per process.
 _warned: set[tuple[str, str]] = set()
+# {group: {name: EntryPoint}} of the groups read so far (see refresh()).
+_table: dict[str, dict[str, metadata.EntryPoint]] = {}
 
 
 class PluginDuplicateWarning(UserWarning):
@@ -56,10 +61,26 @@ def _dist_name(ep):
 def available(group: str) -> dict[str, metadata.EntryPoint]:
     """Installed plugins of ``group`` as {name: EntryPoint}; imports no plugin module.
 
-    When two entry points share a name the first one found wins and a
+    Read from the installed distributions at the first call per group and process (see
+    :func:`refresh`). When two entry points share a name the first one found wins and a
     :class:`PluginDuplicateWarning` names both.
     """
     _check_group(group)
+    found = _table.get(group)
+    if found is None:
+        found = _table[group] = _read(group)
+    return dict(found)
+
+
+def refresh() -> None:
+    """Forget the entry points read so far: the next lookup of each group reads the installed
+    distributions again (after installing or removing a plugin package in this process)."""
+    _table.clear()
+    importlib.invalidate_caches()
+
+
+def _read(group):
+    """{name: EntryPoint} of ``group`` from the installed distributions, sorted by name."""
     found: dict[str, metadata.EntryPoint] = {}
     for ep in metadata.entry_points(group=group):
         first = found.get(ep.name)
@@ -76,7 +97,7 @@ def available(group: str) -> dict[str, metadata.EntryPoint]:
                 f"{first.value} (distribution {_dist_name(first)}) and {ep.value} "
                 f"(distribution {_dist_name(ep)}); using {first.value}",
                 PluginDuplicateWarning,
-                stacklevel=2,
+                stacklevel=3,
             )
     return dict(sorted(found.items()))
 

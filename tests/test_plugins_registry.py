@@ -81,22 +81,29 @@ def test_unknown_name_lists_installed():
     assert "Did you mean 'jenkins_louge'" in msg
 
 
-def add_entry_point(monkeypatch, group, name, value):
-    """Make importlib.metadata report one more entry point ``name = value`` in ``group``."""
-    extra = metadata.EntryPoint(name=name, value=value, group=group)
+@pytest.fixture
+def add_entry_point(monkeypatch):
+    """``add(group, name, value)`` makes importlib.metadata report one more entry point
+    ``name = value`` in ``group`` and the registry read it (plugins.refresh()); the registry
+    forgets it again after the test."""
     real = metadata.entry_points
+    extra = []
 
     def fake(**kw):
-        eps = list(real(**kw))
-        if kw.get("group") == group:
-            eps.append(extra)
-        return eps
+        return list(real(**kw)) + [ep for ep in extra if ep.group == kw.get("group")]
 
-    monkeypatch.setattr(plugins.metadata, "entry_points", fake)
+    def add(group, name, value):
+        extra.append(metadata.EntryPoint(name=name, value=value, group=group))
+        monkeypatch.setattr(plugins.metadata, "entry_points", fake)
+        plugins.refresh()
+
+    yield add
+    monkeypatch.undo()
+    plugins.refresh()
 
 
-def test_broken_plugin_names_entry_point(monkeypatch):
-    add_entry_point(monkeypatch, "granpetsc.walls", "broken", "granpetsc_no_such_module:Thing")
+def test_broken_plugin_names_entry_point(add_entry_point):
+    add_entry_point("granpetsc.walls", "broken", "granpetsc_no_such_module:Thing")
     assert "broken" in plugins.available("granpetsc.walls")
     with pytest.raises(InputError) as info:
         plugins.load("granpetsc.walls", "broken")
@@ -104,18 +111,54 @@ def test_broken_plugin_names_entry_point(monkeypatch):
     assert "granpetsc_no_such_module:Thing" in msg and "ModuleNotFoundError" in msg
 
 
-def test_missing_object_in_module(monkeypatch):
-    add_entry_point(monkeypatch, "granpetsc.walls", "ghost", "granpetsc_walls.adiabatic:NoSuchWall")
+def test_missing_object_in_module(add_entry_point):
+    add_entry_point("granpetsc.walls", "ghost", "granpetsc_walls.adiabatic:NoSuchWall")
     with pytest.raises(InputError, match="AttributeError"):
         plugins.load("granpetsc.walls", "ghost")
 
 
-def test_duplicate_names_warn(monkeypatch):
-    add_entry_point(monkeypatch, "granpetsc.forcing", "sine", "elsewhere.forcing:Sine")
+def test_duplicate_names_warn(add_entry_point, monkeypatch):
     monkeypatch.setattr(plugins, "_warned", set())
-    with pytest.warns(plugins.PluginDuplicateWarning, match="sine"):
+    add_entry_point("granpetsc.forcing", "sine", "elsewhere.forcing:Sine")
+    with pytest.warns(plugins.PluginDuplicateWarning, match="sine") as record:
         eps = plugins.available("granpetsc.forcing")
     assert eps["sine"].value == "granpetsc_forcing.sine:SineForcing"  # first one wins
+    assert record[0].filename == __file__   # the warning points at the caller of available()
+
+
+def test_entry_points_read_once_per_group(monkeypatch):
+    """A group's entry points are read at its first lookup only; refresh() reads them again (a
+    plugin installed while the process runs), and a caller's copy cannot change the registry."""
+    calls = []
+    real = metadata.entry_points
+
+    def counting(**kw):
+        calls.append(kw.get("group"))
+        return real(**kw)
+
+    monkeypatch.setattr(plugins.metadata, "entry_points", counting)
+    plugins.refresh()
+    try:
+        first = plugins.available("granpetsc.walls")
+        plugins.load("granpetsc.walls", "adiabatic")
+        plugins.names("granpetsc.walls")
+        plugins.describe(["granpetsc.walls"])
+        assert calls == ["granpetsc.walls"]
+        first.clear()
+        assert "adiabatic" in plugins.available("granpetsc.walls")
+        plugins.available("granpetsc.forcing")
+        assert calls == ["granpetsc.walls", "granpetsc.forcing"]
+        extra = metadata.EntryPoint(name="late", value="granpetsc_walls.adiabatic:AdiabaticWall",
+                                    group="granpetsc.walls")
+        monkeypatch.setattr(plugins.metadata, "entry_points",
+                            lambda **kw: list(counting(**kw)) + ([extra] if kw.get("group") ==
+                                                           "granpetsc.walls" else []))
+        assert "late" not in plugins.available("granpetsc.walls")   # still the table read first
+        plugins.refresh()
+        assert plugins.load("granpetsc.walls", "late").__name__ == "AdiabaticWall"
+    finally:
+        monkeypatch.undo()
+        plugins.refresh()
 
 
 def test_describe_rows():
