@@ -33,6 +33,10 @@ from granpetsc.hydro.model import KineticRZModel
 COLUMN_COMPONENTS = [PHI, THETA, V]
 #: the 3×3 neighbours of the 2-D Jacobian blocks in the same radial column: south, self, north
 AXIAL_NEIGHBOURS = [1, 4, 7]
+#: flat positions in a 2-D block row (row comp, neighbour, col comp) = (4, 9, 4) of the column's
+#: entries, in the order (row comp, axial neighbour, col comp) of its 3 × (3·3) block rows
+COLUMN_ENTRIES = np.ravel_multi_index(
+    np.ix_(COLUMN_COMPONENTS, AXIAL_NEIGHBOURS, COLUMN_COMPONENTS), (4, 9, 4)).ravel()
 
 
 class ColumnGrid(Grid):
@@ -122,7 +126,8 @@ class ColumnDiscretisation(RZDiscretisation):
     :meth:`residual_arrays` keeps the 2-D layout (ny, 1, 4) (its u row is the algebraic side-wall
     row u = 0, zero for every column state) and accepts Ẋ in either layout. The column has no
     side wall: whatever the side-wall plugin, its ghost velocity is the slip one and its heat
-    flux zero (no plugin call), the adiabatic slip wall that scene validation asks for.
+    flux and the flux's linearisation zero (no plugin call), the adiabatic slip wall that scene
+    validation asks for.
     """
 
     def __init__(self, *args, **kwargs):
@@ -130,6 +135,7 @@ class ColumnDiscretisation(RZDiscretisation):
         side = self.boundaries.side
         side.reflection = self.boundaries.reflections[0] = 1.0
         side.heat_flux = _no_side_flux
+        side.linearisation = _no_side_linearisation
 
     def residual_arrays(self, t, X, Xdot_owned, out=None):
         if Xdot_owned.shape[-1] == len(COLUMN_COMPONENTS):
@@ -149,12 +155,12 @@ class ColumnDiscretisation(RZDiscretisation):
         self.jacobian_evaluations += 1
         g = self.grid
         P0 = g.padded_patch(X).copy()
-        blocks = self.jacobian_blocks(t, P0, g.embed(g.owned(Xdot)), shift)[:, 0]
-        c, nb = COLUMN_COMPONENTS, AXIAL_NEIGHBOURS
-        column = blocks[:, c][:, :, nb][..., c]          # (ny, row comp, neighbour, col comp)
+        blocks = self.jacobian_blocks(t, P0, g.embed(g.owned(Xdot)), shift)
+        column = np.take(blocks.reshape(g.ny, -1), COLUMN_ENTRIES, axis=1)   # (ny, 3 · 3 · 3)
         L = self._jacobian_layout()
-        cols = np.ascontiguousarray(L["cols"][:, nb])
-        Pmat.setValuesBlockedLocalRCV(L["rows"], cols, column.reshape(g.ny, -1),
+        if "axial_cols" not in L:
+            L["axial_cols"] = np.ascontiguousarray(L["cols"][:, AXIAL_NEIGHBOURS])
+        Pmat.setValuesBlockedLocalRCV(L["rows"], L["axial_cols"], column,
                                       addv=PETSc.InsertMode.INSERT_VALUES)
         Pmat.assemble()
         if J != Pmat:
@@ -164,6 +170,14 @@ class ColumnDiscretisation(RZDiscretisation):
 def _no_side_flux(values, t):
     """The heat flux through a column's side: none."""
     return np.zeros(values.shape[1:])
+
+
+def _no_side_linearisation(values, t):
+    """:meth:`~granpetsc.hydro.boundaries.Wall.linearisation` of :func:`_no_side_flux`: zero
+    flux and derivatives (what its forward differences give, without the plugin call)."""
+    out = np.zeros((7, values.shape[1]))
+    out[4:] = values
+    return out
 
 
 class KineticZModel(KineticRZModel):
