@@ -10,16 +10,19 @@ with the radial resolution of the thesis scene:
 - ``vibrating``: the 38.2 Hz cell (configs/column_1d_38hz.yaml, 32 cells, 8d; 2-D nr = 8 as in
   configs/nmr_38hz.yaml), BDF2 over ``--cycles`` drive cycles.
 
-Every run is timed whole (model set-up and ``model.run``: initial state, solve, outputs) and
-without its initial state (``hydrostatic_state()``, the same 1-D computation in both models, timed
-inside the run); the
-models run one right after the other, ``--repeat`` times after an untimed warm-up, and the table
-gives the medians and the 2-D/1-D ratios, with the load (``uptime``) before and after.
+Every run is timed whole (model set-up and ``model.run``: initial state, solve, outputs), and
+inside it the initial state (``hydrostatic_state()``, the same 1-D computation in both models) and
+the output files (``checkpoint.write`` and the run record's result.h5/xdmf,
+``record.write_result_files``: a fixed cost, nearly the same in both models); the models run one
+right after the other, ``--repeat`` times after an untimed warm-up, and the table gives the
+medians and the 2-D/1-D ratios of the whole run, of the run without its initial state, and of
+the run without its initial state and output files, with the load (``uptime``) before and after.
 
     .venv/bin/python tools/kinetic_z_speed.py [--cases steady vibrating] [--repeat 3]
 """
 
 import argparse
+import contextlib
 import copy
 import os
 import statistics
@@ -50,36 +53,51 @@ def as_2d(d, nr):
     return d
 
 
+@contextlib.contextmanager
+def timed(owner, name, spent):
+    """Within the block, ``owner.name`` adds the seconds of each call to ``spent`` (a list)."""
+    real = getattr(owner, name)
+
+    def wrapper(*args, **kwargs):
+        t = time.perf_counter()
+        try:
+            return real(*args, **kwargs)
+        finally:
+            spent.append(time.perf_counter() - t)
+
+    setattr(owner, name, wrapper)
+    try:
+        yield
+    finally:
+        setattr(owner, name, real)
+
+
 def timed_run(d, outdir):
-    """(total s, initial state s, summary) of one in-process run of scene mapping ``d``."""
+    """(total s, initial state s, output files s, summary) of one in-process run of scene
+    mapping ``d``."""
     from granpetsc import plugins
     from granpetsc.config import scene_from_dict
+    from granpetsc.hydro import checkpoint
     from granpetsc.petsc_options import apply_scene_options
+    from granpetsc.simulation import record
 
     scene = scene_from_dict(d)
     cls = plugins.load("granpetsc.models", scene.model)
     applied = apply_scene_options(scene.numerics.petsc)
+    init, outputs = [], []
     try:
-        t0 = time.perf_counter()
-        model = cls(scene)
-        start = model.hydrostatic_state
-        init = []
-
-        def timed_start(*args, **kwargs):   # the run's own initial state, timed
-            t = time.perf_counter()
-            X = start(*args, **kwargs)
-            init.append(time.perf_counter() - t)
-            return X
-
-        model.hydrostatic_state = timed_start
-        summary = model.run(outdir)
-        total = time.perf_counter() - t0
+        with timed(checkpoint, "write", outputs), timed(record, "write_result_files", outputs):
+            t0 = time.perf_counter()
+            model = cls(scene)
+            with timed(model, "hydrostatic_state", init):   # the run's own initial state
+                summary = model.run(outdir)
+            total = time.perf_counter() - t0
     finally:
         from petsc4py import PETSc
 
         for key in applied:
             PETSc.Options().delValue(key)
-    return total, sum(init), summary
+    return total, sum(init), sum(outputs), summary
 
 
 def load_average():
@@ -106,33 +124,33 @@ def main(argv=None):
             nz = column["numerics"]["grid"][0]
             variants = [(f"1-D [{nz}]", column), (f"2-D [2, {nz}]", as_2d(column, 2)),
                         (f"2-D [{nr_scene}, {nz}]", as_2d(column, nr_scene))]
-            times = {name: ([], []) for name, _ in variants}
+            times = {name: [] for name, _ in variants}
             steps = {}
             for rep in range(args.repeat + 1):          # the first round warms up (numba, caches)
                 for k, (name, d) in enumerate(variants):
                     out = Path(tmp) / f"{case}_{k}_{rep}"
                     out.mkdir()
-                    total, init, summary = timed_run(d, str(out))
+                    total, init, outputs, summary = timed_run(d, str(out))
                     steps[name] = (summary["steps"], summary["function_evaluations"],
                                    summary["jacobian_evaluations"], summary["status"])
                     if rep:
-                        times[name][0].append(total)
-                        times[name][1].append(total - init)
-            ref = variants[0][0]
-            med = {name: (statistics.median(t), statistics.median(s))
-                   for name, (t, s) in times.items()}
+                        times[name].append((total, init, outputs, total - init,
+                                            total - init - outputs))
+            med = {name: [statistics.median(column) for column in zip(*series)]
+                   for name, series in times.items()}
+            ref = med[variants[0][0]]
             for name, _ in variants:
-                total, solve = med[name]
-                rows.append((case, name, *steps[name], total, solve,
-                             total / med[ref][0], solve / med[ref][1]))
+                total, init, outputs, *parts = med[name]
+                rows.append((case, name, *steps[name], total, init, outputs,
+                             *(a / b for a, b in zip([total, *parts], [ref[0], *ref[3:]]))))
     print(f"load average after:  {load_average()}")
-    header = ("case", "model [grid]", "steps", "F evals", "J evals", "status", "run s",
-              "run − init s", "run ×1-D", "run − init ×1-D")
+    header = ("case", "model [grid]", "steps", "F evals", "J evals", "status", "run s", "init s",
+              "outputs s", "run ×1-D", "run − init ×1-D", "run − init − outputs ×1-D")
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
-    for case, name, st, nf, nj, status, total, solve, r_total, r_solve in rows:
-        print(f"| {case} | {name} | {st} | {nf} | {nj} | {status} | {total:.3f} | {solve:.3f} | "
-              f"{r_total:.2f} | {r_solve:.2f} |")
+    for case, name, st, nf, nj, status, total, init, outputs, *ratios in rows:
+        print(f"| {case} | {name} | {st} | {nf} | {nj} | {status} | {total:.3f} | {init:.3f} | "
+              f"{outputs:.3f} | " + " | ".join(f"{r:.2f}" for r in ratios) + " |")
     return 0
 
 
