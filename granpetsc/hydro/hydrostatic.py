@@ -185,9 +185,10 @@ def _newton_column(balance, column, dz, solid_height, iterations=40):
             return
 
 
-def _table_base(table_mass, solid_height, rounds=3):
+def _table_base(table_mass, solid_height, rounds=1):
     """Base φ_0 whose tabulated column holds ``solid_height``: a bracket from 65 candidates per
-    round, then Illinois regula falsi (mass increases with φ_0)."""
+    round, then Illinois regula falsi (mass increases with φ_0; from the first round's bracket it
+    took at most 6 marches on the hydrodynamic scenes of configs/)."""
     lo, hi = 0.0, PHI_CEILING
     for _ in range(rounds):
         candidates = np.linspace(lo, hi, 65)
