@@ -18,12 +18,16 @@ right after the other, ``--repeat`` times after an untimed warm-up, and the tabl
 medians and the 2-D/1-D ratios of the whole run, of the run without its initial state, and of
 the run without its initial state and output files, with the load (``uptime``) before and after.
 
-    .venv/bin/python tools/kinetic_z_speed.py [--cases steady vibrating] [--repeat 3]
+With ``--calls N`` it also gives the cost of one residual (``ifunction``) and one Jacobian
+(``ijacobian``) of each model at its initial state: the fastest of N calls.
+
+    .venv/bin/python tools/kinetic_z_speed.py [--cases steady vibrating] [--repeat 3] [--calls 0]
 """
 
 import argparse
 import contextlib
 import copy
+import math
 import os
 import statistics
 import sys
@@ -100,6 +104,34 @@ def timed_run(d, outdir):
     return total, sum(init), sum(outputs), summary
 
 
+def per_call(d, calls):
+    """(residual s, Jacobian s): the fastest of ``calls`` evaluations at the initial state of
+    scene mapping ``d``."""
+    from granpetsc import plugins
+    from granpetsc.config import scene_from_dict
+
+    scene = scene_from_dict(d)
+    model = plugins.load("granpetsc.models", scene.model)(scene)
+    X = model.hydrostatic_state()
+    Xdot, F = X.duplicate(), X.duplicate()
+    Xdot.set(0.0)
+    J = model.grid.jacobian_matrix()
+    disc = model.disc
+    best = []
+    for call in (lambda: disc.ifunction(None, 0.0, X, Xdot, F),
+                 lambda: disc.ijacobian(None, 0.0, X, Xdot, 1.0, J, J)):
+        call()
+        fastest = math.inf
+        for _ in range(calls):
+            t = time.perf_counter()
+            call()
+            fastest = min(fastest, time.perf_counter() - t)
+        best.append(fastest)
+    for obj in (X, Xdot, F, J):
+        obj.destroy()
+    return tuple(best)
+
+
 def load_average():
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
@@ -109,11 +141,13 @@ def main(argv=None):
     parser.add_argument("--cases", nargs="+", choices=list(CASES), default=list(CASES))
     parser.add_argument("--repeat", type=int, default=3, help="timed repeats (median)")
     parser.add_argument("--cycles", type=int, default=4, help="drive cycles of the vibrating case")
+    parser.add_argument("--calls", type=int, default=0,
+                        help="also time N residuals and Jacobians at the initial state (fastest)")
     args = parser.parse_args(argv)
     import petsc4py
 
     petsc4py.init(sys.argv[:1])
-    rows = []
+    rows, cost = [], {}
     print(f"load average before: {load_average()}  (2 cores shared; ratios of back-to-back runs)")
     with tempfile.TemporaryDirectory() as tmp:
         for case in args.cases:
@@ -139,6 +173,9 @@ def main(argv=None):
             med = {name: [statistics.median(column) for column in zip(*series)]
                    for name, series in times.items()}
             ref = med[variants[0][0]]
+            if args.calls:
+                for name, d in variants:
+                    cost[(case, name)] = per_call(d, args.calls)
             for name, _ in variants:
                 total, init, outputs, *parts = med[name]
                 rows.append((case, name, *steps[name], total, init, outputs,
@@ -151,6 +188,12 @@ def main(argv=None):
     for case, name, st, nf, nj, status, total, init, outputs, *ratios in rows:
         print(f"| {case} | {name} | {st} | {nf} | {nj} | {status} | {total:.3f} | {init:.3f} | "
               f"{outputs:.3f} | " + " | ".join(f"{r:.2f}" for r in ratios) + " |")
+    if cost:
+        print(f"\nOne call at the initial state, the fastest of {args.calls}:")
+        print("| case | model [grid] | residual ms | Jacobian ms |")
+        print("|---|---|---|---|")
+        for (case, name), (residual, jacobian) in cost.items():
+            print(f"| {case} | {name} | {residual * 1e3:.3f} | {jacobian * 1e3:.3f} |")
     return 0
 
 
