@@ -21,7 +21,6 @@ under the sweep directory, so that a rerun finds the points it already ran.
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import itertools
 import json
@@ -225,37 +224,6 @@ def load_sweep(path) -> Sweep:
     return sweep
 
 
-class _CachedMetadata:
-    """``importlib.metadata`` with ``entry_points`` read once (the registry scans every installed
-    distribution on each lookup: ~25 ms, a dozen lookups per scene)."""
-
-    def __init__(self, real):
-        self._real = real
-        self._eps = real.entry_points()
-
-    def entry_points(self, **select):
-        return self._eps.select(**select) if select else self._eps
-
-    def __getattr__(self, name):
-        return getattr(self._real, name)
-
-
-@contextlib.contextmanager
-def plugins_cached():
-    """Within the block, the plugin registry reads the installed entry points once."""
-    from granpetsc import plugins
-
-    real = plugins.metadata
-    if isinstance(real, _CachedMetadata):
-        yield
-        return
-    plugins.metadata = _CachedMetadata(real)
-    try:
-        yield
-    finally:
-        plugins.metadata = real
-
-
 def scene_hash(scene) -> str:
     """Short hash of the fully resolved scene (``Scene.to_dict``), stable across processes.
 
@@ -281,14 +249,6 @@ def validate_points(sweep: Sweep, ranks=None, petsc_init=True) -> None:
     if petsc_init:
         init_petsc()
     ranks = sweep.ranks_per_run if ranks is None else ranks
-    with plugins_cached():
-        _validate(sweep, ranks)
-
-
-def _validate(sweep, ranks):
-    from granpetsc.config import load_scene
-    from granpetsc.config.preflight import preflight
-
     seen = {}
     for p in sweep.points:
         try:

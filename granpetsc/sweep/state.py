@@ -153,10 +153,7 @@ def write_record(outdir, point, status, **extra) -> None:
               "attempts": int(previous.get("attempts", 0)) + 1, **extra}
     stamp = _scene_stamp(outdir)
     if stamp is not None:  # so that a later status check need not re-validate scene.yaml
-        from .spec import plugins_cached
-
-        with plugins_cached():
-            scene_hash = scene_hash_of(Path(outdir))
+        scene_hash = scene_hash_of(Path(outdir))
         if scene_hash is not None:
             record.update(scene_stamp=stamp, scene_hash=scene_hash)
     write_json(Path(outdir) / POINT_RECORD, record)
@@ -164,13 +161,6 @@ def write_record(outdir, point, status, **extra) -> None:
 
 def states(directory, points) -> dict:
     """{index: (state, details)} of ``points`` (objects or manifest entries with hash/index)."""
-    from .spec import plugins_cached
-
-    with plugins_cached():
-        return _states(directory, points)
-
-
-def _states(directory, points) -> dict:
     out = {}
     for p in points:
         h = p["hash"] if isinstance(p, dict) else p.hash
