@@ -322,7 +322,7 @@ def side_time(P, s6, t):
     return t + tau
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def pair_time(P, rx, ry, rz, vx, vy, vz, t):
     """Time of the next contact |r + v τ| = d of two grains whose separation r = r_i − r_j and
     relative velocity v are given at time t; INF if none."""
@@ -397,7 +397,7 @@ def build_cells(P, gs, head, nxt, prv, cell):
         cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def cross_time(P, s6, cell, i, t):
     """(time [s], face) at which grain i with state ``s6`` at t leaves its cell ``cell[i]``."""
     per = P[GEOM] == 1.0
@@ -471,7 +471,7 @@ def _sift_down(hkey, heap, hpos, k):
     hpos[i] = k
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def schedule(hkey, heap, hpos, i, t):
     """Set the time of grain i's one calendar entry to t [s] and restore the heap order."""
     k = hpos[i]
@@ -484,6 +484,11 @@ def schedule(hkey, heap, hpos, i, t):
 
 
 # ----------------------------------------------------------------------------- prediction
+# _scan_cell and _schedule_best are inlined (numba IR) into the two prediction kernels: on a quiet
+# machine 0.41-0.50 M collisions/CPU-s with it against 0.35 without (tools/edmd_throughput.py
+# --grains 1000 --dem-steps 0). Inlining the small helpers (pair_time, cross_time, schedule) as
+# well gave no gain beyond the noise but raised the first (uncached) compile of these kernels
+# from 21 s to 87 s (granpetsc run configs/edmd_smoke.yaml with an empty numba cache).
 
 
 @njit(cache=True, inline="always")
