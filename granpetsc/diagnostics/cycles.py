@@ -249,8 +249,3 @@ class CycleTracker:
     def series_arrays(self):
         """Time series as numpy arrays (identical on every rank)."""
         return {k: np.asarray(v, dtype=float) for k, v in self.series.items()}
-
-    def budget(self):
-        """Energy budget of the last complete cycle (scaled time integrals of :data:`RATES` and
-        ``energy_change``), None before one closed."""
-        return None if self.last_cycle is None else dict(self.last_cycle["budget"])

@@ -126,8 +126,8 @@ def run_record(model, outcome, final, average, phases):
         fields = result_fields(model, outcome, final, average, phases, grad_u_sq)
     out = comm.bcast(out, root=0)
     base_area = math.pi * grid.radius ** 2
-    budget = outcome.budget
-    if budget is not None:
+    if last is not None:
+        budget = last["budget"]
         span = last["t_end"] - last["t_start"]
         base = {"T_star": budget["base_theta"] / base_area / span,
                 "phi": budget["base_phi"] / base_area / span,

@@ -47,7 +47,9 @@ from granpetsc.simulation.record import RunRecord, finish, write_result_files
 from granpetsc.simulation.schedule import (
     AtCycleEnds, AtPhaseInstants, Callback, EveryPseudoSteps, EveryWallSeconds, Instant,
 )
-from granpetsc.simulation.stop import EndTime, PeriodicState, StepCollapse, WallClockLimit
+from granpetsc.simulation.stop import (
+    EndTime, PeriodicState, StepCollapse, WallClockLimit, reached,
+)
 
 log = logging.getLogger("granpetsc.hydro")
 progress_log = logging.getLogger("granpetsc.progress")
@@ -59,7 +61,7 @@ STEADY_CHECKPOINT_STEPS = 10  # pseudo-steps of a steady solve between checkpoin
 class Outcome:
     """How a run ended and what it recorded (scaled units): the Simulation's part of the run
     record. ``series``: the tracker's time series (numpy arrays); ``last_cycle``: the last closed
-    cycle's window and states (None before one closed), ``budget`` its energy integrals;
+    cycle's window, states and energy integrals (``budget``; None before one closed);
     ``extra``: the run's own summary keys (steady-solver figures, truncation, resume, Anderson)."""
 
     status: str
@@ -70,7 +72,6 @@ class Outcome:
     cycle_change: float | None
     changes: list
     last_cycle: dict | None
-    budget: dict | None
     phases_per_cycle: int
     extra: dict
 
@@ -238,15 +239,15 @@ class ContinuumSimulation:
                 if self.accelerator is not None:
                     self.accelerator.start(X)
             self._ts = ts
-            if self.periodic.reached(tracker) or t >= t_stop * (1.0 - 1e-12):
+            if self.periodic.reached(tracker) or reached(t, t_stop):
                 return ts            # resumed from a run's end
             segment = segment_index(t, length)
             cycle_end = (segment + 1) * length
             ts.setMaxTime(min(cycle_end, t_stop))
             model.solve_ts(ts, X, collapsed=lambda: self.collapse.collapsed)
             t, step, dt = ts.getTime(), ts.getStepNumber(), ts.getTimeStep()
-            reached_cycle_end = t >= cycle_end * (1.0 - 1e-12)
-            reached_stop = t >= t_stop * (1.0 - 1e-12)
+            reached_cycle_end = reached(t, cycle_end)
+            reached_stop = reached(t, t_stop)
             done = (self.stop_reason is not None or reached_stop
                     or not reached_cycle_end)   # a PETSc option (-ts_max_steps) stopped it
             periodic = self.periodic.reached(tracker)
@@ -406,7 +407,7 @@ class ContinuumSimulation:
         return Outcome(status=status, steps=int(steps), t_final=t_final,
                        series=tracker.series_arrays(), cycles_run=tracker.cycles_run,
                        cycle_change=tracker.cycle_change, changes=list(tracker.changes),
-                       last_cycle=tracker.last_cycle, budget=tracker.budget(),
+                       last_cycle=tracker.last_cycle,
                        phases_per_cycle=max(tracker.phases, 1), extra=extra)
 
     def _gathered(self, X):

@@ -163,7 +163,7 @@ def write_result_files(record: RunRecord, outdir, output_path) -> str | None:
     """result.h5 (+ result.xdmf) in ``outdir`` from ``record.fields`` under the scene's
     ``output.path`` name, or failed_checkpoint.h5 (no XDMF) for a failed run; rank 0 only
     (where ``record.fields`` is set). Returns the HDF5 path, or None without fields."""
-    from granpetsc.io.hdf5 import write_result, write_xdmf, xdmf_groups
+    from granpetsc.io.hdf5 import edges_from_centres, write_result, write_xdmf, xdmf_groups
 
     f = record.fields
     if f is None:
@@ -176,21 +176,14 @@ def write_result_files(record: RunRecord, outdir, output_path) -> str | None:
     if record.grid is not None:
         attrs["grid"] = list(record.grid)
     attrs.update(f.attrs)
-    write_result(h5, f.r, f.z, f.groups, attrs=attrs, series=f.series, r_edges=f.r_edges,
-                 z_edges=f.z_edges, length_units=f.length_units, writer=f.writer)
+    r_edges, z_edges = (edges_from_centres(np.asarray(c, dtype=float).ravel()) if e is None else e
+                        for c, e in ((f.r, f.r_edges), (f.z, f.z_edges)))
+    write_result(h5, f.r, f.z, f.groups, attrs=attrs, series=f.series, r_edges=r_edges,
+                 z_edges=z_edges, length_units=f.length_units, writer=f.writer)
     if not record.failed:
-        nr, nz = np.size(f.r), np.size(f.z)
-        r_edges = f.r_edges if f.r_edges is not None else _edges(f.r)
-        z_edges = f.z_edges if f.z_edges is not None else _edges(f.z)
-        write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5), nr, nz, r_edges,
-                   z_edges, xdmf_groups(h5))
+        write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5), np.size(f.r),
+                   np.size(f.z), r_edges, z_edges, xdmf_groups(h5))
     return h5
-
-
-def _edges(centres):
-    from granpetsc.io.hdf5 import edges_from_centres
-
-    return edges_from_centres(np.asarray(centres, dtype=float).ravel())
 
 
 def finish(record: RunRecord, outdir, output_path) -> dict:

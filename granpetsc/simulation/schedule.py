@@ -18,6 +18,8 @@ import dataclasses
 import time
 from typing import Any, Callable
 
+from granpetsc.simulation.stop import rank0_decides
+
 #: The kinds of instant a run passes through.
 EVENTS = ("step", "phase", "segment_end", "pseudo_step", "end")
 
@@ -112,9 +114,7 @@ class EveryWallSeconds(Schedule):
     def due(self, instant):
         if self.seconds is None or instant.event not in ("step", "pseudo_step"):
             return False
-        due = time.monotonic() - self.last >= self.seconds
-        if self.comm.size > 1:
-            due = self.comm.bcast(due, root=0)
+        due = rank0_decides(self.comm, time.monotonic() - self.last >= self.seconds)
         if due:
             self.last = time.monotonic()
         return due

@@ -15,14 +15,25 @@ DT_COLLAPSE = 1e-9
 COLLAPSE_STEPS = 50
 
 
+def reached(t, goal):
+    """Whether time ``t`` has reached ``goal`` (to a relative 1e-12: TS lands on it by round-off)."""
+    return t >= goal * (1.0 - 1e-12)
+
+
+def rank0_decides(comm, flag):
+    """``flag`` as rank 0 of mpi4py ``comm`` has it, on every rank (collective when size > 1):
+    a decision taken on rank 0's clock."""
+    return comm.bcast(flag, root=0) if comm.size > 1 else flag
+
+
 class EndTime:
-    """The run's goal ``t_end`` (scaled time), reached to a relative 1e-12."""
+    """The run's goal ``t_end`` (scaled time), :func:`reached` to a relative 1e-12."""
 
     def __init__(self, t_end):
         self.t_end = float(t_end)
 
     def reached(self, t):
-        return t >= self.t_end * (1.0 - 1e-12)
+        return reached(t, self.t_end)
 
 
 class PeriodicState:
@@ -70,5 +81,4 @@ class WallClockLimit:
         """Collective: True on every rank once rank 0's clock passed the deadline."""
         if self.seconds is None:
             return False
-        due = time.monotonic() >= self.deadline
-        return self.comm.bcast(due, root=0) if self.comm.size > 1 else due
+        return rank0_decides(self.comm, time.monotonic() >= self.deadline)
