@@ -16,9 +16,9 @@ fill from its boundary conditions.
 from dataclasses import dataclass
 
 import numpy as np
-from petsc4py import PETSc
 
 from granpetsc.errors import InputError
+from granpetsc.petsc_options import PETSc
 
 PHI, THETA, U, V = 0, 1, 2, 3
 COMPONENTS = ("phi", "theta", "u", "v")

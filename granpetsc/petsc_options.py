@@ -7,6 +7,8 @@ CLI has called ``petsc4py.init``.
 
 from __future__ import annotations
 
+import os
+
 import math
 
 
@@ -194,9 +196,46 @@ def _shown(value: str) -> str:
     return text if len(text) <= 80 else text[:77] + "...'"
 
 
-def _check_type(name, value, where):
+def petsc(argv=()):
+    """The petsc4py.PETSc module, initialised once (with ``argv`` if this is the first call): the
+    checks that need PETSc call it, so a process that validates scenes without them (the
+    parent of a local sweep) never starts MPI and PETSc (≈0.4 s)."""
+    import sys
+
+    if "petsc4py.PETSc" not in sys.modules:
+        from granpetsc.cli import _import_parallel_stack
+
+        petsc4py, _ = _import_parallel_stack()
+        petsc4py.init([os.environ.get("GRANPETSC_PROG", "granpetsc"), *argv])
     from petsc4py import PETSc
 
+    return PETSc
+
+
+class _PETScOnFirstUse:
+    """Stands for the ``petsc4py.PETSc`` module and imports it (:func:`petsc`) on the first
+    attribute read: the modules of the continuum models bind ``PETSc`` from here, so that
+    importing a model class (as validating a scene does) starts neither MPI nor PETSc."""
+
+    __slots__ = ()
+    _module = None
+
+    def __getattr__(self, name):
+        module = _PETScOnFirstUse._module
+        if module is None:
+            module = _PETScOnFirstUse._module = petsc()
+        return getattr(module, name)
+
+    def __repr__(self):
+        return "<petsc4py.PETSc, imported on first use>"
+
+
+#: ``petsc4py.PETSc``, imported on first use (see :class:`_PETScOnFirstUse`).
+PETSc = _PETScOnFirstUse()
+
+
+def _check_type(name, value, where):
+    PETSc = petsc()
     if name in TYPE_OPTIONS:
         cls = getattr(PETSc, TYPE_OPTIONS[name])
         obj = cls().create(PETSc.COMM_SELF)

@@ -69,12 +69,8 @@ def grid_memory_estimate(scene, ranks=1):
 
 
 def index_problems(scene, ranks=1):
-    """What exceeds PETSc's 32-bit indices (a list of sentences) for a grid model."""
-    from petsc4py import PETSc
-    import numpy as np
-
-    if np.dtype(PETSc.IntType).itemsize >= 8:
-        return []
+    """What exceeds PETSc's 32-bit indices (a list of sentences) for a grid model.  PETSc is
+    asked for its index size only when a count exceeds the 32-bit bound."""
     nr, nz = scene.numerics.grid
     unknowns = 4 * nr * nz
     out = []
@@ -84,6 +80,13 @@ def index_problems(scene, ranks=1):
     if per_rank > INDEX_MAX:
         out.append(f"{per_rank:,.0f} Jacobian nonzeros per rank exceed the {INDEX_MAX:,} a 32-bit "
                    "PETSc index can count (use more ranks or a PETSc built with --with-64-bit-indices)")
+    if out:
+        import numpy as np
+
+        from granpetsc.petsc_options import petsc
+
+        if np.dtype(petsc().IntType).itemsize >= 8:
+            return []
     return out
 
 

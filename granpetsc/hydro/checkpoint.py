@@ -32,9 +32,9 @@ import math
 import os
 
 import numpy as np
-from petsc4py import PETSc
 
 from granpetsc.errors import InputError
+from granpetsc.petsc_options import PETSc
 
 #: File name of the checkpoint in the output directory (the same as the DEM model's).
 CHECKPOINT = "checkpoint.h5"

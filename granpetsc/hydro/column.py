@@ -21,13 +21,13 @@ validation (exit 2), since it would be silently ignored.
 """
 
 import numpy as np
-from petsc4py import PETSc
 
 from granpetsc.config.validate import check_column_z_side_wall
 from granpetsc.errors import InputError
 from granpetsc.grid import PHI, THETA, V, Grid
 from granpetsc.hydro.discretisation import RZDiscretisation
 from granpetsc.hydro.model import KineticRZModel
+from granpetsc.petsc_options import PETSc
 
 #: the components of the 2-D layout (φ, θ, u, v) that the column stores, in its order
 COLUMN_COMPONENTS = [PHI, THETA, V]

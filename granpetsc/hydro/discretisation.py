@@ -14,7 +14,6 @@ hydrostatic state is an exact steady solution (well balanced). Closures are eval
 """
 
 import numpy as np
-from petsc4py import PETSc
 
 from granpetsc.constants import RANDOM_CLOSE_PACKING
 from granpetsc.contracts import closure_zero_terms
@@ -23,6 +22,7 @@ from granpetsc.hydro import jacobian, stencil
 from granpetsc.hydro.boundaries import Boundaries
 from granpetsc.hydro.stencil import (K_DUFOUR, K_ETA, K_KAPPA, K_LAMBDA, K_P, K_PHI, K_THETA,
                                      K_ZETA0, K_ZETA_U, NCOEF, TERM_NAMES)
+from granpetsc.petsc_options import PETSc
 
 PHI_MAX = RANDOM_CLOSE_PACKING  # the Torquato branch of g0 diverges here
 PHI_CEILING = PHI_MAX - 1e-6  # closures are evaluated below it so coefficients stay finite

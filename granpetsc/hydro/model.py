@@ -12,7 +12,6 @@ scene's ``numerics.petsc`` and the command line win.
 import math
 
 import numpy as np
-from petsc4py import PETSc
 
 from granpetsc.config.build import build_closure, build_forcing, build_walls
 from granpetsc.contracts import forcing_traits
@@ -22,7 +21,7 @@ from granpetsc.hydro import checkpoint
 from granpetsc.hydro.discretisation import PHI_MAX, RZDiscretisation
 from granpetsc.hydro.hydrostatic import hydrostatic_column
 from granpetsc.hydro.scales import Scales
-from granpetsc.petsc_options import set_default
+from granpetsc.petsc_options import PETSc, set_default
 
 STEPS_PER_PERIOD_MIN = 40  # DESIGN §5: dt_max ≤ period/40
 STEADY_DT_MAX = 0.25       # √(d/g): static cells march to their steady state in larger steps

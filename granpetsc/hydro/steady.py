@@ -33,10 +33,10 @@ import logging
 import math
 
 import numpy as np
-from petsc4py import PETSc
 
 from granpetsc.errors import SolverError
 from granpetsc.grid import COMPONENTS, PHI
+from granpetsc.petsc_options import PETSc
 
 log = logging.getLogger("granpetsc.progress")
 

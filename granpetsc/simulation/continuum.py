@@ -32,7 +32,6 @@ import math
 import os
 import time
 
-from petsc4py import PETSc
 
 from granpetsc.diagnostics.cycles import STEADY_WINDOW, CycleTracker
 from granpetsc.diagnostics.integrals import integrals
@@ -43,6 +42,7 @@ from granpetsc.hydro.output import gather_owned, result_fields, run_record
 from granpetsc.hydro.periodic import PeriodAccelerator
 from granpetsc.hydro.steady import SteadySolver
 from granpetsc.io import interrupt
+from granpetsc.petsc_options import PETSc
 from granpetsc.simulation.record import RunRecord, finish, write_result_files
 from granpetsc.simulation.schedule import (
     AtCycleEnds, AtPhaseInstants, Callback, EveryPseudoSteps, EveryWallSeconds, Instant,

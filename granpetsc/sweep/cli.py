@@ -93,10 +93,9 @@ def run_sweep(sweep_file, directory, jobs=None, point=None, slurm=False, retry_f
     comm = None
     if size > 1 or point is not None:
         from granpetsc.cli import _agree
+        from granpetsc.petsc_options import petsc
 
-        from .spec import init_petsc
-
-        init_petsc()
+        petsc()
         from mpi4py import MPI
 
         comm = MPI.COMM_WORLD

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import logging
 import os
+import select
 import shlex
 import signal
 import subprocess
@@ -253,7 +254,7 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
                 _prefetch_collect()  # a core is idle for the last runs: load what collect needs
             ended = [proc for proc in running if proc.poll() is not None]
             if not ended:
-                time.sleep(0.02)
+                _wait_for_exit(running)
                 continue
             for proc in ended:
                 p, t0, logfile, resumed = running.pop(proc)
@@ -309,6 +310,20 @@ def run_local(sweep, directory, jobs, retry_failed=False, stream=None) -> dict:
         raise Interrupted(_Interrupt.signum)
     return {"wall_s": time.perf_counter() - start, "run_walls_s": run_walls, "jobs": jobs,
             "ran": len(run_walls), "failed": progress.failed, "resume_supported": resume_ok}
+
+
+def _wait_for_exit(procs, timeout=0.5):
+    """Sleep until one of ``procs`` exits (woken at once through Linux pidfds, ``timeout`` at
+    most so that a signal is seen); where pidfds are missing, a 20 ms nap."""
+    fds = []
+    try:
+        fds = [os.pidfd_open(proc.pid) for proc in procs]
+        select.select(fds, [], [], timeout)
+    except (AttributeError, OSError):  # no pidfd_open (not Linux >= 5.3), or a child just reaped
+        time.sleep(0.02)
+    finally:
+        for fd in fds:
+            os.close(fd)
 
 
 _PREFETCH = []

@@ -25,7 +25,6 @@ import hashlib
 import itertools
 import json
 import math
-import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -238,16 +237,15 @@ def scene_hash(scene) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:HASH_DIGITS]
 
 
-def validate_points(sweep: Sweep, ranks=None, petsc_init=True) -> None:
+def validate_points(sweep: Sweep, ranks=None) -> None:
     """Load, override and preflight every point (the checks of ``granpetsc run``); set each hash.
 
     The first bad point raises InputError naming the point, its values and the key at fault.
+    PETSc is started only if a check needs it (a PETSc type option, a grid beyond 32-bit indices).
     """
     from granpetsc.config import load_scene
     from granpetsc.config.preflight import preflight
 
-    if petsc_init:
-        init_petsc()
     ranks = sweep.ranks_per_run if ranks is None else ranks
     seen = {}
     for p in sweep.points:
@@ -267,14 +265,3 @@ def validate_points(sweep: Sweep, ranks=None, petsc_init=True) -> None:
                 f"{str(sweep.path)!r} resolve to the same scene: they would run twice into one "
                 "directory. Remove the duplicate values.", key="parameters")
         seen[p.hash] = p
-
-
-def init_petsc(argv=()):
-    """petsc4py initialised (once) with ``argv``; returns the PETSc module."""
-    from granpetsc.cli import _import_parallel_stack
-
-    petsc4py, _ = _import_parallel_stack()
-    petsc4py.init([os.environ.get("GRANPETSC_PROG", "granpetsc"), *argv])
-    from petsc4py import PETSc
-
-    return PETSc
