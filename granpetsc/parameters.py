@@ -6,6 +6,8 @@ Plugins call these in their constructors; the config layer adds the scene path t
 import math
 import numbers
 
+import numpy as np
+
 from granpetsc.errors import ParameterError
 
 
@@ -40,3 +42,11 @@ def unit_fraction(name, value, what, *, open_low, open_high):
         interval = ("(" if open_low else "[") + "0, 1" + (")" if open_high else "]")
         raise ParameterError(name, f"{name} must lie in {interval} ({what}), got {value!r}")
     return v
+
+
+def velocity_condition(slip, name="slip"):
+    """A wall's velocity condition from its ``slip`` flag: ``"slip"`` (free slip, no tangential
+    stress) if true, ``"no_slip"`` if false."""
+    if not isinstance(slip, (bool, np.bool_)):
+        raise ParameterError(name, f"{name} must be true or false, got {slip!r}")
+    return "slip" if slip else "no_slip"

@@ -69,7 +69,9 @@ class ScalarOnlyWall(JenkinsLougeWall):
 
 
 class SidewaysWall(JenkinsLougeWall):
-    velocity_condition = "sideways"
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.velocity_condition = "sideways"
 
 
 class HeatsWithoutGasWall(JenkinsLougeWall):

@@ -178,3 +178,16 @@ def test_richman_wall_in_a_static_frame_needs_its_velocity():
     with pytest.raises(ParameterError) as info:
         RichmanWall(None, NoForcing(), restitution=0.7)
     assert info.value.name == "rms_velocity"
+
+
+def test_jenkins_louge_slip_flag():
+    """``slip: true`` makes the Jenkins–Louge wall free-slip with the same heat flux; a non-bool is
+    refused naming the key."""
+    no_slip = JenkinsLougeWall(GRAINS, restitution=0.74)
+    slip = JenkinsLougeWall(GRAINS, restitution=0.74, slip=True)
+    assert (no_slip.velocity_condition, slip.velocity_condition) == ("no_slip", "slip")
+    phi, theta, p = np.array([0.1, 0.3]), np.array([0.02, 0.05]), np.array([3.0, 9.0])
+    assert np.array_equal(slip.heat_flux(phi, theta, p, 0.0), no_slip.heat_flux(phi, theta, p, 0.0))
+    with pytest.raises(ParameterError) as info:
+        JenkinsLougeWall(GRAINS, restitution=0.74, slip="yes")
+    assert info.value.name == "slip"

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from granpetsc.errors import ParameterError
+from granpetsc.parameters import velocity_condition
 
 
 class AdiabaticWall:
@@ -14,12 +14,10 @@ class AdiabaticWall:
     name = "adiabatic"
 
     def __init__(self, grains, forcing=None, *, slip=False):
-        if not isinstance(slip, (bool, np.bool_)):
-            raise ParameterError("slip", f"slip must be true or false, got {slip!r}")
+        self.velocity_condition = velocity_condition(slip)
         self.grains = grains
         self.forcing = forcing
         self.slip = bool(slip)
-        self.velocity_condition = "slip" if self.slip else "no_slip"
 
     def __repr__(self):
         return f"AdiabaticWall(slip={self.slip!r})"
