@@ -173,3 +173,36 @@ def test_11khz_scene_profiles_equal_on_1_2_4_ranks(tmp_path):
             assert np.isfinite(want[:3]).all()
             np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-14)
         assert s["base"]["heat_flux"] == pytest.approx(ref["base"]["heat_flux"], rel=1e-10)
+
+
+def test_cycle_sums_average_the_phase_temperatures():
+    """The cycle-average θ is Σ_p n_p θ_p / Σ n_p, not the pooled variance, which counts the
+    mean velocity's swing over the cycle (here ±0.3 m/s in v_z) as temperature."""
+    from granpetsc_dem import measure
+
+    rng = np.random.default_rng(3)
+    bins = np.zeros((3, 1, 1, 6))
+    samples = []
+    for p, (mean, sigma, n) in enumerate([(0.3, 0.1, 4000), (-0.3, 0.2, 6000)]):
+        c = rng.normal(0.0, sigma, (n, 3))
+        c[:, 2] += mean
+        samples.append(c)
+        for q in (p, 2):
+            bins[q, 0, 0] += [n, *c.sum(axis=0), (c**2).sum(), (c[:, 2] ** 2).sum()]
+    geometry = (np.ones((1, 1)), 1.0, 1.0, 1.0)
+
+    def theta(c):
+        return np.sum(c.var(axis=0)) / 3.0
+
+    expected = (4000 * theta(samples[0]) + 6000 * theta(samples[1])) / 10000
+    got = measure.fields(measure.cycle_sums(bins), 10000, *geometry)
+    assert got["theta"][0, 0] == pytest.approx(expected, rel=1e-12)
+    assert got["theta_z"][0, 0] == pytest.approx(
+        (4000 * samples[0][:, 2].var() + 6000 * samples[1][:, 2].var()) / 10000, rel=1e-12)
+    assert got["v"][0, 0] == pytest.approx(np.concatenate(samples)[:, 2].mean(), rel=1e-12)
+    pooled = measure.fields(bins[-1], 10000, *geometry)["theta"][0, 0]
+    assert pooled == pytest.approx(theta(np.concatenate(samples)), rel=1e-12)
+    assert pooled - expected > 0.02  # ≈ 0.3² · 0.96 / 3
+    partial = bins.copy()
+    partial[0] = 0.0  # phases that miss samples: the pooled sums
+    np.testing.assert_array_equal(measure.cycle_sums(partial), bins[-1])

@@ -34,6 +34,35 @@ def bin_geometry(cell_radius, height, nr, nz):
     return r_edges, z_edges, volume
 
 
+def cycle_sums(bins):
+    """Cycle-average bin sums (nz, nr, NSAMP) from ``bins`` (nphase + 1, nz, nr, NSAMP) whose
+    temperatures are the phase averages of the phase-resolved ones: θ = Σ_p n_p θ_p / Σ_p n_p.
+
+    The bins of every sample pooled (``bins[-1]``) would count the cycle's variation of the mean
+    velocity as temperature: in the base frame of a high-frequency drive the bed, nearly at rest in
+    the lab, moves at −v_b(t), which adds ⟨v_b²⟩/3 to θ (at V_b* = 1.17, +0.46 in T*).  The
+    continuum model's cycle-averaged θ is the average of the instantaneous θ, hence this.  Counts
+    and first moments are the pooled ones; the second moments (slots 4, 5) are each phase's sums
+    about its own mean, plus the pooled mean's square.  Within a phase window the mean still varies
+    (for the base-frame velocity of a sine drive by about v_pk²(2π/nphase)²/24 in θ_z): 12 or more
+    phases keep that small.  Without phases, or if the phases do not hold every sample, the pooled
+    bins.
+    """
+    total = bins[-1]
+    phases = bins[:-1]
+    if phases.shape[0] == 0 or not np.array_equal(phases[..., 0].sum(axis=0), total[..., 0]):
+        return total
+    out = total.copy()
+    with np.errstate(invalid="ignore", divide="ignore"):
+        inv = np.where(phases[..., 0] > 0, 1.0 / phases[..., 0], 0.0)
+        inv_total = np.where(total[..., 0] > 0, 1.0 / total[..., 0], 0.0)
+    out[..., 4] = ((phases[..., 4] - (phases[..., 1:4] ** 2).sum(axis=-1) * inv).sum(axis=0)
+                   + (total[..., 1:4] ** 2).sum(axis=-1) * inv_total)
+    out[..., 5] = ((phases[..., 5] - phases[..., 3] ** 2 * inv).sum(axis=0)
+                   + total[..., 3] ** 2 * inv_total)
+    return out
+
+
 def fields(sums, nsamples, volume, grain_volume, diameter, gravity):
     """Field dict (nz, nr) from bin sums (nz, nr, NSAMP) over ``nsamples`` samples."""
     n = sums[..., 0]

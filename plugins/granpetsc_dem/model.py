@@ -326,7 +326,8 @@ class DEMModel:
         nsamples = ke.size
         phases = measure.sample_phases(s, nsamples)
         gv, d, grav = g.volume, g.diameter, float(self.P[4])
-        groups = {"cycle_average": measure.fields(bins[-1], nsamples, volume, gv, d, grav)}
+        cycle = measure.cycle_sums(bins)
+        groups = {"cycle_average": measure.fields(cycle, nsamples, volume, gv, d, grav)}
         groups["cycle_average"]["_attrs"] = {"t_start_s": self.steps["warmup"] * s.dt,
                                              "t_end_s": s.k * s.dt, "samples": nsamples}
         if s.nphase and scene.output.every_phase:
@@ -335,7 +336,7 @@ class DEMModel:
                 groups[f"phase_{p:02d}"] = measure.fields(bins[p], cnt, volume, gv, d, grav)
                 groups[f"phase_{p:02d}"]["_attrs"] = {"phase_rad": 2.0 * math.pi * p / s.nphase,
                                                       "samples": cnt}
-        prof = measure.row_profiles(bins[-1], nsamples, volume, gv, d, grav)
+        prof = measure.row_profiles(cycle, nsamples, volume, gv, d, grav)
         t = s.ke_k0 * s.dt + s.sample_every * s.dt * np.arange(nsamples)
         freq, amp = measure.spectrum(ke, s.sample_every * s.dt)
         duration = nsamples * s.sample_every * s.dt
@@ -369,7 +370,8 @@ class DEMModel:
         writer = None
         if self.vd_spec:
             vd_hist, vd_mom = s.reduced_velocities()
-            field_slots = {vdist.ALL: groups["cycle_average"]}
+            # the "all" slot pools every sample, as its histograms do (not the phase average)
+            field_slots = {vdist.ALL: measure.fields(bins[-1], nsamples, volume, gv, d, grav)}
             field_slots.update({f"phase_{p:02d}": measure.fields(bins[p], 1, volume, gv, d, grav)
                                 for p in range(s.nphase)})
             vd = vdist.analyse(self.vd_spec, vd_hist, vd_mom, self.vd_half,

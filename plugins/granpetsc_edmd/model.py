@@ -205,7 +205,8 @@ class EDMDModel:
         bins = sum(r["bins"] for r in res)
         nsamp = sum(r["ke"].size for r in res)
         period = self.make_period()
-        groups = {"cycle_average": measure.fields(bins[-1], nsamp, volume, gv, d, grav)}
+        cycle = measure.cycle_sums(bins)
+        groups = {"cycle_average": measure.fields(cycle, nsamp, volume, gv, d, grav)}
         groups["cycle_average"]["_attrs"] = {"samples": nsamp, "realisations": len(res)}
         nphase = bins.shape[0] - 1
         if nphase and sc.output.every_phase:
@@ -216,8 +217,9 @@ class EDMDModel:
                 grp = measure.fields(bins[p], int(counts[p]), volume, gv, d, grav)
                 grp["_attrs"] = {"phase_rad": 2.0 * math.pi * p / nphase, "samples": int(counts[p])}
                 groups[f"phase_{p:02d}"] = grp
-        prof = measure.row_profiles(bins[-1], nsamp, volume, gv, d, grav)
-        per = [measure.row_profiles(r["bins"][-1], r["ke"].size, volume, gv, d, grav) for r in res]
+        prof = measure.row_profiles(cycle, nsamp, volume, gv, d, grav)
+        per = [measure.row_profiles(measure.cycle_sums(r["bins"]), r["ke"].size, volume, gv, d, grav)
+               for r in res]
         spread = {name: np.std([p[name] for p in per], axis=0) for name in ("T_star", "phi")}
         area = math.pi * c.radius**2
         durations = np.array([r["t1"] - r["t0"] for r in res])
