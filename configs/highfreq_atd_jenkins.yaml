@@ -12,17 +12,25 @@
 # static Jenkins–Louge dissipative wall (e_b = 0.70, the cell's grain-base restitution), the energy
 # enters through the shaking-frame body force a0ω² cos ωt, the side wall Jenkins–Louge
 # (e_w = 0.74, Eq. 4.2, line 648), the lid adiabatic as in the steady scene.
+#
+# The side wall is free-slip (the thesis gives its heat flux, not its velocity condition): the MD's
+# smooth cylinder reverses only the normal velocity. A no-slip side wall in the shaking frame
+# shears the bed, which barely moves in the lab, at the drive's velocity, and that viscous heating
+# grows with the frequency: on 7×40 with slip false the mean T* (z* ≤ 7.4) is 1.28 at 55 Hz and
+# 1.98 at 110 Hz, with slip true 0.32 and 0.31, near the 1-D column without side wall (kinetic_z,
+# 0.34–0.36 at 55 and 110 Hz on 40–320 cells): tools/results/fig5_21.md.
 model: kinetic_rz
 grains: {count: 80, diameter: 2.3e-3, mass: 6.47e-6, restitution: 0.66}
 cell: {radius: 7.0e-3, height: 40d}
 walls:
   base: {model: jenkins_louge, restitution: 0.70}
-  side: {model: jenkins_louge, restitution: 0.74}
+  side: {model: jenkins_louge, restitution: 0.74, slip: true}
   lid: {model: adiabatic}
 forcing: {model: sine, frequency: 55.0, velocity: 0.24854}
 closure: {model: jenkins_richman, g0: carnahan_starling_torquato}
 numerics:
-  # 7×40 (Δr* = 0.43, Δz* = 1), as the steady scene: fast, but coarse. At 55 Hz (periodic after
+  # 7×40 (Δr* = 0.43, Δz* = 1), as the steady scene: fast, but coarse. With the no-slip side
+  # wall of before (walls.side.slip=false), at 55 Hz (periodic after
   # ≥ 77 cycles, --set numerics.min_cycles=77 --set numerics.cycles=154 --set numerics.grid=[..])
   # against 21×120: base T* 0.579 against 0.693 (−16 %), T*(z*) within 12 % for z* ≤ 7.4 (mean
   # +0.5 %); 7×80 6.6 %, 14×80 2.3 %; 21, 33, 64, 185 s. At 440 Hz (min_cycles 616) 14×80 gives base

@@ -206,3 +206,24 @@ def test_cycle_sums_average_the_phase_temperatures():
     partial = bins.copy()
     partial[0] = 0.0  # phases that miss samples: the pooled sums
     np.testing.assert_array_equal(measure.cycle_sums(partial), bins[-1])
+
+
+def test_phase_window_warning_of_a_coarse_phase_grid():
+    """The within-window swing of the base velocity (⟨v_b²⟩ Δ²/36 in θ for a sine, Δ = 2π/nphase):
+    6 phases of the 11.1 kHz, 0.37 m/s drive leave 2.1e-3 m²/s² in θ, a warning against a base
+    θ of 0.02 m²/s² and none at 24 phases; an AM carrier swings within any window of the
+    modulation."""
+    from granpetsc_dem import measure
+    from granpetsc_forcing.modulated import SineAMForcing
+    from granpetsc_forcing.sine import SineForcing
+
+    sine = SineForcing(frequency=11110.0, velocity=0.37)
+    bias = sine.rms_velocity**2 * (2 * math.pi / 6) ** 2 / 36
+    assert bias == pytest.approx(2.09e-3, rel=1e-2)
+    (text,) = measure.phase_window_warnings(sine, 6, 0.02)
+    assert f"{bias:.3g} m²/s²" in text and "numerics.output_phases" in text
+    assert measure.phase_window_warnings(sine, 24, 0.02) == []
+    assert measure.phase_window_warnings(sine, 6, 1.0) == []
+    am = SineAMForcing(frequency=11110.0, modulation_frequency=40.0, velocity=0.37)
+    (text,) = measure.phase_window_warnings(am, 8, 0.02)
+    assert "amplitude-modulated carrier" in text

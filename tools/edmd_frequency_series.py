@@ -107,6 +107,9 @@ def main(argv=None):
     ap.add_argument("--warmup", type=int, default=200_000, help="warm-up collisions")
     ap.add_argument("--collisions", type=int, default=600_000, help="sampled collisions")
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--md-phases", type=int, default=24,
+                    help="numerics.output_phases of the MD runs: its cycle-averaged θ is the "
+                         "average of the phase-resolved θ (granpetsc_dem.measure.cycle_sums)")
     ap.add_argument("--continuum", default="",
                     help="steady kinetic_rz scene to compare with, e.g. "
                          "configs/highfreq_11khz_steady.yaml (slow: minutes on a shared core)")
@@ -127,7 +130,7 @@ def main(argv=None):
     rows = []
     for f in args.freqs:
         row = run_one(SCENE, args.grains, f, args.warmup, args.collisions, args.seed,
-                      (f"forcing.velocity={peak!r}",))
+                      (f"forcing.velocity={peak!r}", f"numerics.output_phases={args.md_phases}"))
         rows.append(row)
         print(f"{f:8.1f} Hz: mean c* {row['sound_speed_star_mean']:.3f}, base T* "
               f"{row['base_T_star']:.3f} ({row['simulated_s']:.3g} s simulated)", flush=True)

@@ -63,6 +63,29 @@ def cycle_sums(bins):
     return out
 
 
+def phase_window_warnings(forcing, nphase, theta0):
+    """Warnings (a list of sentences) when the base velocity's swing within one of the ``nphase``
+    phase windows biases the cycle-averaged θ (:func:`cycle_sums`) by more than 5 % of the base
+    row's ``theta0`` [m²/s²].  The estimate: a sinusoid of the fastest drive period p_f swept over
+    a window of Δ = 2π P/(nphase p_f) radians (P the phase period) varies by ⟨v_b²⟩ Δ²/12
+    (capped at ⟨v_b²⟩: a carrier under an amplitude modulation), a third of which enters θ."""
+    traits = forcing_traits(forcing)
+    if not traits.period or not traits.periods or not theta0 or theta0 <= 0.0:
+        return []
+    fastest = min(traits.periods)
+    if nphase <= 0:
+        return []
+    width = 2.0 * math.pi * traits.period / (nphase * fastest)
+    bias = traits.rms_velocity ** 2 * min(1.0, width * width / 12.0) / 3.0
+    if bias <= 0.05 * theta0:
+        return []
+    return [f"the cycle-averaged granular temperature may hold up to {bias:.3g} m²/s² "
+            f"({100 * bias / theta0:.0f} % of the base row's θ) of the base velocity's swing within "
+            f"each of the {nphase} phase windows: raise numerics.output_phases"
+            + (" (an amplitude-modulated carrier swings within any window of the modulation: read "
+               "the phase-resolved θ instead)" if width * width / 12.0 >= 1.0 else "")]
+
+
 def fields(sums, nsamples, volume, grain_volume, diameter, gravity):
     """Field dict (nz, nr) from bin sums (nz, nr, NSAMP) over ``nsamples`` samples."""
     n = sums[..., 0]

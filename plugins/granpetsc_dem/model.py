@@ -388,6 +388,7 @@ class DEMModel:
                 attrs={"diameter_m": d}, r_edges=r_edges, z_edges=z_edges, writer=writer)
         record = RunRecord(
             model=self.name, ranks=self.comm.size, status="end_time", steps=int(s.k),
+            warnings=measure.phase_window_warnings(self.forcing, s.nphase, theta0),
             t_end_s=s.k * s.dt,
             grains={"initial": n0, "final": n1, "ids_conserved": ids_ok},
             cycles_run=(duration / period) if period else None,

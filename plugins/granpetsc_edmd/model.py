@@ -270,6 +270,7 @@ class EDMDModel:
                               r_edges=r_edges, z_edges=z_edges)
         record = RunRecord(
             model=self.name, ranks=self.comm.size, status="end_time",
+            warnings=measure.phase_window_warnings(self.forcing, bins.shape[0] - 1, theta0),
             t_end_s=float(max(r["t1"] for r in res)),
             grains={"initial": g.count, "final": g.count},
             cycles_run=float(durations.sum() / period) if period else None,
