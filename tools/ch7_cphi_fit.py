@@ -94,7 +94,8 @@ def bed_scene(model, e_target, count, args):
         "walls": {"base": {"model": "jenkins_louge", "restitution": 1.0},
                   "side": {"model": "jenkins_louge", "restitution": 1.0}},
         "forcing": {"model": "sine", "frequency": args.frequency, "velocity": args.velocity},
-        "numerics": {"grid": [2, 120], "output_phases": 2},
+        # 24 phases: the cycle-averaged θ0 is the phase average (granpetsc_dem.measure.cycle_sums)
+        "numerics": {"grid": [2, 120], "output_phases": 24},
     }
 
 
