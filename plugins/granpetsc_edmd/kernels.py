@@ -1,4 +1,5 @@
-"""Compiled event loop of the event-driven hard-sphere MD (numba, ``@njit(cache=True)``).
+"""Compiled event loop of the event-driven hard-sphere MD (numba, ``@njit(cache=True,
+error_model="numpy")``: no zero-division checks; every division is guarded or cannot meet 0).
 
 Grains fly on parabolas under gravity between instantaneous binary collisions (thesis §2.2):
 grain–grain by Eq. 2.10 with restitution e, grain–wall (base, cylinder side, lid) by Eq. 2.9 with
@@ -19,7 +20,9 @@ is re-predicted then (lazy invalidation).  Cell lists: a uniform grid of cells a
 diameter wide (``cell[i]`` the coordinates of grain i's cell), doubly linked lists per cell, a
 crossing event when a grain leaves its cell, so a pair is searched only over the 27 neighbouring
 cells; after a crossing only the 9 newly neighbouring cells.  The base and the lid are searched
-only up to the grain's next crossing (and again after it).
+only up to the grain's next crossing (and again after it), and only from the layers of cells that
+reach down to max z_b + d/2 (up to the lowest lid position − d/2): higher up no contact is
+possible before the next crossing (:func:`_walls_in_reach`).
 
 Exact event times: pairs from the quadratic |r + v τ| = d (gravity is common, so the relative
 motion is straight); side wall |x_⊥ + v_⊥ τ| = R − d/2; the base from the first root of
@@ -86,7 +89,7 @@ DONE_COLLISIONS, DONE_TIME, KE_FULL, LOG_FULL = range(4)
 # ----------------------------------------------------------------------------- base motion
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _envelope_shape(P, s):
     """Unit envelope H(s) ∈ [0, 1], dH/ds, d²H/ds² at modulation phase s of the AM drives
     (granpetsc_forcing.modulated: kind 2 sine_am, kind 3 square_am with raised-sine ramps)."""
@@ -107,7 +110,7 @@ def _envelope_shape(P, s):
     return (1.0 if 0.5 * w <= s <= duty - 0.5 * w else 0.0), 0.0, 0.0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def base_motion(P, t):
     """(z_b, z_b', z_b'') at time t [m, m/s, m/s²]: static (kind 0), a0 cos ωt (1), or
     a_hi A(t) cos ωt with the sine (2) or square (3) envelope A = ratio + (1 − ratio) H(f_m t)."""
@@ -125,7 +128,7 @@ def base_motion(P, t):
     return a * A * c, a * (dA * c - A * w * s), a * ((d2A - A * w * w) * c - 2.0 * dA * w * s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def base_motion_array(P, t):
     """:func:`base_motion` over an array of times: (3, n)."""
     out = np.empty((3, t.size))
@@ -134,7 +137,7 @@ def base_motion_array(P, t):
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _zb_bound(P):
     """Bounds of |z_b| [m] and |z_b''| [m/s²] over all times."""
     kind = P[FKIND]
@@ -155,7 +158,7 @@ def _zb_bound(P):
 # ----------------------------------------------------------------------------- flight
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def at_time(gs, i, t, g, out):
     """Position and velocity of grain i at time t (parabola) into ``out`` (6,)."""
     tau = t - gs[i, T_STATE]
@@ -167,7 +170,7 @@ def at_time(gs, i, t, g, out):
     out[5] = gs[i, 5] - g * tau
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def move(gs, i, t, g):
     """Advance grain i's stored state to time t."""
     tau = t - gs[i, T_STATE]
@@ -179,7 +182,7 @@ def move(gs, i, t, g):
         gs[i, T_STATE] = t
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _descend_to(z0, w, g, level):
     """First τ ≥ 0 at which z0 + wτ − gτ²/2 falls to ``level`` (z0 ≥ level); INF if never."""
     delta = z0 - level
@@ -195,7 +198,7 @@ def _descend_to(z0, w, g, level):
     return INF
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rise_to(z0, w, g, level):
     """First τ ≥ 0 at which z0 + wτ − gτ²/2 rises to ``level``; 0 if already there and rising,
     INF if never (or already there but not rising)."""
@@ -212,7 +215,7 @@ def _rise_to(z0, w, g, level):
     return delta / w
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _fall_to(z0, w, g, level):
     """First τ ≥ 0 at which z0 + wτ − gτ²/2 comes down to ``level`` moving down, also from
     (round-off) below it: a grain there and rising comes back after its apex."""
@@ -225,7 +228,7 @@ def _fall_to(z0, w, g, level):
     return INF
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _first_root(P, t0, z0, w, g, sign, offset, tstart, tend, tol, ist):
     """First root in [tstart, tend] (absolute times) of h(t) = sign·(z(t) − z_b(t)) − offset,
     z(t) = z0 + w(t − t0) − g(t − t0)²/2, h(tstart) ≥ 0.  Safeguarded Newton from the left (see
@@ -261,7 +264,7 @@ def _first_root(P, t0, z0, w, g, sign, offset, tstart, tend, tol, ist):
     return t  # a grazing approach that never separates within the cap: collide there
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def base_time(P, s6, t, limit, ist):
     """Time of the next base collision of a grain with state ``s6`` at t; INF if after ``limit``."""
     g, rad = P[GRAV], 0.5 * P[DIAM]
@@ -278,7 +281,7 @@ def base_time(P, s6, t, limit, ist):
     return _first_root(P, t, z, w, g, 1.0, rad, ta, min(tb, limit), tol, ist)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lid_time(P, s6, t, limit, ist):
     """Time of the next lid collision (lid at z_b(t) + H) of a grain with state ``s6`` at t."""
     g, rad, H = P[GRAV], 0.5 * P[DIAM], P[HLID]
@@ -302,7 +305,7 @@ def lid_time(P, s6, t, limit, ist):
     return _first_root(P, t, z, w, g, -1.0, rad - H, ta, min(tend, limit), tol, ist)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def side_time(P, s6, t):
     """Time of the next side-wall collision (|x_⊥| = R − d/2, moving outward); INF if none."""
     x, y, vx, vy = s6[0], s6[1], s6[3], s6[4]
@@ -322,7 +325,7 @@ def side_time(P, s6, t):
     return t + tau
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def pair_time(P, rx, ry, rz, vx, vy, vz, t):
     """Time of the next contact |r + v τ| = d of two grains whose separation r = r_i − r_j and
     relative velocity v are given at time t; INF if none."""
@@ -348,13 +351,13 @@ def pair_time(P, rx, ry, rz, vx, vy, vz, t):
 # ----------------------------------------------------------------------------- cells
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cell_index(P, cx, cy, cz):
     """Linear index of the cell with coordinates (cx, cy, cz)."""
     return cx + int(P[NCX]) * (cy + int(P[NCY]) * cz)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cell_of(P, x, y, z):
     """Cell coordinates of a point (clamped to the grid; periodic coordinates assumed wrapped)."""
     cx = min(max(int(math.floor((x - P[X0]) / P[CWX])), 0), int(P[NCX]) - 1)
@@ -363,7 +366,7 @@ def cell_of(P, x, y, z):
     return cx, cy, cz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz):
     """Put grain i at the head of the list of cell (cx, cy, cz)."""
     cell[i, 0], cell[i, 1], cell[i, 2] = cx, cy, cz
@@ -375,7 +378,7 @@ def cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz):
     head[c] = i
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cell_remove(P, head, nxt, prv, cell, i):
     """Take grain i out of its cell's list."""
     if prv[i] >= 0:
@@ -388,7 +391,7 @@ def cell_remove(P, head, nxt, prv, cell, i):
     prv[i] = -1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def build_cells(P, gs, head, nxt, prv, cell):
     """(Re)build the cell lists from the stored positions (grains in increasing index)."""
     head[:] = -1
@@ -397,7 +400,7 @@ def build_cells(P, gs, head, nxt, prv, cell):
         cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cross_time(P, s6, cell, i, t):
     """(time [s], face) at which grain i with state ``s6`` at t leaves its cell ``cell[i]``."""
     per = P[GEOM] == 1.0
@@ -418,11 +421,10 @@ def cross_time(P, s6, cell, i, t):
                 if tau < best:
                     best, face = tau, 2 * ax
         else:
-            if ci < n - 1:
-                tau = _rise_to(q, v, g, hi)
-                if tau < best:
-                    best, face = tau, 5
-            if ci > 0:
+            tau = _rise_to(q, v, g, hi) if ci < n - 1 else INF
+            if tau < best:
+                best, face = tau, 5
+            if ci > 0 and tau >= INF:  # a rise through the upper face comes before any fall
                 tau = _fall_to(q, v, g, lo)
                 if tau < best:
                     best, face = tau, 4
@@ -432,7 +434,7 @@ def cross_time(P, s6, cell, i, t):
 # ----------------------------------------------------------------------------- calendar
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sift_up(hkey, heap, hpos, k):
     t, i = hkey[k], heap[k]
     while k > 0:
@@ -448,7 +450,7 @@ def _sift_up(hkey, heap, hpos, k):
     hpos[i] = k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _sift_down(hkey, heap, hpos, k):
     n = heap.shape[0]
     t, i = hkey[k], heap[k]
@@ -471,7 +473,7 @@ def _sift_down(hkey, heap, hpos, k):
     hpos[i] = k
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def schedule(hkey, heap, hpos, i, t):
     """Set the time of grain i's one calendar entry to t [s] and restore the heap order."""
     k = hpos[i]
@@ -491,7 +493,7 @@ def schedule(hkey, heap, hpos, i, t):
 # from 21 s to 87 s (granpetsc run configs/edmd_smoke.yaml with an empty numba cache).
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _scan_cell(P, gs, head, nxt, i, t, c, si, best, partner):
     """Earliest pair event of grain i (state ``si`` at t) with the grains of cell c."""
     g = P[GRAV]
@@ -510,7 +512,7 @@ def _scan_cell(P, gs, head, nxt, i, t, c, si, best, partner):
     return best, partner
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _wrap(q, n, per):
     """Cell coordinate q on an axis of n cells: wrapped (periodic) or −1 when outside."""
     if per:
@@ -518,7 +520,23 @@ def _wrap(q, n, per):
     return q if 0 <= q < n else -1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy")
+def _walls_in_reach(P, cz):
+    """(base, lid): whether a grain in z-cell ``cz`` may touch the base / the lid before it
+    leaves the cell.  Inside the cell z ≥ its lower face (the grid's lowest layer holds
+    everything below), so no base contact while that face is above max z_b + d/2 (by a margin
+    of 1e-6 d against round-off); likewise the lid below the upper face of a layer under the
+    top one (the top layer holds everything above)."""
+    d, zbmax = P[DIAM], _zb_bound(P)[0]
+    margin = 1e-6 * d
+    low = P[Z0] + cz * P[CWZ]
+    base = cz == 0 or low <= zbmax + 0.5 * d + margin
+    lid = P[HASLID] != 0.0 and (cz == int(P[NCZ]) - 1
+                                or low + P[CWZ] >= P[HLID] - zbmax - 0.5 * d - margin)
+    return base, lid
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
                    walls):
     """Finish grain i's prediction from its earliest pair / side event (``best``, ``partner``):
@@ -527,10 +545,12 @@ def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si
     non-crossing event in ``bt``, ``bp``, ``bc`` and schedule it or the earlier crossing."""
     tcross, face = cross_time(P, si, cell, i, t)
     if walls:
-        tb = base_time(P, si, t, min(best, tcross), ist)
-        if tb < best:
-            best, partner = tb, BASE
-        if P[HASLID] != 0.0:
+        reach_base, reach_lid = _walls_in_reach(P, cell[i, 2])
+        if reach_base:
+            tb = base_time(P, si, t, min(best, tcross), ist)
+            if tb < best:
+                best, partner = tb, BASE
+        if reach_lid:
             tlid = lid_time(P, si, t, min(best, tcross), ist)
             if tlid < best:
                 best, partner = tlid, LID
@@ -545,7 +565,7 @@ def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si
     schedule(hkey, heap, hpos, i, best)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t,
             si):
     """Schedule grain i's earliest event after time t: pairs over the 27 cells around it, the
@@ -555,20 +575,20 @@ def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, 
     cx, cy, cz = cell[i, 0], cell[i, 1], cell[i, 2]
     ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
     per = P[GEOM] == 1.0
-    for dz in range(-1, 2):
-        z = _wrap(cz + dz, ncz, per)
+    xs = (_wrap(cx - 1, ncx, per), np.int64(cx), _wrap(cx + 1, ncx, per))
+    ys = (_wrap(cy - 1, ncy, per), np.int64(cy), _wrap(cy + 1, ncy, per))
+    zs = (_wrap(cz - 1, ncz, per), np.int64(cz), _wrap(cz + 1, ncz, per))
+    for z in zs:
         if z < 0:
             continue
-        for dy in range(-1, 2):
-            y = _wrap(cy + dy, ncy, per)
+        for y in ys:
             if y < 0:
                 continue
-            for dx in range(-1, 2):
-                x = _wrap(cx + dx, ncx, per)
-                if x < 0:
-                    continue
-                best, partner = _scan_cell(P, gs, head, nxt, i, t,
-                                           x + ncx * (y + ncy * z), si, best, partner)
+            c0 = ncx * (y + ncy * z)
+            for x in xs:
+                if x >= 0:
+                    best, partner = _scan_cell(P, gs, head, nxt, i, t, c0 + x, si, best,
+                                               partner)
     if not per:
         ts = side_time(P, si, t)
         if ts < best:
@@ -577,7 +597,7 @@ def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, 
                    not per)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt,
                            bp, bc, i, t, face, si):
     """Re-schedule grain i after it crossed ``face`` into its current cell: its trajectory is
@@ -590,26 +610,24 @@ def predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, is
         return
     at_time(gs, i, t, P[GRAV], si)
     best, partner = bt[i], bp[i]
-    cx, cy, cz = cell[i, 0], cell[i, 1], cell[i, 2]
-    ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
     per = P[GEOM] == 1.0
     ax = face // 2
-    step = 1 if face % 2 == 1 else -1
-    for d1 in range(-1, 2):
-        for d2 in range(-1, 2):
-            if ax == 0:
-                x, y, z = cx + step, cy + d1, cz + d2
-            elif ax == 1:
-                x, y, z = cx + d1, cy + step, cz + d2
-            else:
-                x, y, z = cx + d1, cy + d2, cz + step
-            x = _wrap(x, ncx, per)
-            y = _wrap(y, ncy, per)
-            z = _wrap(z, ncz, per)
-            if x < 0 or y < 0 or z < 0:
+    a1, a2 = (1 if ax == 0 else 0), (1 if ax == 2 else 2)  # the other two axes, in order
+    n0, n1, n2 = int(P[NCX + ax]), int(P[NCX + a1]), int(P[NCX + a2])
+    stride = (1, int(P[NCX]), int(P[NCX]) * int(P[NCY]))
+    q = _wrap(cell[i, ax] + (1 if face % 2 == 1 else -1), n0, per)
+    if q >= 0:
+        c0 = q * stride[ax]
+        for d1 in range(-1, 2):
+            u = _wrap(cell[i, a1] + d1, n1, per)
+            if u < 0:
                 continue
-            best, partner = _scan_cell(P, gs, head, nxt, i, t, x + ncx * (y + ncy * z),
-                                       si, best, partner)
+            c1 = c0 + u * stride[a1]
+            for d2 in range(-1, 2):
+                w = _wrap(cell[i, a2] + d2, n2, per)
+                if w >= 0:
+                    best, partner = _scan_cell(P, gs, head, nxt, i, t, c1 + w * stride[a2],
+                                               si, best, partner)
     walls = not per and bp[i] != BASE and bp[i] != LID
     _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
                    walls)
@@ -618,7 +636,7 @@ def predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, is
 # ----------------------------------------------------------------------------- collisions
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _log(log, ist, t, i, j, e, vn0, vn1, vz, z):
     k = ist[NLOG]
     if k < log.shape[0]:
@@ -627,7 +645,7 @@ def _log(log, ist, t, i, j, e, vn0, vn1, vz, z):
         ist[NLOG] = k + 1
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _restitution(P, gs, i, j, t, e, vn, ist):
     """The restitution of a collision of grains i, j (j < 0: a wall) at time t, approaching at
     normal speed |vn|: 1 when a grain collided less than t_c before (the TC model, counted in
@@ -642,7 +660,7 @@ def _restitution(P, gs, i, j, t, e, vn, ist):
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def collide_pair(P, gs, i, j, t, acc, ist, log):
     """Eq. 2.10 for grains i, j at time t."""
     g = P[GRAV]
@@ -677,7 +695,7 @@ def collide_pair(P, gs, i, j, t, acc, ist, log):
         _log(log, ist, t, i, j, e, vn, vn1, gs[i, 5], gs[i, 2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def collide_wall(P, gs, i, kind, t, acc, ist, log):
     """Eq. 2.9 for grain i on the base, side wall or lid at time t (wall velocity z_b' ẑ)."""
     g, m = P[GRAV], P[MASS]
@@ -719,7 +737,7 @@ def collide_wall(P, gs, i, kind, t, acc, ist, log):
         _log(log, ist, t, i, kind, e, vn, vn1, gs[i, 5], gs[i, 2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def crossing(P, gs, cell, head, nxt, prv, i, face, t):
     """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box)."""
     move(gs, i, t, P[GRAV])
@@ -736,7 +754,7 @@ def crossing(P, gs, cell, head, nxt, prv, i, face, t):
     cell_insert(P, head, nxt, prv, cell, i, cell[i, 0], cell[i, 1], cell[i, 2])
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def overlap_check(P, gs, i, t, acc, ist, si, sj):
     """Debug: overlap of grain i at t with every other grain and the walls (relative to d)."""
     g, d = P[GRAV], P[DIAM]
@@ -769,7 +787,7 @@ def overlap_check(P, gs, i, t, acc, ist, si, sj):
 # ----------------------------------------------------------------------------- sampling
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def take_sample(P, gs, t, bins, k):
     """Bin every grain at time t (base frame, :func:`granpetsc_dem.kernels.sample`); returns KE [J]."""
     n = gs.shape[0]
@@ -787,7 +805,7 @@ def take_sample(P, gs, t, bins, k):
     return sample(tp, tv, n, P[MASS], zb, vb, radius, height, bins, ph)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def energy(P, gs, t):
     """Total energy Σ m|v|²/2 + m g z of the grains at time t [J]."""
     s6 = np.empty(6)
@@ -799,7 +817,7 @@ def energy(P, gs, t):
     return e
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def kinetic_temperature(P, gs, t):
     """θ = ⟨|c − ⟨c⟩|²⟩/3 of all grains at time t [m²/s²]."""
     s6 = np.empty(6)
@@ -817,7 +835,7 @@ def kinetic_temperature(P, gs, t):
 # ----------------------------------------------------------------------------- the loop
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def initialise(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst, bt, bp,
                bc):
     """Cell lists and one calendar entry per grain at the current time."""
@@ -832,7 +850,7 @@ def initialise(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
                 fst[T_NOW], si)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
             bt, bp, bc, acc, bins, ke, log, stop_collisions, t_end, sampling):
     """Process events until ``stop_collisions`` collisions in total, time ``t_end``, a full KE
@@ -907,7 +925,7 @@ def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
 # ----------------------------------------------------------------------------- insertion
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _overlaps(P, gs, head, nxt, x, y, z, c):
     """True if the point (x, y, z) is closer than d to a grain of cell c."""
     d2 = P[DIAM] * P[DIAM]
@@ -925,7 +943,7 @@ def _overlaps(P, gs, head, nxt, x, y, z, c):
     return False
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def insert(P, cand, gs, nplaced, head, nxt, prv, cell):
     """Random sequential insertion: accept candidate points (rows of ``cand``, in order) that
     overlap no grain placed so far; returns the new count.  ``gs`` rows [0, nplaced) are placed;
