@@ -456,12 +456,21 @@ def _sift_down(hkey, heap, hpos, k):
     t, i = hkey[k], heap[k]
     while True:
         c = 4 * k + 1
-        if c >= n:
+        if c + 3 < n:  # a full node (all but at most one): the four children unrolled
+            m, tm = c, hkey[c]
+            if hkey[c + 1] < tm:
+                m, tm = c + 1, hkey[c + 1]
+            if hkey[c + 2] < tm:
+                m, tm = c + 2, hkey[c + 2]
+            if hkey[c + 3] < tm:
+                m, tm = c + 3, hkey[c + 3]
+        elif c < n:
+            m, tm = c, hkey[c]
+            for q in range(c + 1, n):
+                if hkey[q] < tm:
+                    m, tm = q, hkey[q]
+        else:
             break
-        m, tm = c, hkey[c]
-        for q in range(c + 1, min(c + 4, n)):
-            if hkey[q] < tm:
-                m, tm = q, hkey[q]
         if tm >= t:
             break
         hkey[k] = tm
