@@ -367,10 +367,8 @@ def cell_of(P, x, y, z):
 
 
 @njit(cache=True, error_model="numpy")
-def cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz):
-    """Put grain i at the head of the list of cell (cx, cy, cz)."""
-    cell[i, 0], cell[i, 1], cell[i, 2] = cx, cy, cz
-    c = cell_index(P, cx, cy, cz)
+def _link(head, nxt, prv, i, c):
+    """Put grain i at the head of the list of the cell of linear index c."""
     prv[i] = -1
     nxt[i] = head[c]
     if head[c] >= 0:
@@ -379,16 +377,23 @@ def cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz):
 
 
 @njit(cache=True, error_model="numpy")
-def cell_remove(P, head, nxt, prv, cell, i):
-    """Take grain i out of its cell's list."""
+def _unlink(head, nxt, prv, i, c):
+    """Take grain i out of the list of its cell, of linear index c."""
     if prv[i] >= 0:
         nxt[prv[i]] = nxt[i]
     else:
-        head[cell_index(P, cell[i, 0], cell[i, 1], cell[i, 2])] = nxt[i]
+        head[c] = nxt[i]
     if nxt[i] >= 0:
         prv[nxt[i]] = prv[i]
     nxt[i] = -1
     prv[i] = -1
+
+
+@njit(cache=True, error_model="numpy")
+def cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz):
+    """Put grain i at the head of the list of cell (cx, cy, cz)."""
+    cell[i, 0], cell[i, 1], cell[i, 2] = cx, cy, cz
+    _link(head, nxt, prv, i, cell_index(P, cx, cy, cz))
 
 
 @njit(cache=True, error_model="numpy")
@@ -750,7 +755,8 @@ def collide_wall(P, gs, i, kind, t, acc, ist, log):
 def crossing(P, gs, cell, head, nxt, prv, i, face, t):
     """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box)."""
     move(gs, i, t, P[GRAV])
-    cell_remove(P, head, nxt, prv, cell, i)
+    c = cell_index(P, cell[i, 0], cell[i, 1], cell[i, 2])
+    _unlink(head, nxt, prv, i, c)
     ax = face // 2
     q, n = cell[i, ax] + (1 if face % 2 == 1 else -1), int(P[NCX + ax])
     if q < 0:
@@ -759,8 +765,9 @@ def crossing(P, gs, cell, head, nxt, prv, i, face, t):
     elif q >= n:
         q = 0
         gs[i, ax] -= P[BOX]
+    stride = 1 if ax == 0 else (int(P[NCX]) if ax == 1 else int(P[NCX]) * int(P[NCY]))
+    _link(head, nxt, prv, i, c + (q - cell[i, ax]) * stride)
     cell[i, ax] = q
-    cell_insert(P, head, nxt, prv, cell, i, cell[i, 0], cell[i, 1], cell[i, 2])
 
 
 @njit(cache=True, error_model="numpy")
