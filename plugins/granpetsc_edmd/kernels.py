@@ -504,7 +504,12 @@ def schedule(hkey, heap, hpos, i, t):
 # machine 0.41-0.50 M collisions/CPU-s with it against 0.35 without (tools/edmd_throughput.py
 # --grains 1000 --dem-steps 0). Inlining the small helpers (pair_time, cross_time, schedule) as
 # well gave no gain beyond the noise but raised the first (uncached) compile of these kernels
-# from 21 s to 87 s (granpetsc run configs/edmd_smoke.yaml with an empty numba cache).
+# from 21 s to 87 s (granpetsc run configs/edmd_smoke.yaml with an empty numba cache).  Measured
+# the same way on 2026-12-20 (--collisions 1000, alternating with the previous loop): inlining
+# at_time, move, the cell-list helpers and _wrap, or pair_time with scalar arguments and the
+# parabola helpers, gave nothing; inlining crossing (alone, or with predict_after_crossing) into
+# advance made the loop about 12 % (2.2x) slower; branch-free selects in the heap's sift-down
+# about 6 % slower.
 
 
 @njit(cache=True, error_model="numpy", inline="always")
