@@ -12,8 +12,10 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from granpetsc.io.atomic import atomic_output, atomic_write_text, write_json, write_yaml
-from granpetsc.io.hdf5 import edges_from_centres, read_result, write_result, write_xdmf, xdmf_groups
+from granpetsc.io.atomic import (atomic_output, atomic_write_text, synced_together, write_json,
+                                 write_yaml)
+from granpetsc.io.hdf5 import (edges_from_centres, field_names, read_result, write_result,
+                               write_xdmf, xdmf_groups)
 
 h5py = pytest.importorskip("h5py")
 
@@ -51,6 +53,31 @@ def test_atomic_output_keeps_old_file_on_exception(tmp_path):
             raise Boom
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
+
+
+def test_synced_together_renames_at_the_end(tmp_path):
+    """Within the block the files stay under their temporary names; at its end all appear (the
+    old contents replaced), the last write of a path written twice winning."""
+    atomic_write_text(tmp_path / "b.txt", "old")
+    with synced_together():
+        atomic_write_text(tmp_path / "a.txt", "A")
+        with synced_together():                      # nested: joins the outer block
+            atomic_write_text(tmp_path / "b.txt", "B")
+        atomic_write_text(tmp_path / "a.txt", "A2")
+        assert not (tmp_path / "a.txt").exists() and (tmp_path / "b.txt").read_text() == "old"
+    assert (tmp_path / "a.txt").read_text() == "A2" and (tmp_path / "b.txt").read_text() == "B"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "b.txt"]
+
+
+def test_synced_together_renames_nothing_on_exception(tmp_path):
+    atomic_write_text(tmp_path / "b.txt", "old")
+    with pytest.raises(Boom):
+        with synced_together():
+            atomic_write_text(tmp_path / "a.txt", "A")
+            atomic_write_text(tmp_path / "b.txt", "B")
+            raise Boom
+    assert [p.name for p in tmp_path.iterdir()] == ["b.txt"]
+    assert (tmp_path / "b.txt").read_text() == "old"
 
 
 def test_write_result_crash_leaves_no_file(tmp_path):
@@ -146,7 +173,8 @@ def test_result_writer_adds_model_groups_in_the_same_atomic_write(tmp_path):
     write_result(path, r, z, groups, attrs, series, writer=writer)
     with h5py.File(path, "r") as f:
         np.testing.assert_array_equal(f["velocity_distributions/TR1/all/counts"][()], [1.0, 2.0])
-    assert set(xdmf_groups(path)) == set(groups)
+    assert list(xdmf_groups(path).items()) == list(field_names(groups).items())   # not the
+    # writer's groups
     assert read_result(path)["groups"]["velocity_distributions"] == {}
 
     def failing(f):

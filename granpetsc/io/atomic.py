@@ -1,13 +1,19 @@
 """Atomic file writes: a crash never leaves a half-written file under the final name.
 
 Everything is written to a temporary file in the destination directory, fsync'ed, then renamed over
-the final name with :func:`os.replace` (atomic on POSIX).  Serial: call from one rank only.
+the final name with :func:`os.replace` (atomic on POSIX), and the directory fsync'ed (the rename
+made durable). Within :func:`synced_together` the files of one output (result.h5 and
+result.xdmf) are fsync'ed together at the end of the block, concurrently, which the file system
+commits as one (ext4 here: three fresh 130 kB files took 0.5–3 ms against 1.4–15 ms one after
+the other, under the load of other jobs), then renamed, with one directory fsync.
+Serial: call from one rank only.
 """
 
 import contextlib
 import json
 import math
 import os
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -28,10 +34,63 @@ def _fsync_dir(directory):
         pass
 
 
+def _fsync_all(paths):
+    """fsync every path, concurrently (one thread per path but the last); the first error."""
+    errors = []
+
+    def sync(path):
+        try:
+            _fsync_path(path)
+        except OSError as exc:
+            errors.append(exc)
+
+    threads = [threading.Thread(target=sync, args=(p,)) for p in paths[:-1]]
+    for thread in threads:
+        thread.start()
+    if paths:
+        sync(paths[-1])
+    for thread in threads:
+        thread.join()
+    if errors:
+        raise errors[0]
+
+
+#: (temporary, final path) pairs of the open :func:`synced_together` block (None: outside one)
+_pending = None
+
+
+@contextlib.contextmanager
+def synced_together():
+    """Within the block, :func:`atomic_output` leaves each file under its temporary name; at the
+    end of the block all are fsync'ed concurrently, renamed in the order written and each
+    directory fsync'ed once. On an exception in the block (or in the fsyncs) every temporary is
+    deleted and none renamed: the old files stay. A nested block joins the outer one."""
+    global _pending
+    if _pending is not None:
+        yield
+        return
+    _pending = pending = []
+    try:
+        yield
+        _fsync_all([tmp for tmp, _ in pending])
+        for tmp, path in pending:
+            os.replace(tmp, path)
+        for directory in dict.fromkeys(path.parent for _, path in pending):
+            _fsync_dir(directory)
+    except BaseException:
+        for tmp, _ in pending:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        raise
+    finally:
+        _pending = None
+
+
 @contextlib.contextmanager
 def atomic_output(path):
     """Yield a temporary path beside ``path`` (``.<name>.tmp-<pid>``); on success fsync it and
-    ``os.replace`` it to ``path``; on exception delete it and re-raise.
+    ``os.replace`` it to ``path`` (within :func:`synced_together`: at the end of that block);
+    on exception delete it and re-raise.
 
     The caller must have closed the temporary file before the ``with`` block ends.
     """
@@ -42,6 +101,10 @@ def atomic_output(path):
         yield tmp
         if not tmp.exists():
             raise FileNotFoundError(f"atomic_output: nothing was written to {tmp}")
+        if _pending is not None:
+            if all(t != tmp for t, _ in _pending):   # a path written twice: renamed once
+                _pending.append((tmp, directory / path.name))
+            return
         _fsync_path(tmp)
         os.replace(tmp, path)
         _fsync_dir(directory)
@@ -52,12 +115,10 @@ def atomic_output(path):
 
 
 def atomic_write_text(path, text, encoding="utf-8"):
-    """Write ``text`` to ``path`` atomically."""
+    """Write ``text`` to ``path`` atomically (:func:`atomic_output` fsyncs it)."""
     with atomic_output(path) as tmp:
         with open(tmp, "w", encoding=encoding) as fh:
             fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
 
 
 def to_builtin(obj, nan=None):

@@ -241,6 +241,14 @@ def write_xdmf(xdmf_path, h5_filename, nr, nz, r_edges, z_edges, groups, times=N
     return xdmf_path
 
 
+def field_names(groups):
+    """{group: [field names]} of :func:`write_result`'s ``groups`` (all (nz, nr) fields), for
+    :func:`write_xdmf`: what :func:`xdmf_groups` reads back from the file written, in its
+    (HDF5's name) order."""
+    names = {g: sorted(k for k in groups[g] if k != "_attrs") for g in sorted(groups)}
+    return {g: fields for g, fields in names.items() if fields}
+
+
 def xdmf_groups(result_path):
     """{group: [2-D field names]} of a result file, for :func:`write_xdmf`."""
     import h5py
@@ -254,6 +262,7 @@ def xdmf_groups(result_path):
 __all__ = [
     "FIELD_UNITS",
     "edges_from_centres",
+    "field_names",
     "read_result",
     "write_result",
     "write_xdmf",

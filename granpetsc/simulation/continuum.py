@@ -16,8 +16,8 @@ configured TS, what a state means); the Simulation decides everything about the 
   averages, energy budget) and the stop criteria; then the callbacks on their schedules
   (:mod:`granpetsc.simulation.schedule`; :meth:`ContinuumSimulation.add_callback` adds one): the
   progress line at every phase instant, the checkpoint writer after every cycle, every
-  :data:`STEADY_CHECKPOINT_STEPS` pseudo-steps and every ``output.checkpoint_interval_s`` of wall
-  time; on SIGINT/SIGTERM the checkpoint and :class:`~granpetsc.errors.Interrupted`;
+  :data:`STEADY_CHECKPOINT_STEPS` pseudo-steps once :data:`STEADY_CHECKPOINT_MIN_S` passed since
+  the last checkpoint, and every ``output.checkpoint_interval_s`` of wall time; on SIGINT/SIGTERM the checkpoint and :class:`~granpetsc.errors.Interrupted`;
 - the outputs: one :class:`Outcome`, from which the model's
   :func:`~granpetsc.hydro.output.run_record` and the one builder of
   :mod:`granpetsc.simulation.record` make summary.json and result.h5.
@@ -54,7 +54,11 @@ from granpetsc.simulation.stop import (
 log = logging.getLogger("granpetsc.hydro")
 progress_log = logging.getLogger("granpetsc.progress")
 
-STEADY_CHECKPOINT_STEPS = 10  # pseudo-steps of a steady solve between checkpoints
+STEADY_CHECKPOINT_STEPS = 10  # pseudo-steps of a steady solve between checkpoints ...
+#: ... once this many wall seconds passed since the last checkpoint (or the start): a crash loses
+#: less work than that, and a solve shorter than it writes only its final checkpoint (on the
+#: PEPT column, 120 cells, 12 pseudo-steps: one checkpoint costs as much as 5 pseudo-steps)
+STEADY_CHECKPOINT_MIN_S = 10.0
 
 
 @dataclasses.dataclass
@@ -112,10 +116,12 @@ class ContinuumSimulation:
         self._pseudo_steps = 0
         self._clock = time.perf_counter()
         self._checkpoint_interval = EveryWallSeconds(scene.output.checkpoint_interval_s, self.comm)
+        self._since_checkpoint = EveryWallSeconds(STEADY_CHECKPOINT_MIN_S, self.comm)
         #: :class:`~granpetsc.simulation.schedule.Callback` s run at the instants of the run
         self.callbacks = [
             Callback(AtPhaseInstants(), ContinuumSimulation._progress),
-            Callback(AtCycleEnds() | EveryPseudoSteps(STEADY_CHECKPOINT_STEPS)
+            Callback(AtCycleEnds()
+                     | (EveryPseudoSteps(STEADY_CHECKPOINT_STEPS) & self._since_checkpoint)
                      | self._checkpoint_interval, ContinuumSimulation._checkpoint),
         ]
 
@@ -191,6 +197,7 @@ class ContinuumSimulation:
         checkpoint.write(path, self, X, t, step, dt, its,
                          segment_index(t, self.tracker.period), reason)
         self._checkpoint_interval.reset()
+        self._since_checkpoint.reset()
         return path
 
     def save(self, fields):
@@ -270,7 +277,8 @@ class ContinuumSimulation:
         """Solve the steady equations from ``X`` in place; the tracker records every pseudo-step
         and then the steady state. Returns the :class:`SteadySolver`.
 
-        The state is checkpointed every :data:`STEADY_CHECKPOINT_STEPS` pseudo-steps and every
+        The state is checkpointed every :data:`STEADY_CHECKPOINT_STEPS` pseudo-steps (once
+        :data:`STEADY_CHECKPOINT_MIN_S` passed since the last checkpoint) and every
         ``output.checkpoint_interval_s``; a pending signal is taken after a pseudo-step, and so
         is the wall-clock limit (the solve then stops early: status truncated). ``resumed``:
         ``X`` and the tracker come from a checkpoint, whose pseudo-step count the numbering

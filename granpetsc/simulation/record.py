@@ -163,7 +163,8 @@ def write_result_files(record: RunRecord, outdir, output_path) -> str | None:
     """result.h5 (+ result.xdmf) in ``outdir`` from ``record.fields`` under the scene's
     ``output.path`` name, or failed_checkpoint.h5 (no XDMF) for a failed run; rank 0 only
     (where ``record.fields`` is set). Returns the HDF5 path, or None without fields."""
-    from granpetsc.io.hdf5 import edges_from_centres, write_result, write_xdmf, xdmf_groups
+    from granpetsc.io.atomic import synced_together
+    from granpetsc.io.hdf5 import edges_from_centres, field_names, write_result, write_xdmf
 
     f = record.fields
     if f is None:
@@ -178,11 +179,12 @@ def write_result_files(record: RunRecord, outdir, output_path) -> str | None:
     attrs.update(f.attrs)
     r_edges, z_edges = (edges_from_centres(np.asarray(c, dtype=float).ravel()) if e is None else e
                         for c, e in ((f.r, f.r_edges), (f.z, f.z_edges)))
-    write_result(h5, f.r, f.z, f.groups, attrs=attrs, series=f.series, r_edges=r_edges,
-                 z_edges=z_edges, length_units=f.length_units, writer=f.writer)
-    if not record.failed:
-        write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5), np.size(f.r),
-                   np.size(f.z), r_edges, z_edges, xdmf_groups(h5))
+    with synced_together():   # the two files fsync'ed at once
+        write_result(h5, f.r, f.z, f.groups, attrs=attrs, series=f.series, r_edges=r_edges,
+                     z_edges=z_edges, length_units=f.length_units, writer=f.writer)
+        if not record.failed:
+            write_xdmf(os.path.join(outdir, name + ".xdmf"), os.path.basename(h5),
+                       np.size(f.r), np.size(f.z), r_edges, z_edges, field_names(f.groups))
     return h5
 
 

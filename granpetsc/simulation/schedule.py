@@ -9,6 +9,8 @@ Simulation and the instant; schedules combine with ``|``::
 
     sim.add_callback(AtCycleEnds() | EveryWallSeconds(600.0, comm), write_my_snapshot)
 
+and with ``&`` (all due).
+
 The Simulation's own checkpoint writer and progress line are callbacks of this kind.
 """
 
@@ -51,6 +53,9 @@ class Schedule:
     def __or__(self, other):
         return AnyOf(self, other)
 
+    def __and__(self, other):
+        return AllOf(self, other)
+
 
 class AnyOf(Schedule):
     """Due when any of ``schedules`` is (each is asked, so each sees every instant)."""
@@ -60,6 +65,18 @@ class AnyOf(Schedule):
 
     def due(self, instant):
         return any([s.due(instant) for s in self.schedules])
+
+
+class AllOf(Schedule):
+    """Due when all of ``schedules`` are, asked in order until one is not (a later one, e.g.
+    :class:`EveryWallSeconds`, is asked only at the instants the earlier ones are due: they
+    must decide alike on every rank)."""
+
+    def __init__(self, *schedules):
+        self.schedules = schedules
+
+    def due(self, instant):
+        return all(s.due(instant) for s in self.schedules)
 
 
 class EveryStep(Schedule):
