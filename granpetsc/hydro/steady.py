@@ -72,6 +72,11 @@ class SteadySolver:
         self._xdot = self.grid.da.createGlobalVec()
         self._zero = self.grid.da.createGlobalVec()
         self._zero.set(0.0)
+        #: F(X, 0) of :meth:`steady_residual` and the state it is of: a pseudo-step's first
+        #: residual, at X = X_k (Ẋ = 0), is that one (taken, not evaluated again)
+        self._steady_F = self.grid.da.createGlobalVec()
+        self._steady_at = self.grid.da.createGlobalVec()
+        self._steady_at.set(math.nan)
         self._dtau = self.dt0
 
     # ---------------------------------------------------------------- callbacks
@@ -81,7 +86,11 @@ class SteadySolver:
         self._xdot.scale(1.0 / self._dtau)
 
     def function(self, snes, X, G):
-        """SNES function of one pseudo-step: F(X, (X − X_k)/Δτ)."""
+        """SNES function of one pseudo-step: F(X, (X − X_k)/Δτ); at X = X_k the steady residual
+        (collective)."""
+        if X.equal(self._xk) and X.equal(self._steady_at):
+            self._steady_F.copy(G)
+            return
         self._set_xdot(X)
         self.disc.ifunction(None, 0.0, X, self._xdot, G)
 
@@ -107,9 +116,10 @@ class SteadySolver:
                 x.reshape(g.ny, g.nx, -1)[..., PHI] *= target / volume
 
     def steady_residual(self, X):
-        """‖F(X, 0)‖₂ and the owned steady residual array."""
-        F = self.disc.residual_arrays(0.0, X, self.grid.owned(self._zero))
-        return math.sqrt(self.grid.sum(float(np.sum(F * F)))), F
+        """‖F(X, 0)‖₂ (kept, with F, for the next pseudo-step from ``X``)."""
+        self.disc.ifunction(None, 0.0, X, self._zero, self._steady_F)
+        X.copy(self._steady_at)
+        return self._steady_F.norm()
 
     # -------------------------------------------------------------------- solve
     def solve(self, X, on_step=None):
@@ -130,7 +140,7 @@ class SteadySolver:
         ksp = snes.getKSP()
         self.model.linear_solver = f"{ksp.getType()}+{ksp.getPC().getType()}"
         n = X.getSize()
-        r0, _ = self.steady_residual(X)
+        r0 = self.steady_residual(X)
         grains = self.solid_volume(X)
         target = max(STEADY_RTOL * r0, STEADY_ATOL * math.sqrt(n))
         r = r0
@@ -148,7 +158,9 @@ class SteadySolver:
                 ok = snes.getConvergedReason() > 0
             except PETSc.Error:
                 ok = False
-            r_new = self.steady_residual(X)[0] if ok else math.inf
+            if ok:
+                self.hold_solid_volume(X, grains)
+            r_new = self.steady_residual(X) if ok else math.inf
             if not ok or not math.isfinite(r_new) or r_new > REJECT_GROWTH * r:
                 self._xk.copy(X)
                 retries += 1
@@ -157,7 +169,6 @@ class SteadySolver:
                     raise SolverError(self._stall_message(
                         X, r, r0, target, f"Newton failed {retries} times in a row"))
                 continue
-            self.hold_solid_volume(X, grains)
             self._xk.axpy(-1.0, X)
             change = self._xk.norm(PETSc.NormType.INFINITY) / max(
                 X.norm(PETSc.NormType.INFINITY), 1e-300)
@@ -179,13 +190,12 @@ class SteadySolver:
                     break
                 raise SolverError(self._stall_message(
                     X, r, r0, target, f"no progress in {STAGNATION_STEPS} pseudo-steps"))
-        snes.destroy()
-        G.destroy()
-        J.destroy()
+        for obj in (snes, G, J):
+            obj.destroy()
         return r
 
     def _stall_message(self, X, r, r0, target, what):
-        _, F = self.steady_residual(X)
+        F = self.disc.residual_arrays(0.0, X, self.grid.owned(self._zero))
         j, i, c = np.unravel_index(int(np.argmax(np.abs(F))), F.shape)
         local = (float(np.abs(F).max()), self.grid.r_centre[i + 1], self.grid.z_centre[j + 1],
                  COMPONENTS[c])
