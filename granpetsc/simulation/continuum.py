@@ -25,6 +25,7 @@ configured TS, what a state means); the Simulation decides everything about the 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import logging
@@ -42,6 +43,7 @@ from granpetsc.hydro.output import gather_owned, result_fields, run_record
 from granpetsc.hydro.periodic import PeriodAccelerator
 from granpetsc.hydro.steady import SteadySolver
 from granpetsc.io import interrupt
+from granpetsc.io.atomic import synced_together
 from granpetsc.petsc_options import PETSc
 from granpetsc.simulation.record import RunRecord, finish, write_result_files
 from granpetsc.simulation.schedule import (
@@ -115,6 +117,7 @@ class ContinuumSimulation:
         self._X = None
         self._pseudo_steps = 0
         self._clock = time.perf_counter()
+        self._outputs = None   # the ExitStack of run(): the last segment's files synced together
         self._checkpoint_interval = EveryWallSeconds(scene.output.checkpoint_interval_s, self.comm)
         self._since_checkpoint = EveryWallSeconds(STEADY_CHECKPOINT_MIN_S, self.comm)
         #: :class:`~granpetsc.simulation.schedule.Callback` s run at the instants of the run
@@ -261,6 +264,8 @@ class ContinuumSimulation:
             if self.accelerator is not None and not done and not periodic:
                 if self.accelerator.update(X):
                     tracker.restart(ts, X)
+            if done or periodic:
+                self._last_segment()
             tracker.newton_offset += ts.getSNESIterations()
             if reached_cycle_end:
                 reason = "cycle_end"
@@ -313,6 +318,7 @@ class ContinuumSimulation:
             model.clear_own_defaults()
         if self.stop_reason is None:
             tracker.close_steady(X)
+        self._last_segment()
         self.fire(Instant("segment_end", 0.0, X, self._pseudo_steps,
                           reason="steady" if self.stop_reason is None else self.stop_reason))
         return solver
@@ -325,7 +331,7 @@ class ContinuumSimulation:
         raised with ``state_path`` and ``time_s`` set (the run is integrated inside
         :func:`granpetsc.io.interrupt.deferred`; the signal is taken collectively after a step).
         """
-        with interrupt.deferred():
+        with interrupt.deferred(), contextlib.ExitStack() as self._outputs:
             try:
                 return self._run()
             except Interrupted as exc:
@@ -336,6 +342,14 @@ class ContinuumSimulation:
                     log.info("interrupted by %s at t = %.6g s (step %d): state written to %s",
                              exc.signal_name, exc.time_s, step, exc.state_path)
                 raise
+
+    def _last_segment(self):
+        """From the last segment's end to the end of :meth:`run`, the files written (the last
+        checkpoint, result.h5, result.xdmf) are fsync'ed together and renamed at the end
+        (:func:`~granpetsc.io.atomic.synced_together`; should the outputs fail, the last
+        checkpoint is not renamed: an earlier one stays)."""
+        if self._outputs is not None:
+            self._outputs.enter_context(synced_together())
 
     def _resume(self, X):
         """Load OUTDIR's checkpoint into ``X``, the tracker and the counters; its Loaded."""
