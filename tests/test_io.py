@@ -14,8 +14,8 @@ import pytest
 
 from granpetsc.io.atomic import (atomic_output, atomic_write_text, synced_together, write_json,
                                  write_yaml)
-from granpetsc.io.hdf5 import (edges_from_centres, field_names, read_result, write_result,
-                               write_xdmf, xdmf_groups)
+from granpetsc.io.hdf5 import (edges_from_centres, field_names, put_attr, put_dataset, read_result,
+                               write_result, write_xdmf, xdmf_groups)
 
 h5py = pytest.importorskip("h5py")
 
@@ -184,6 +184,50 @@ def test_result_writer_adds_model_groups_in_the_same_atomic_write(tmp_path):
     with pytest.raises(RuntimeError):
         write_result(other, r, z, groups, attrs, series, writer=failing)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["result.h5"]
+
+
+def test_low_level_writes_equal_h5py_high_level(tmp_path):
+    """put_dataset/put_attr store what h5py's create_dataset and attrs[...] = store: the same
+    values, HDF5 types (string character set included) and shapes; other kinds and existing
+    names go the high-level way."""
+    values = {"s": "θ complete", "f": 0.25, "i": 3, "b": True, "nb": np.bool_(False),
+              "g": np.float64(2.5), "nan": math.nan, "list": [1, 120], "a": np.arange(3.0),
+              "obj": ["a", "b"]}
+    data = {"x": np.arange(6.0).reshape(3, 2), "n": np.arange(4), "empty": np.zeros(0),
+            "deep/er/y": np.ones(2)}
+
+    def stored(path):
+        out = {}
+        with h5py.File(path, "r") as f:
+            def visit(name, obj):
+                for key in obj.attrs:
+                    aid = obj.attrs.get_id(key)
+                    t = aid.get_type()
+                    out[name, key] = (repr(obj.attrs[key]), aid.shape, t.get_class(),
+                                      t.get_cset() if t.get_class() == 3 else None, aid.dtype)
+                if isinstance(obj, h5py.Dataset):
+                    out[name] = (obj[()].tobytes(), obj.shape, obj.dtype)
+            visit("/", f)
+            f.visititems(visit)
+        return out
+
+    for name, low in (("high.h5", False), ("low.h5", True)):
+        with h5py.File(tmp_path / name, "w") as f:
+            for key, value in values.items():
+                if low:
+                    put_attr(f, key, value)
+                else:
+                    f.attrs[key] = value
+            for key, value in data.items():
+                if low:
+                    put_dataset(f, key, value, {"units": "m"})
+                else:
+                    f.create_dataset(key, data=value).attrs["units"] = "m"
+            if low:
+                put_attr(f, "i", 4)                   # an existing name: replaced
+            else:
+                f.attrs["i"] = 4
+    assert stored(tmp_path / "low.h5") == stored(tmp_path / "high.h5")
 
 
 def test_edges_from_centres():

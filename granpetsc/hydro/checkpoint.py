@@ -145,6 +145,7 @@ def write(path, simulation, X, t, step, dt, newton_iterations, segment, reason):
     import h5py
 
     from granpetsc.io.atomic import atomic_output
+    from granpetsc.io.hdf5 import put_attr, put_dataset
 
     s = model.scales
     root = {"format": FORMAT, "version": VERSION, "scene_sha256": simulation.scene_sha256,
@@ -157,13 +158,14 @@ def write(path, simulation, X, t, step, dt, newton_iterations, segment, reason):
             "exact_resume": reason == "cycle_end"}
     with atomic_output(path) as tmp:
         with h5py.File(tmp, "w") as f:
-            f.attrs.update(root)
+            for k, v in root.items():
+                put_attr(f, k, v)
             for name, a in fields.arrays.items():
-                f.create_dataset(name, data=a)
+                put_dataset(f, name, a)
             for group, values in fields.attrs.items():
                 g = f.require_group(group)
                 for k, v in values.items():
-                    g.attrs[k] = _nan_none(v)
+                    put_attr(g, k, _nan_none(v))
 
 
 def _nan_none(v):

@@ -50,6 +50,73 @@ def edges_from_centres(centres):
     return np.concatenate(([c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]))
 
 
+_LOW_LEVEL = {}   # h5py's low-level property lists and string type, made on first use
+
+
+def _low_level():
+    """{lcpl: link creation property list with intermediate groups, string: h5py's
+    variable-length UTF-8 dtype}."""
+    if not _LOW_LEVEL:
+        import h5py
+        from h5py import h5p, h5t
+
+        lcpl = h5p.create(h5p.LINK_CREATE)
+        lcpl.set_create_intermediate_group(True)
+        lcpl.set_char_encoding(h5t.CSET_UTF8)
+        _LOW_LEVEL.update(lcpl=lcpl, string=h5py.string_dtype())
+    return _LOW_LEVEL
+
+
+def put_dataset(group, name, data, attrs=None):
+    """``group.create_dataset(name, data=data)`` of a numeric array (contiguous, no filters;
+    ``name`` may hold '/': the intermediate groups are made) and its ``attrs`` by h5py's
+    low-level API, at half the high-level cost: most of the write time of a small result or
+    checkpoint file is h5py's per-object Python (tools/kinetic_z_speed.py). Other data go the
+    high-level way."""
+    from h5py import h5d, h5s, h5t
+
+    a = np.ascontiguousarray(data)
+    if a.dtype.kind not in "biuf" or a.ndim == 0:
+        group.create_dataset(name, data=data)
+        for key, value in (attrs or {}).items():
+            group[name].attrs[key] = value
+        return
+    ds = h5d.create(group.id, name.encode("utf-8"), h5t.py_create(a.dtype, logical=True),
+                    h5s.create_simple(a.shape), lcpl=_low_level()["lcpl"])
+    if a.size:
+        ds.write(h5s.ALL, h5s.ALL, a)
+    for key, value in (attrs or {}).items():
+        if not _new_attr(ds, key, value):
+            group[name].attrs[key] = value
+
+
+def put_attr(obj, name, value):
+    """``obj.attrs[name] = value`` (h5py group, dataset or file) by the low-level API (see
+    :func:`put_dataset`) for a new str, bool, number or numeric array; else the high-level way."""
+    if not _new_attr(obj.id, name, value):
+        obj.attrs[name] = value
+
+
+def _new_attr(oid, name, value):
+    """Create attribute ``name`` = ``value`` on low-level object ``oid``; False (nothing done)
+    if it exists or is of another kind than str, bool, number, numeric array."""
+    from h5py import h5a, h5s, h5t
+
+    key = name.encode("utf-8")
+    if isinstance(value, str):
+        a = np.array(value, dtype=_low_level()["string"])
+    else:
+        a = np.asarray(value, order="C")   # (a 0-d array stays 0-d: a scalar attribute)
+        if a.dtype.kind not in "biuf":
+            return False
+    if h5a.exists(oid, key):
+        return False
+    # as h5py's AttributeManager.create: the file type logical, the memory type bit for bit
+    attr = h5a.create(oid, key, h5t.py_create(a.dtype, logical=True), h5s.create_simple(a.shape))
+    attr.write(a, mtype=h5t.py_create(a.dtype))
+    return True
+
+
 def _attr_value(value):
     """Convert one attribute value to something h5py stores; returns (value, is_json)."""
     if isinstance(value, (dict, list, tuple)) or value is None:
@@ -69,11 +136,11 @@ def _set_attrs(obj, attrs):
     json_keys = []
     for key, value in attrs.items():
         stored, is_json = _attr_value(value)
-        obj.attrs[str(key)] = stored
+        put_attr(obj, str(key), stored)
         if is_json:
             json_keys.append(str(key))
     if json_keys:
-        obj.attrs["_json_attrs"] = json.dumps(json_keys)
+        put_attr(obj, "_json_attrs", json.dumps(json_keys))
 
 
 def _get_attrs(obj):
@@ -133,21 +200,19 @@ def write_result(path, r_centres, z_centres, groups, attrs=None, series=None, *,
         with h5py.File(tmp, "w") as f:
             grid = f.create_group("grid")
             for name, arr in (("r", r), ("z", z), ("r_edges", re), ("z_edges", ze)):
-                ds = grid.create_dataset(name, data=arr)
-                ds.attrs["units"] = length_units
+                put_dataset(grid, name, arr, {"units": length_units})
             for gname, fields in groups.items():
                 g = f.create_group(gname)
                 for fname, data in fields.items():
                     if fname == "_attrs":
                         _set_attrs(g, data)
                         continue
-                    ds = g.create_dataset(fname, data=np.asarray(data, dtype=float))
-                    if fname in FIELD_UNITS:
-                        ds.attrs["units"] = FIELD_UNITS[fname]
+                    put_dataset(g, fname, np.asarray(data, dtype=float),
+                                {"units": FIELD_UNITS[fname]} if fname in FIELD_UNITS else None)
             if series:
                 ts = f.create_group("timeseries")
                 for sname, data in series.items():
-                    ts.create_dataset(sname, data=np.asarray(data))
+                    put_dataset(ts, sname, np.asarray(data))
             if writer is not None:
                 writer(f)
             _set_attrs(f, root_attrs)
@@ -263,6 +328,8 @@ __all__ = [
     "FIELD_UNITS",
     "edges_from_centres",
     "field_names",
+    "put_attr",
+    "put_dataset",
     "read_result",
     "write_result",
     "write_xdmf",
