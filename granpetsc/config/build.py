@@ -14,6 +14,7 @@ Any problem is an :class:`~granpetsc.errors.InputError` whose key is the scene p
 
 from __future__ import annotations
 
+import functools
 import inspect
 
 from granpetsc import plugins
@@ -31,6 +32,7 @@ def plugin_class(group: str, spec, section: str):
         raise InputError(str(exc), key=f"{section}.model") from exc.__cause__
 
 
+@functools.lru_cache(maxsize=None)   # a plugin class's signature, read once per process
 def _signature(cls):
     try:
         return inspect.signature(cls)
