@@ -58,8 +58,9 @@ progress_log = logging.getLogger("granpetsc.progress")
 
 STEADY_CHECKPOINT_STEPS = 10  # pseudo-steps of a steady solve between checkpoints ...
 #: ... once this many wall seconds passed since the last checkpoint (or the start): a crash loses
-#: less work than that, and a solve shorter than it writes only its final checkpoint (on the
-#: PEPT column, 120 cells, 12 pseudo-steps: one checkpoint costs as much as 5 pseudo-steps)
+#: less work than that, and a solve shorter than it writes only its final checkpoint (on the 1-D
+#: PEPT column, 120 cells, a checkpoint with its two fsyncs took 4.8 ms, three of its 1.7 ms
+#: pseudo-steps; measured 2026-12-20 in-process as tools/kinetic_z_speed.py runs it)
 STEADY_CHECKPOINT_MIN_S = 10.0
 
 
