@@ -16,7 +16,11 @@ the output files (``checkpoint.write`` and the run record's result.h5/xdmf,
 ``record.write_result_files``: a fixed cost, nearly the same in both models); the models run one
 right after the other, ``--repeat`` times after an untimed warm-up, and the table gives the
 medians and the 2-D/1-D ratios of the whole run, of the run without its initial state, and of
-the run without its initial state and output files, with the load (``uptime``) before and after.
+the run without its initial state and output files, and the process CPU time of the run
+(``time.process_time``: less sensitive to the load of other jobs than the wall time, blind to
+fsync waits) with its ratio, with the load (``uptime``) before and after. The scenes are read
+from this checkout, the code is the running interpreter's: another tree's ``.venv/bin/python``
+running this file times that tree's code on the same scenes.
 
 With ``--calls N`` it also gives the cost of one residual (``ifunction``) and one Jacobian
 (``ijacobian``) of each model at its initial state: the fastest of N calls.
@@ -77,8 +81,8 @@ def timed(owner, name, spent):
 
 
 def timed_run(d, outdir):
-    """(total s, initial state s, output files s, summary) of one in-process run of scene
-    mapping ``d``."""
+    """(total s, initial state s, output files s, summary, CPU s of the process over the run)
+    of one in-process run of scene mapping ``d``."""
     from granpetsc import plugins
     from granpetsc.config import scene_from_dict
     from granpetsc.hydro import checkpoint
@@ -91,17 +95,17 @@ def timed_run(d, outdir):
     init, outputs = [], []
     try:
         with timed(checkpoint, "write", outputs), timed(record, "write_result_files", outputs):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             model = cls(scene)
             with timed(model, "hydrostatic_state", init):   # the run's own initial state
                 summary = model.run(outdir)
-            total = time.perf_counter() - t0
+            total, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
         from petsc4py import PETSc
 
         for key in applied:
             PETSc.Options().delValue(key)
-    return total, sum(init), sum(outputs), summary
+    return total, sum(init), sum(outputs), summary, cpu
 
 
 def per_call(d, calls):
@@ -164,12 +168,12 @@ def main(argv=None):
                 for k, (name, d) in enumerate(variants):
                     out = Path(tmp) / f"{case}_{k}_{rep}"
                     out.mkdir()
-                    total, init, outputs, summary = timed_run(d, str(out))
+                    total, init, outputs, summary, cpu = timed_run(d, str(out))
                     steps[name] = (summary["steps"], summary["function_evaluations"],
                                    summary["jacobian_evaluations"], summary["status"])
                     if rep:
                         times[name].append((total, init, outputs, total - init,
-                                            total - init - outputs))
+                                            total - init - outputs, cpu))
             med = {name: [statistics.median(column) for column in zip(*series)]
                    for name, series in times.items()}
             ref = med[variants[0][0]]
@@ -177,17 +181,19 @@ def main(argv=None):
                 for name, d in variants:
                     cost[(case, name)] = per_call(d, args.calls)
             for name, _ in variants:
-                total, init, outputs, *parts = med[name]
-                rows.append((case, name, *steps[name], total, init, outputs,
-                             *(a / b for a, b in zip([total, *parts], [ref[0], *ref[3:]]))))
+                total, init, outputs, *parts, cpu = med[name]
+                rows.append((case, name, *steps[name], total, init, outputs, cpu,
+                             *(a / b for a, b in zip([total, *parts, cpu],
+                                                     [ref[0], *ref[3:]]))))
     print(f"load average after:  {load_average()}")
     header = ("case", "model [grid]", "steps", "F evals", "J evals", "status", "run s", "init s",
-              "outputs s", "run ×1-D", "run − init ×1-D", "run − init − outputs ×1-D")
+              "outputs s", "run CPU s", "run ×1-D", "run − init ×1-D",
+              "run − init − outputs ×1-D", "run CPU ×1-D")
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
-    for case, name, st, nf, nj, status, total, init, outputs, *ratios in rows:
+    for case, name, st, nf, nj, status, total, init, outputs, cpu, *ratios in rows:
         print(f"| {case} | {name} | {st} | {nf} | {nj} | {status} | {total:.3f} | {init:.3f} | "
-              f"{outputs:.3f} | " + " | ".join(f"{r:.2f}" for r in ratios) + " |")
+              f"{outputs:.3f} | {cpu:.3f} | " + " | ".join(f"{r:.2f}" for r in ratios) + " |")
     if cost:
         print(f"\nOne call at the initial state, the fastest of {args.calls}:")
         print("| case | model [grid] | residual ms | Jacobian ms |")
