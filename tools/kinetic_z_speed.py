@@ -25,7 +25,11 @@ running this file times that tree's code on the same scenes.
 With ``--calls N`` it also gives the cost of one residual (``ifunction``) and one Jacobian
 (``ijacobian``) of each model at its initial state: the fastest of N calls.
 
+With ``--breakdown`` it times only the 1-D steady run and the parts of it (:data:`PARTS`: the
+steady solve and its callbacks, the output files, the fsyncs, the run record, the scene hash).
+
     .venv/bin/python tools/kinetic_z_speed.py [--cases steady vibrating] [--repeat 3] [--calls 0]
+    .venv/bin/python tools/kinetic_z_speed.py --breakdown --repeat 10
 """
 
 import argparse
@@ -136,6 +140,54 @@ def per_call(d, calls):
     return tuple(best)
 
 
+#: (module, class or None, function, what) of the parts of a steady run ``--breakdown`` times
+PARTS = (
+    ("granpetsc.hydro.steady", "SteadySolver", "solve", "steady solve (all below but outputs)"),
+    ("granpetsc.hydro.steady", "SteadySolver", "jacobian", "  Jacobians"),
+    ("granpetsc.hydro.steady", "SteadySolver", "function", "  residuals of the Newton iterations"),
+    ("granpetsc.hydro.steady", "SteadySolver", "steady_residual", "  steady residuals F(X, 0)"),
+    ("granpetsc.diagnostics.cycles", "CycleTracker", "record_pseudo_step",
+     "  tracker at each pseudo-step"),
+    ("granpetsc.hydro.checkpoint", None, "write", "checkpoint.h5 (without a deferred fsync)"),
+    ("granpetsc.simulation.record", None, "write_result_files",
+     "result.h5, result.xdmf (without a deferred fsync)"),
+    ("granpetsc.io.atomic", None, "_fsync_all", "deferred fsync of the files written together"),
+    ("granpetsc.io.atomic", None, "_fsync_dir", "directory fsyncs"),
+    ("granpetsc.simulation.continuum", "ContinuumSimulation", "record", "run record"),
+    ("granpetsc.hydro.checkpoint", None, "scene_hash", "scene hash"),
+)
+
+
+def breakdown(d, outdir, repeat):
+    """{what: (median ms, calls)} of the :data:`PARTS` over ``repeat`` runs of scene mapping
+    ``d`` after a warm-up, with the whole run and its CPU time; a part this checkout's code
+    does not have is left out."""
+    import importlib
+
+    parts = []
+    for module, cls, name, what in PARTS:
+        owner = importlib.import_module(module)
+        owner = getattr(owner, cls) if cls else owner
+        if hasattr(owner, name):
+            parts.append((owner, name, what))
+    rows = {what: [] for *_, what in parts}
+    rows["whole run"], rows["its CPU time"] = [], []
+    for rep in range(repeat + 1):
+        spent = {what: [] for *_, what in parts}
+        with contextlib.ExitStack() as stack:
+            for owner, name, what in parts:
+                stack.enter_context(timed(owner, name, spent[what]))
+            out = Path(outdir) / f"breakdown_{rep}"
+            out.mkdir()
+            total, _, _, _, cpu = timed_run(d, str(out))
+        if rep:
+            for what, times in spent.items():
+                rows[what].append((sum(times), len(times)))
+            rows["whole run"].append((total, 1))
+            rows["its CPU time"].append((cpu, 1))
+    return {what: (1e3 * statistics.median(t for t, _ in v), v[-1][1]) for what, v in rows.items()}
+
+
 def load_average():
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
@@ -147,12 +199,22 @@ def main(argv=None):
     parser.add_argument("--cycles", type=int, default=4, help="drive cycles of the vibrating case")
     parser.add_argument("--calls", type=int, default=0,
                         help="also time N residuals and Jacobians at the initial state (fastest)")
+    parser.add_argument("--breakdown", action="store_true",
+                        help="only the parts of the 1-D steady run (medians of --repeat runs)")
     args = parser.parse_args(argv)
     import petsc4py
 
     petsc4py.init(sys.argv[:1])
     rows, cost = [], {}
     print(f"load average before: {load_average()}  (2 cores shared; ratios of back-to-back runs)")
+    if args.breakdown:
+        with tempfile.TemporaryDirectory() as tmp:
+            parts = breakdown(load(CASES["steady"][0]), tmp, args.repeat)
+        print(f"load average after:  {load_average()}")
+        print(f"\nThe 1-D steady run, medians of {args.repeat}:\n| part | ms | calls |\n|---|---|---|")
+        for what, (ms, calls) in parts.items():
+            print(f"| {what} | {ms:.2f} | {calls} |")
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         for case in args.cases:
             path, nr_scene = CASES[case]
