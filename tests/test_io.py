@@ -194,7 +194,7 @@ def test_low_level_writes_equal_h5py_high_level(tmp_path):
               "g": np.float64(2.5), "nan": math.nan, "list": [1, 120], "a": np.arange(3.0),
               "obj": ["a", "b"]}
     data = {"x": np.arange(6.0).reshape(3, 2), "n": np.arange(4), "empty": np.zeros(0),
-            "deep/er/y": np.ones(2)}
+            "deep/er/y": np.ones(2), "scalar": np.float64(1.5), "flags": np.array([True, False])}
 
     def stored(path):
         out = {}

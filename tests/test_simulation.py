@@ -216,3 +216,54 @@ def test_callbacks_run_on_their_schedules(tmp_path):
     assert phases == [k % n for k in range(1, n * summary["cycles_run"] + 1)]
     ends = [x for x in seen if x[0] in ("segment_end", "end")]
     assert ends == [("segment_end", "cycle_end")] * summary["cycles_run"] + [("end", None)]
+
+
+def test_all_of_asks_in_order_until_one_is_not_due():
+    """``a & b`` is due when both are; ``b`` (a wall-clock schedule, collective) is asked only
+    at the instants ``a`` is due, so its interval starts from the last of those."""
+    from mpi4py import MPI
+
+    from granpetsc.simulation.schedule import EveryPseudoSteps, EveryWallSeconds, Instant
+
+    wall = EveryWallSeconds(0.0, MPI.COMM_SELF)
+    asked = []
+    due_real = wall.due
+    wall.due = lambda instant: asked.append(instant.step) or due_real(instant)
+    both = EveryPseudoSteps(10) & wall
+    due = [k for k in range(1, 31) if both.due(Instant("pseudo_step", 0.0, None, k))]
+    assert due == [10, 20, 30] and asked == [10, 20, 30]
+    wall.seconds = 3600.0
+    assert not any(both.due(Instant("pseudo_step", 0.0, None, k)) for k in (40, 50))
+
+
+def test_a_short_steady_solve_writes_one_checkpoint_with_its_result_files(tmp_path):
+    """The 1-D PEPT column's 12-pseudo-step steady solve, shorter than STEADY_CHECKPOINT_MIN_S,
+    writes no pseudo-step checkpoint, only its final one, renamed into place with result.h5 and
+    result.xdmf at the run's end (serially and on 2 ranks)."""
+    import h5py
+    import yaml
+    from conftest import shared_dir
+    from mpi4py import MPI
+
+    from granpetsc.config import scene_from_dict
+    from granpetsc.hydro.column import KineticZModel
+    from granpetsc.simulation.continuum import ContinuumSimulation
+
+    reasons = []
+
+    class Counting(ContinuumSimulation):
+        def write_checkpoint(self, X, t, step, dt, reason, newton_iterations=None):
+            reasons.append(reason)
+            path = super().write_checkpoint(X, t, step, dt, reason, newton_iterations)
+            if self.comm.rank == 0:   # deferred: still under its temporary name
+                assert not Path(path).exists()
+            return path
+
+    d = yaml.safe_load((ROOT / "configs" / "column_1d_steady.yaml").read_text())
+    out = shared_dir(tmp_path, "steady")
+    summary = Counting(KineticZModel(scene_from_dict(d)), str(out)).run()
+    assert summary["status"] == "steady" and reasons == ["steady"]
+    MPI.COMM_WORLD.barrier()
+    assert sorted(p.name for p in out.iterdir()) == ["checkpoint.h5", "result.h5", "result.xdmf"]
+    with h5py.File(out / "checkpoint.h5", "r") as f:
+        assert f.attrs["reason"] == "steady" and f.attrs["step"] == summary["steps"]

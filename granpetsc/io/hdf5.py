@@ -50,7 +50,7 @@ def edges_from_centres(centres):
     return np.concatenate(([c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]))
 
 
-_LOW_LEVEL = {}   # h5py's low-level property lists and string type, made on first use
+_LOW_LEVEL = {}   # the link creation property list and string dtype, made on first use
 
 
 def _low_level():
@@ -75,7 +75,7 @@ def put_dataset(group, name, data, attrs=None):
     high-level way."""
     from h5py import h5d, h5s, h5t
 
-    a = np.ascontiguousarray(data)
+    a = np.asarray(data, order="C")
     if a.dtype.kind not in "biuf" or a.ndim == 0:
         group.create_dataset(name, data=data)
         for key, value in (attrs or {}).items():
