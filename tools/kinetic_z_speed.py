@@ -211,7 +211,8 @@ def main(argv=None):
         with tempfile.TemporaryDirectory() as tmp:
             parts = breakdown(load(CASES["steady"][0]), tmp, args.repeat)
         print(f"load average after:  {load_average()}")
-        print(f"\nThe 1-D steady run, medians of {args.repeat}:\n| part | ms | calls |\n|---|---|---|")
+        print(f"\nThe 1-D steady run, medians of {args.repeat}:")
+        print("| part | ms | calls |\n|---|---|---|")
         for what, (ms, calls) in parts.items():
             print(f"| {what} | {ms:.2f} | {calls} |")
         return 0

@@ -1,12 +1,12 @@
 """Atomic file writes: a crash never leaves a half-written file under the final name.
 
-Everything is written to a temporary file in the destination directory, fsync'ed, then renamed over
-the final name with :func:`os.replace` (atomic on POSIX), and the directory fsync'ed (the rename
-made durable). Within :func:`synced_together` the files of one output (a run's last checkpoint,
-result.h5 and result.xdmf) are fsync'ed together at the end of the block, concurrently, which the
-file system commits as one (ext4 here: three fresh 130 kB files took 0.5–3 ms against 1.4–15 ms one after
-the other, under the load of other jobs), then renamed, with one directory fsync.
-Serial: call from one rank only.
+Everything is written to a temporary file in the destination directory, fsync'ed, then renamed
+over the final name with :func:`os.replace` (atomic on POSIX), and the directory fsync'ed (the
+rename made durable). Within :func:`synced_together` the files of one output (a run's last
+checkpoint, result.h5 and result.xdmf) are fsync'ed together at the end of the block,
+concurrently, which the file system commits as one (ext4 here: three fresh 130 kB files took
+0.5–3 ms against 1.4–15 ms one after the other, under the load of other jobs), then renamed,
+with one directory fsync. Serial: call from one rank only.
 """
 
 import contextlib

@@ -17,7 +17,8 @@ configured TS, what a state means); the Simulation decides everything about the 
   (:mod:`granpetsc.simulation.schedule`; :meth:`ContinuumSimulation.add_callback` adds one): the
   progress line at every phase instant, the checkpoint writer after every cycle, every
   :data:`STEADY_CHECKPOINT_STEPS` pseudo-steps once :data:`STEADY_CHECKPOINT_MIN_S` passed since
-  the last checkpoint, and every ``output.checkpoint_interval_s`` of wall time; on SIGINT/SIGTERM the checkpoint and :class:`~granpetsc.errors.Interrupted`;
+  the last checkpoint, and every ``output.checkpoint_interval_s`` of wall time; on SIGINT/SIGTERM
+  the checkpoint and :class:`~granpetsc.errors.Interrupted`;
 - the outputs: one :class:`Outcome`, from which the model's
   :func:`~granpetsc.hydro.output.run_record` and the one builder of
   :mod:`granpetsc.simulation.record` make summary.json and result.h5.
