@@ -12,8 +12,10 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from granpetsc.io.atomic import atomic_output, atomic_write_text, write_json, write_yaml
-from granpetsc.io.hdf5 import edges_from_centres, read_result, write_result, write_xdmf, xdmf_groups
+from granpetsc.io.atomic import (atomic_output, atomic_write_text, synced_together, write_json,
+                                 write_yaml)
+from granpetsc.io.hdf5 import (edges_from_centres, field_names, put_attr, put_dataset, read_result,
+                               write_result, write_xdmf, xdmf_groups)
 
 h5py = pytest.importorskip("h5py")
 
@@ -51,6 +53,31 @@ def test_atomic_output_keeps_old_file_on_exception(tmp_path):
             raise Boom
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["summary.json"]
+
+
+def test_synced_together_renames_at_the_end(tmp_path):
+    """Within the block the files stay under their temporary names; at its end all appear (the
+    old contents replaced), the last write of a path written twice winning."""
+    atomic_write_text(tmp_path / "b.txt", "old")
+    with synced_together():
+        atomic_write_text(tmp_path / "a.txt", "A")
+        with synced_together():                      # nested: joins the outer block
+            atomic_write_text(tmp_path / "b.txt", "B")
+        atomic_write_text(tmp_path / "a.txt", "A2")
+        assert not (tmp_path / "a.txt").exists() and (tmp_path / "b.txt").read_text() == "old"
+    assert (tmp_path / "a.txt").read_text() == "A2" and (tmp_path / "b.txt").read_text() == "B"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt", "b.txt"]
+
+
+def test_synced_together_renames_nothing_on_exception(tmp_path):
+    atomic_write_text(tmp_path / "b.txt", "old")
+    with pytest.raises(Boom):
+        with synced_together():
+            atomic_write_text(tmp_path / "a.txt", "A")
+            atomic_write_text(tmp_path / "b.txt", "B")
+            raise Boom
+    assert [p.name for p in tmp_path.iterdir()] == ["b.txt"]
+    assert (tmp_path / "b.txt").read_text() == "old"
 
 
 def test_write_result_crash_leaves_no_file(tmp_path):
@@ -146,7 +173,8 @@ def test_result_writer_adds_model_groups_in_the_same_atomic_write(tmp_path):
     write_result(path, r, z, groups, attrs, series, writer=writer)
     with h5py.File(path, "r") as f:
         np.testing.assert_array_equal(f["velocity_distributions/TR1/all/counts"][()], [1.0, 2.0])
-    assert set(xdmf_groups(path)) == set(groups)
+    assert list(xdmf_groups(path).items()) == list(field_names(groups).items())   # not the
+    # writer's groups
     assert read_result(path)["groups"]["velocity_distributions"] == {}
 
     def failing(f):
@@ -156,6 +184,50 @@ def test_result_writer_adds_model_groups_in_the_same_atomic_write(tmp_path):
     with pytest.raises(RuntimeError):
         write_result(other, r, z, groups, attrs, series, writer=failing)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["result.h5"]
+
+
+def test_low_level_writes_equal_h5py_high_level(tmp_path):
+    """put_dataset/put_attr store what h5py's create_dataset and attrs[...] = store: the same
+    values, HDF5 types (string character set included) and shapes; other kinds and existing
+    names go the high-level way."""
+    values = {"s": "θ complete", "f": 0.25, "i": 3, "b": True, "nb": np.bool_(False),
+              "g": np.float64(2.5), "nan": math.nan, "list": [1, 120], "a": np.arange(3.0),
+              "obj": ["a", "b"]}
+    data = {"x": np.arange(6.0).reshape(3, 2), "n": np.arange(4), "empty": np.zeros(0),
+            "deep/er/y": np.ones(2), "scalar": np.float64(1.5), "flags": np.array([True, False])}
+
+    def stored(path):
+        out = {}
+        with h5py.File(path, "r") as f:
+            def visit(name, obj):
+                for key in obj.attrs:
+                    aid = obj.attrs.get_id(key)
+                    t = aid.get_type()
+                    out[name, key] = (repr(obj.attrs[key]), aid.shape, t.get_class(),
+                                      t.get_cset() if t.get_class() == 3 else None, aid.dtype)
+                if isinstance(obj, h5py.Dataset):
+                    out[name] = (obj[()].tobytes(), obj.shape, obj.dtype)
+            visit("/", f)
+            f.visititems(visit)
+        return out
+
+    for name, low in (("high.h5", False), ("low.h5", True)):
+        with h5py.File(tmp_path / name, "w") as f:
+            for key, value in values.items():
+                if low:
+                    put_attr(f, key, value)
+                else:
+                    f.attrs[key] = value
+            for key, value in data.items():
+                if low:
+                    put_dataset(f, key, value, {"units": "m"})
+                else:
+                    f.create_dataset(key, data=value).attrs["units"] = "m"
+            if low:
+                put_attr(f, "i", 4)                   # an existing name: replaced
+            else:
+                f.attrs["i"] = 4
+    assert stored(tmp_path / "low.h5") == stored(tmp_path / "high.h5")
 
 
 def test_edges_from_centres():

@@ -16,12 +16,20 @@ the output files (``checkpoint.write`` and the run record's result.h5/xdmf,
 ``record.write_result_files``: a fixed cost, nearly the same in both models); the models run one
 right after the other, ``--repeat`` times after an untimed warm-up, and the table gives the
 medians and the 2-D/1-D ratios of the whole run, of the run without its initial state, and of
-the run without its initial state and output files, with the load (``uptime``) before and after.
+the run without its initial state and output files, and the process CPU time of the run
+(``time.process_time``: less sensitive to the load of other jobs than the wall time, blind to
+fsync waits) with its ratio, with the load (``uptime``) before and after. The scenes are read
+from this checkout, the code is the running interpreter's: another tree's ``.venv/bin/python``
+running this file times that tree's code on the same scenes.
 
 With ``--calls N`` it also gives the cost of one residual (``ifunction``) and one Jacobian
 (``ijacobian``) of each model at its initial state: the fastest of N calls.
 
+With ``--breakdown`` it times only the 1-D steady run and the parts of it (:data:`PARTS`: the
+steady solve and its callbacks, the output files, the fsyncs, the run record, the scene hash).
+
     .venv/bin/python tools/kinetic_z_speed.py [--cases steady vibrating] [--repeat 3] [--calls 0]
+    .venv/bin/python tools/kinetic_z_speed.py --breakdown --repeat 10
 """
 
 import argparse
@@ -77,8 +85,8 @@ def timed(owner, name, spent):
 
 
 def timed_run(d, outdir):
-    """(total s, initial state s, output files s, summary) of one in-process run of scene
-    mapping ``d``."""
+    """(total s, initial state s, output files s, summary, CPU s of the process over the run)
+    of one in-process run of scene mapping ``d``."""
     from granpetsc import plugins
     from granpetsc.config import scene_from_dict
     from granpetsc.hydro import checkpoint
@@ -91,17 +99,17 @@ def timed_run(d, outdir):
     init, outputs = [], []
     try:
         with timed(checkpoint, "write", outputs), timed(record, "write_result_files", outputs):
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             model = cls(scene)
             with timed(model, "hydrostatic_state", init):   # the run's own initial state
                 summary = model.run(outdir)
-            total = time.perf_counter() - t0
+            total, cpu = time.perf_counter() - t0, time.process_time() - c0
     finally:
         from petsc4py import PETSc
 
         for key in applied:
             PETSc.Options().delValue(key)
-    return total, sum(init), sum(outputs), summary
+    return total, sum(init), sum(outputs), summary, cpu
 
 
 def per_call(d, calls):
@@ -132,6 +140,54 @@ def per_call(d, calls):
     return tuple(best)
 
 
+#: (module, class or None, function, what) of the parts of a steady run ``--breakdown`` times
+PARTS = (
+    ("granpetsc.hydro.steady", "SteadySolver", "solve", "steady solve (all below but outputs)"),
+    ("granpetsc.hydro.steady", "SteadySolver", "jacobian", "  Jacobians"),
+    ("granpetsc.hydro.steady", "SteadySolver", "function", "  residuals of the Newton iterations"),
+    ("granpetsc.hydro.steady", "SteadySolver", "steady_residual", "  steady residuals F(X, 0)"),
+    ("granpetsc.diagnostics.cycles", "CycleTracker", "record_pseudo_step",
+     "  tracker at each pseudo-step"),
+    ("granpetsc.hydro.checkpoint", None, "write", "checkpoint.h5 (without a deferred fsync)"),
+    ("granpetsc.simulation.record", None, "write_result_files",
+     "result.h5, result.xdmf (without a deferred fsync)"),
+    ("granpetsc.io.atomic", None, "_fsync_all", "deferred fsync of the files written together"),
+    ("granpetsc.io.atomic", None, "_fsync_dir", "directory fsyncs"),
+    ("granpetsc.simulation.continuum", "ContinuumSimulation", "record", "run record"),
+    ("granpetsc.hydro.checkpoint", None, "scene_hash", "scene hash"),
+)
+
+
+def breakdown(d, outdir, repeat):
+    """{what: (median ms, calls)} of the :data:`PARTS` over ``repeat`` runs of scene mapping
+    ``d`` after a warm-up, with the whole run and its CPU time; a part this checkout's code
+    does not have is left out."""
+    import importlib
+
+    parts = []
+    for module, cls, name, what in PARTS:
+        owner = importlib.import_module(module)
+        owner = getattr(owner, cls) if cls else owner
+        if hasattr(owner, name):
+            parts.append((owner, name, what))
+    rows = {what: [] for *_, what in parts}
+    rows["whole run"], rows["its CPU time"] = [], []
+    for rep in range(repeat + 1):
+        spent = {what: [] for *_, what in parts}
+        with contextlib.ExitStack() as stack:
+            for owner, name, what in parts:
+                stack.enter_context(timed(owner, name, spent[what]))
+            out = Path(outdir) / f"breakdown_{rep}"
+            out.mkdir()
+            total, _, _, _, cpu = timed_run(d, str(out))
+        if rep:
+            for what, times in spent.items():
+                rows[what].append((sum(times), len(times)))
+            rows["whole run"].append((total, 1))
+            rows["its CPU time"].append((cpu, 1))
+    return {what: (1e3 * statistics.median(t for t, _ in v), v[-1][1]) for what, v in rows.items()}
+
+
 def load_average():
     return " ".join(f"{x:.2f}" for x in os.getloadavg())
 
@@ -143,12 +199,23 @@ def main(argv=None):
     parser.add_argument("--cycles", type=int, default=4, help="drive cycles of the vibrating case")
     parser.add_argument("--calls", type=int, default=0,
                         help="also time N residuals and Jacobians at the initial state (fastest)")
+    parser.add_argument("--breakdown", action="store_true",
+                        help="only the parts of the 1-D steady run (medians of --repeat runs)")
     args = parser.parse_args(argv)
     import petsc4py
 
     petsc4py.init(sys.argv[:1])
     rows, cost = [], {}
     print(f"load average before: {load_average()}  (2 cores shared; ratios of back-to-back runs)")
+    if args.breakdown:
+        with tempfile.TemporaryDirectory() as tmp:
+            parts = breakdown(load(CASES["steady"][0]), tmp, args.repeat)
+        print(f"load average after:  {load_average()}")
+        print(f"\nThe 1-D steady run, medians of {args.repeat}:")
+        print("| part | ms | calls |\n|---|---|---|")
+        for what, (ms, calls) in parts.items():
+            print(f"| {what} | {ms:.2f} | {calls} |")
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         for case in args.cases:
             path, nr_scene = CASES[case]
@@ -164,12 +231,12 @@ def main(argv=None):
                 for k, (name, d) in enumerate(variants):
                     out = Path(tmp) / f"{case}_{k}_{rep}"
                     out.mkdir()
-                    total, init, outputs, summary = timed_run(d, str(out))
+                    total, init, outputs, summary, cpu = timed_run(d, str(out))
                     steps[name] = (summary["steps"], summary["function_evaluations"],
                                    summary["jacobian_evaluations"], summary["status"])
                     if rep:
                         times[name].append((total, init, outputs, total - init,
-                                            total - init - outputs))
+                                            total - init - outputs, cpu))
             med = {name: [statistics.median(column) for column in zip(*series)]
                    for name, series in times.items()}
             ref = med[variants[0][0]]
@@ -177,17 +244,19 @@ def main(argv=None):
                 for name, d in variants:
                     cost[(case, name)] = per_call(d, args.calls)
             for name, _ in variants:
-                total, init, outputs, *parts = med[name]
-                rows.append((case, name, *steps[name], total, init, outputs,
-                             *(a / b for a, b in zip([total, *parts], [ref[0], *ref[3:]]))))
+                total, init, outputs, *parts, cpu = med[name]
+                rows.append((case, name, *steps[name], total, init, outputs, cpu,
+                             *(a / b for a, b in zip([total, *parts, cpu],
+                                                     [ref[0], *ref[3:]]))))
     print(f"load average after:  {load_average()}")
     header = ("case", "model [grid]", "steps", "F evals", "J evals", "status", "run s", "init s",
-              "outputs s", "run ×1-D", "run − init ×1-D", "run − init − outputs ×1-D")
+              "outputs s", "run CPU s", "run ×1-D", "run − init ×1-D",
+              "run − init − outputs ×1-D", "run CPU ×1-D")
     print("| " + " | ".join(header) + " |")
     print("|" + "---|" * len(header))
-    for case, name, st, nf, nj, status, total, init, outputs, *ratios in rows:
+    for case, name, st, nf, nj, status, total, init, outputs, cpu, *ratios in rows:
         print(f"| {case} | {name} | {st} | {nf} | {nj} | {status} | {total:.3f} | {init:.3f} | "
-              f"{outputs:.3f} | " + " | ".join(f"{r:.2f}" for r in ratios) + " |")
+              f"{outputs:.3f} | {cpu:.3f} | " + " | ".join(f"{r:.2f}" for r in ratios) + " |")
     if cost:
         print(f"\nOne call at the initial state, the fastest of {args.calls}:")
         print("| case | model [grid] | residual ms | Jacobian ms |")

@@ -16,8 +16,9 @@ configured TS, what a state means); the Simulation decides everything about the 
   averages, energy budget) and the stop criteria; then the callbacks on their schedules
   (:mod:`granpetsc.simulation.schedule`; :meth:`ContinuumSimulation.add_callback` adds one): the
   progress line at every phase instant, the checkpoint writer after every cycle, every
-  :data:`STEADY_CHECKPOINT_STEPS` pseudo-steps and every ``output.checkpoint_interval_s`` of wall
-  time; on SIGINT/SIGTERM the checkpoint and :class:`~granpetsc.errors.Interrupted`;
+  :data:`STEADY_CHECKPOINT_STEPS` pseudo-steps once :data:`STEADY_CHECKPOINT_MIN_S` passed since
+  the last checkpoint, and every ``output.checkpoint_interval_s`` of wall time; on SIGINT/SIGTERM
+  the checkpoint and :class:`~granpetsc.errors.Interrupted`;
 - the outputs: one :class:`Outcome`, from which the model's
   :func:`~granpetsc.hydro.output.run_record` and the one builder of
   :mod:`granpetsc.simulation.record` make summary.json and result.h5.
@@ -25,6 +26,7 @@ configured TS, what a state means); the Simulation decides everything about the 
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import logging
@@ -42,6 +44,7 @@ from granpetsc.hydro.output import gather_owned, result_fields, run_record
 from granpetsc.hydro.periodic import PeriodAccelerator
 from granpetsc.hydro.steady import SteadySolver
 from granpetsc.io import interrupt
+from granpetsc.io.atomic import synced_together
 from granpetsc.petsc_options import PETSc
 from granpetsc.simulation.record import RunRecord, finish, write_result_files
 from granpetsc.simulation.schedule import (
@@ -54,7 +57,12 @@ from granpetsc.simulation.stop import (
 log = logging.getLogger("granpetsc.hydro")
 progress_log = logging.getLogger("granpetsc.progress")
 
-STEADY_CHECKPOINT_STEPS = 10  # pseudo-steps of a steady solve between checkpoints
+STEADY_CHECKPOINT_STEPS = 10  # pseudo-steps of a steady solve between checkpoints ...
+#: ... once this many wall seconds passed since the last checkpoint (or the start): a crash loses
+#: less work than that, and a solve shorter than it writes only its final checkpoint (on the 1-D
+#: PEPT column, 120 cells, a checkpoint with its two fsyncs took 4.8 ms, three of its 1.7 ms
+#: pseudo-steps; measured 2026-12-20 in-process as tools/kinetic_z_speed.py runs it)
+STEADY_CHECKPOINT_MIN_S = 10.0
 
 
 @dataclasses.dataclass
@@ -111,11 +119,14 @@ class ContinuumSimulation:
         self._X = None
         self._pseudo_steps = 0
         self._clock = time.perf_counter()
+        self._outputs = None   # the ExitStack of run(): the last segment's files synced together
         self._checkpoint_interval = EveryWallSeconds(scene.output.checkpoint_interval_s, self.comm)
+        self._since_checkpoint = EveryWallSeconds(STEADY_CHECKPOINT_MIN_S, self.comm)
         #: :class:`~granpetsc.simulation.schedule.Callback` s run at the instants of the run
         self.callbacks = [
             Callback(AtPhaseInstants(), ContinuumSimulation._progress),
-            Callback(AtCycleEnds() | EveryPseudoSteps(STEADY_CHECKPOINT_STEPS)
+            Callback(AtCycleEnds()
+                     | (EveryPseudoSteps(STEADY_CHECKPOINT_STEPS) & self._since_checkpoint)
                      | self._checkpoint_interval, ContinuumSimulation._checkpoint),
         ]
 
@@ -191,6 +202,7 @@ class ContinuumSimulation:
         checkpoint.write(path, self, X, t, step, dt, its,
                          segment_index(t, self.tracker.period), reason)
         self._checkpoint_interval.reset()
+        self._since_checkpoint.reset()
         return path
 
     def save(self, fields):
@@ -254,6 +266,8 @@ class ContinuumSimulation:
             if self.accelerator is not None and not done and not periodic:
                 if self.accelerator.update(X):
                     tracker.restart(ts, X)
+            if done or periodic:
+                self._last_segment()
             tracker.newton_offset += ts.getSNESIterations()
             if reached_cycle_end:
                 reason = "cycle_end"
@@ -270,7 +284,8 @@ class ContinuumSimulation:
         """Solve the steady equations from ``X`` in place; the tracker records every pseudo-step
         and then the steady state. Returns the :class:`SteadySolver`.
 
-        The state is checkpointed every :data:`STEADY_CHECKPOINT_STEPS` pseudo-steps and every
+        The state is checkpointed every :data:`STEADY_CHECKPOINT_STEPS` pseudo-steps (once
+        :data:`STEADY_CHECKPOINT_MIN_S` passed since the last checkpoint) and every
         ``output.checkpoint_interval_s``; a pending signal is taken after a pseudo-step, and so
         is the wall-clock limit (the solve then stops early: status truncated). ``resumed``:
         ``X`` and the tracker come from a checkpoint, whose pseudo-step count the numbering
@@ -305,6 +320,7 @@ class ContinuumSimulation:
             model.clear_own_defaults()
         if self.stop_reason is None:
             tracker.close_steady(X)
+        self._last_segment()
         self.fire(Instant("segment_end", 0.0, X, self._pseudo_steps,
                           reason="steady" if self.stop_reason is None else self.stop_reason))
         return solver
@@ -317,7 +333,7 @@ class ContinuumSimulation:
         raised with ``state_path`` and ``time_s`` set (the run is integrated inside
         :func:`granpetsc.io.interrupt.deferred`; the signal is taken collectively after a step).
         """
-        with interrupt.deferred():
+        with interrupt.deferred(), contextlib.ExitStack() as self._outputs:
             try:
                 return self._run()
             except Interrupted as exc:
@@ -328,6 +344,14 @@ class ContinuumSimulation:
                     log.info("interrupted by %s at t = %.6g s (step %d): state written to %s",
                              exc.signal_name, exc.time_s, step, exc.state_path)
                 raise
+
+    def _last_segment(self):
+        """From the last segment's end to the end of :meth:`run`, the files written (the last
+        checkpoint, result.h5, result.xdmf) are fsync'ed together and renamed at the end
+        (:func:`~granpetsc.io.atomic.synced_together`; should the outputs fail, the last
+        checkpoint is not renamed: an earlier one stays)."""
+        if self._outputs is not None:
+            self._outputs.enter_context(synced_together())
 
     def _resume(self, X):
         """Load OUTDIR's checkpoint into ``X``, the tracker and the counters; its Loaded."""
