@@ -338,3 +338,19 @@ def test_points_stopped_at_their_wall_time_limit_continue_on_rerun(reference, tm
             assert abs(float(got[key][column]) - float(row[column])) <= 2e-3 * abs(float(row[column]))
     records = [json.loads((out / k / "sweep_point.json").read_text()) for k in got]
     assert all(r["resumed"] for r in records)
+
+
+@pytest.mark.serial_only
+def test_validating_a_sweep_starts_neither_mpi_nor_petsc():
+    """The parent of a local sweep validates every point (model, plugins, resources) without
+    importing petsc4py.PETSc or mpi4py.MPI; a PETSc type option in a point still gets PETSc's check."""
+    code = (
+        "import sys\n"
+        "from granpetsc.sweep.spec import load_sweep, validate_points\n"
+        f"validate_points(load_sweep({str(ROOT / 'configs/sweeps/smoke_4x4.yaml')!r}))\n"
+        "assert 'petsc4py.PETSc' not in sys.modules and 'mpi4py.MPI' not in sys.modules\n"
+        "from granpetsc.petsc_options import validate_options\n"
+        "validate_options({'ts_type': 'bdf'})\n"
+        "assert 'petsc4py.PETSc' in sys.modules\n")
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("OMPI_", "PMIX_"))}
+    subprocess.run([sys.executable, "-c", code], check=True, env=env, cwd=ROOT, timeout=300)
