@@ -6,8 +6,8 @@
 # mustard-seed table), so the time step is bounded by the 20 Hz modulation alone.
 # The DEM on the same drive: configs/dem_am_square_dc40.yaml with --set forcing.duty=0.2.
 # MEASURED (tools/am_response_compare.py --out out/am_dc20 --scene configs/am_dc20_averaged.yaml
-# --dem-set forcing.duty=0.2): continuum lag behind V² 0.92 rad (7.4 ms; 1.55 rad from the onset),
-# KE line 0.180 of the mean, τ = 10.9 ms (R² 0.995); DEM (seed 1) 1.13 rad (1.76 from the onset),
+# --dem-set forcing.duty=0.2): continuum (F = 0.417, table of 2026-12-20) lag behind V² 0.89 rad
+# (7.1 ms; 1.52 rad from the onset), KE line 0.171 of the mean, τ = 10.2 ms (R² 0.995); DEM (seed 1) 1.13 rad (1.76 from the onset),
 # line 0.122, τ = 16.8 ms (R² 0.14). The thesis gives no Table 6.1 for DC20.
 model: kinetic_rz
 grains: {count: 20, diameter: 2.3e-3, mass: 6.47e-6, restitution: 0.66}

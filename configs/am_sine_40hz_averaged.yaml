@@ -5,8 +5,8 @@
 # with V(t) = a_hi √((ω_c² A² + A'²)/2) following the envelope, times F(11.1 kHz) from the
 # mustard-seed table), so the time step is bounded by the 40 Hz modulation alone.
 # MEASURED (tools/am_response_compare.py --out out/am_sine --scene configs/am_sine_40hz_averaged.yaml
-# --dem-scene configs/dem_am_sine_40hz.yaml): continuum KE line at 40 Hz 0.257 of the mean, lag
-# behind V² 1.01 rad (4.0 ms), τ = 6.4 ms (R² 0.999); DEM (seed 1) 0.065 of the mean, 1.10 rad
+# --dem-scene configs/dem_am_sine_40hz.yaml): continuum (F = 0.417, table of 2026-12-20) KE line
+# at 40 Hz 0.252 of the mean, lag behind V² 0.99 rad (3.9 ms), τ = 6.1 ms (R² 0.999); DEM (seed 1) 0.065 of the mean, 1.10 rad
 # (4.4 ms), τ = 7.9 ms (R² 0.08). The thesis gives no phase for the sine AM (§6.4 b, Fig. 6.14:
 # "a slight lag similar to one observed in square wave modulation"); the first-order model with
 # its 1/b = 0.015 s (line 1115) lags 1.31 rad at 40 Hz.

@@ -15,7 +15,7 @@ walls:
   side: {model: jenkins_louge, restitution: 0.74}
   lid: {model: adiabatic}
 forcing: {model: sine, frequency: 11110.0, velocity: 0.37}
-numerics: {grid: [7, 40], output_phases: 6}
+numerics: {grid: [7, 40], output_phases: 24}   # 24: the cycle-averaged θ is the phase average
 dem:
   grain_grain: {k: 5.60e6, gamma: 25.0}     # Table 5-2, SI (N m^-3/2, N s m^-3/2)
   grain_wall: {k: 1.45e7, gamma: 48.0}

@@ -4,14 +4,14 @@
 # (a static frame) and the Richman base (Eq. 3.34, V = 0.37/√2 m/s from the forcing) gives
 # F(f) times its flux, F from the mustard-seed table granpetsc ships (the DEM/Richman ratio of
 # tools/dem_frequency_sweep.py, granpetsc_forcing/data/flux_factor_mustard_seeds.csv).
-# MEASURED (granpetsc run configs/highfreq_11khz_frequency_flux.yaml -o out/ff): steady in 10
-# pseudo-steps, F(11.11 kHz) = 0.497, base T* = 0.901, base heat flux 2.42 W/m²; the same cell with
-# F = 1 (configs/highfreq_11khz_steady.yaml): T* = 2.083, 3.96 W/m²; the DEM at 11.11 kHz
-# (tools/dem_frequency_sweep.py, seeds 1-3, the table's run): Q_b = 1.97 W/m² (1.92-2.01), base
-# T* = 2.08. F brings the flux towards the DEM's (2.42 against 1.97 W/m²) but cools the base far
-# below the DEM's: F is the DEM/Richman ratio at the DEM's own base temperature, and Richman's flux
-# at the colder continuum base is larger. The grid warns that 90 % of the grains sit in the
-# lowest 3 cells (a dense, cold base layer).
+# MEASURED (granpetsc run configs/highfreq_11khz_frequency_flux.yaml -o out/ff, 2026-12-20): steady
+# in 10 pseudo-steps, F(11.11 kHz) = 0.417, base T* = 0.711, base heat flux 2.11 W/m²; the same cell
+# with F = 1 (configs/highfreq_11khz_steady.yaml): T* = 2.083, 3.96 W/m²; the DEM at 11.11 kHz
+# (tools/dem_frequency_sweep.py, seeds 1-3, the table's run, base θ0 averaged over 24 phases):
+# Q_b = 1.97 W/m² (1.92-2.01), base T* = 1.06 (0.99-1.11). F brings the flux to the DEM's (2.11
+# against 1.97 W/m²) but cools the base below the DEM's: F is the DEM/Richman ratio at the DEM's
+# own base temperature, and Richman's flux at the colder continuum base is larger. The grid warns
+# that 90 % of the grains sit in the lowest 3 cells (a dense, cold base layer).
 model: kinetic_rz
 grains: {count: 40, diameter: 2.3e-3, mass: 6.47e-6, restitution: 0.66}
 cell: {radius: 7.0e-3, height: 40d}

@@ -32,13 +32,14 @@ def test_shipped_table_rows_and_interpolation():
         assert ff.table_factor(f, freq, factor) == pytest.approx(value, abs=1e-12)
     mid = 0.5 * (freq[3] + freq[4])
     assert ff.table_factor(mid, freq, factor) == pytest.approx(0.5 * (factor[3] + factor[4]))
-    # below the first row: linear from the hard-sphere limit F(0) = 1
-    assert ff.table_factor(250.0, freq, factor) == pytest.approx(1.0 + 0.25 * (factor[0] - 1.0))
+    # below the first row: the first row's value (the low-frequency plateau)
+    assert ff.table_factor(250.0, freq, factor) == pytest.approx(factor[0])
     with pytest.raises(ParameterError) as err:
         ff.table_factor(1.01 * freq[-1], freq, factor)
     assert err.value.name == "frequency" and "--flux-table" in str(err.value)
-    # the collapse of thesis Fig. 5.16 (line 948): near Richman's flux at 1 kHz, near 0 at 20 kHz
-    assert ff.table_factor(1000.0, freq, factor) > 0.85
+    # the collapse of thesis Fig. 5.16 (line 948): flat to a few kHz (0.80 of Richman's flux at the
+    # DEM's base temperature), near 0 at 20 kHz
+    assert 0.75 < ff.table_factor(1000.0, freq, factor) < 0.9
     assert ff.table_factor(20000.0, freq, factor) < 0.05
 
 
@@ -75,25 +76,31 @@ def test_closed_form():
     assert f.flux_factor == pytest.approx((1 - (x / xc) ** 2) ** 2, rel=1e-12)
     g = ff.FrequencyFluxForcing(11110.0, velocity=0.37, contact_time=tc, collapse=2 * xc)
     assert g.flux_factor == pytest.approx((1 - (x / (2 * xc)) ** 2) ** 2, rel=1e-12)
+    h = ff.FrequencyFluxForcing(11110.0, velocity=0.37, contact_time=tc, plateau=0.8)
+    assert h.flux_factor == pytest.approx(0.8 * f.flux_factor, rel=1e-12)
 
 
 def test_closed_form_fits_table():
-    """DEFAULT_COLLAPSE is the least-squares x_c of the closed form at t_c = 40 µs on the shipped
-    table (to 0.01), which it then follows to within 0.06 in F (measured: 0.056 at 3 kHz)."""
-    from scipy.optimize import minimize_scalar
+    """(DEFAULT_COLLAPSE, MUSTARD_SEED_PLATEAU) is the least-squares (x_c, F0) of the closed form
+    at t_c = 40 µs on the shipped table (to 0.01 and 0.005), which it then follows to within 0.04
+    in F (measured: 0.038 at 2 kHz)."""
+    from scipy.optimize import minimize
 
     freq, factor = ff.read_flux_table("mustard_seeds")
     x = 2 * math.pi * freq * ff.DEFAULT_CONTACT_TIME
-    best = minimize_scalar(lambda xc: np.sum((ff.closed_form_factor(x, xc) - factor) ** 2),
-                           bounds=(2.0, 10.0), method="bounded").x
-    assert best == pytest.approx(ff.DEFAULT_COLLAPSE, abs=0.01)
-    assert np.max(np.abs(ff.closed_form_factor(x) - factor)) < 0.06
+    best = minimize(lambda p: np.sum((ff.closed_form_factor(x, *p) - factor) ** 2),
+                    [4.0, 1.0], method="Nelder-Mead", options={"xatol": 1e-6, "fatol": 1e-12}).x
+    assert best[0] == pytest.approx(ff.DEFAULT_COLLAPSE, abs=0.01)
+    assert best[1] == pytest.approx(ff.MUSTARD_SEED_PLATEAU, abs=0.005)
+    fitted = ff.closed_form_factor(x, ff.DEFAULT_COLLAPSE, ff.MUSTARD_SEED_PLATEAU)
+    assert np.max(np.abs(fitted - factor)) < 0.04
 
 
 @pytest.mark.parametrize("kwargs, key", [
     ({}, "flux_table"), ({"flux_table": "mustard_seeds", "flux_factor": 1.0}, "flux_table"),
     ({"flux_table": "no_such_table"}, "flux_table"), ({"contact_time": -1.0}, "contact_time"),
     ({"flux_factor": 1.0, "collapse": 5.0}, "collapse"), ({"flux_factor": float("nan")}, "flux_factor"),
+    ({"flux_factor": 1.0, "plateau": 0.8}, "plateau"), ({"contact_time": 4e-5, "plateau": 0.0}, "plateau"),
     ({"flux_table": "mustard_seeds", "frequency": 5e5}, "frequency")])
 def test_bad_flux_options_name_the_key(kwargs, key):
     params = {"frequency": 11110.0, "velocity": 0.37, **kwargs}

@@ -2,17 +2,18 @@
 # 0.74 m/s peak to peak) over the drive frequency, the base flux F(f) times Richman's (thesis §5.6,
 # Fig. 5.16, F from the shipped mustard-seed table): the continuum side of the DEM frequency sweep
 # (configs/sweeps/dem_frequency.yaml).
-# MEASURED (the commands below, 7 steady points in 51 s on one job): base T* and heat flux Q_b of
-# the continuum against the DEM's (tools/dem_frequency_sweep.py --seeds 1 2 3 --duration 0.5, the
-# run that wrote the table): the continuum follows the DEM's collapse of the flux (thesis Fig.
-# 5.16) but its base cools where the DEM's stays hot, and lies above the DEM's at low frequency
-# (the hard-sphere Richman base gives 3.96 W/m² at F = 1, the DEM 3.03 at 1 kHz):
+# MEASURED (the commands below, 7 steady points in 8.6 s on 2 jobs, 2026-12-20): base T* and heat
+# flux Q_b of the continuum against the DEM's (tools/dem_frequency_sweep.py --seeds 1 2 3
+# --duration 0.5, the run that wrote the table; its base θ0 the average over 24 phases): the
+# continuum follows the DEM's collapse of the flux (thesis Fig. 5.16) and lies 5-13 % above the
+# DEM's; its base is colder than the DEM's at every frequency (the hard-sphere Richman base gives
+# 3.96 W/m² at F = 1, the DEM 3.03 at 1 kHz):
 #   f (kHz)          1     2     3     5     8     11.11  15
-#   F (table)        0.94  0.98  0.90  0.84  0.67  0.50   0.23
-#   continuum T*     1.95  2.04  1.86  1.72  1.31  0.90   0.31
-#   continuum Q_b    3.81  3.91  3.70  3.55  3.03  2.42   1.26   W/m²
-#   DEM T*           3.40  3.47  3.20  3.10  2.47  2.08   1.45
-#   DEM Q_b          3.03  3.12  3.00  2.85  2.49  1.97   1.02   W/m²
+#   F (table)        0.80  0.84  0.77  0.72  0.57  0.42   0.19
+#   continuum T*     1.63  1.71  1.55  1.43  1.06  0.71   0.23
+#   continuum Q_b    3.43  3.53  3.33  3.18  2.67  2.11   1.06   W/m²
+#   DEM T*           2.36  2.46  2.18  2.08  1.45  1.06   0.43
+#   DEM Q_b          3.03  3.12  2.99  2.85  2.49  1.97   1.02   W/m²
 # At 20 kHz (F = 0.002) the base gives the bed no energy and there is no fluidised steady state.
 #   granpetsc sweep configs/sweeps/frequency_flux.yaml -o out/frequency_flux
 #   granpetsc sweep collect out/frequency_flux

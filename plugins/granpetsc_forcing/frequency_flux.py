@@ -17,7 +17,8 @@ whose rms velocity is the carrier's at time t, V(t), times the flux factor F(f_c
 
 F(f) comes from exactly one of ``flux_table`` (a calibration table: the name of a table shipped
 here, ``mustard_seeds``, or the path of a CSV in the format :func:`write_flux_table` writes),
-``contact_time`` t_c [s] (the closed form :func:`closed_form_factor` in ω t_c) or ``flux_factor``
+``contact_time`` t_c [s] (the closed form :func:`closed_form_factor` in ω t_c, with ``collapse``
+and ``plateau``) or ``flux_factor``
 (a number, e.g. 1 for Richman's flux). Contract: the optional forcing attributes
 ``carrier_averaged``, ``rms_velocity_at(t)`` and ``flux_factor`` of :mod:`granpetsc.contracts`.
 """
@@ -42,22 +43,27 @@ from granpetsc_forcing.sine import SineForcing, StaticFrame
 SHIPPED_TABLES = {"mustard_seeds": "flux_factor_mustard_seeds.csv"}
 #: Columns of a flux-factor table (CSV, ``#`` comment lines first).
 TABLE_COLUMNS = ("frequency_hz", "flux_factor", "flux_factor_sd", "seeds")
-#: Collapse point x_c of the closed form (ω t_c at which F reaches 0), fitted to the mustard-seed
-#: table with t_c = DEFAULT_CONTACT_TIME (tests/test_frequency_flux.py::test_closed_form_fits_table).
-DEFAULT_COLLAPSE = 5.08
+#: Collapse point x_c of the closed form (ω t_c at which F reaches 0), fitted with the plateau
+#: F0 to the mustard-seed table at t_c = DEFAULT_CONTACT_TIME
+#: (tests/test_frequency_flux.py::test_closed_form_fits_table).
+DEFAULT_COLLAPSE = 5.19
+#: The closed form's low-frequency factor F0 that fits the mustard-seed table with DEFAULT_COLLAPSE:
+#: the DEM's base flux at 1–3 kHz is about 0.8 of Richman's at the DEM's own base temperature.
+MUSTARD_SEED_PLATEAU = 0.815
 #: Grain–base contact time of the mustard seeds [s], ~40 µs: the DEM's Kuwabara–Kono contact
 #: (Table 5-2) lasts 40.8, 46.5, 59.9 µs at impact speeds 0.74, 0.37, 0.1 m/s
 #: (``granpetsc dem-restitution --contact grain-base --speed V configs/dem_highfreq_11khz.yaml``).
 DEFAULT_CONTACT_TIME = 4.0e-5
 
 
-def closed_form_factor(omega_tc, collapse=DEFAULT_COLLAPSE):
-    """F = (1 − (ω t_c/x_c)²)² for ω t_c < x_c, else 0 (dimensionless): an empirical form in ω t_c
-    with F → 1 − 2(ω t_c/x_c)² for short contacts and a smooth collapse at x_c. With t_c = 40 µs
-    and x_c = 5.08 it follows the mustard-seed table to 0.056 in F (at 3 kHz; 0.49 against 0.50 at
-    11.11 kHz, 0.20 against 0.23 at 15 kHz; tests/test_frequency_flux.py)."""
+def closed_form_factor(omega_tc, collapse=DEFAULT_COLLAPSE, plateau=1.0):
+    """F = F0 (1 − (ω t_c/x_c)²)² for ω t_c < x_c, else 0 (dimensionless): an empirical form in
+    ω t_c with F → F0 (1 − 2(ω t_c/x_c)²) for short contacts and a smooth collapse at x_c; F0
+    (``plateau``, default 1: Richman's flux) is the factor at low frequency. With t_c = 40 µs,
+    x_c = 5.19 and F0 = 0.815 it follows the mustard-seed table to 0.038 in F (at 2 kHz; 0.41
+    against 0.42 at 11.11 kHz, 0.18 against 0.19 at 15 kHz; tests/test_frequency_flux.py)."""
     x = np.asarray(omega_tc, dtype=float) / collapse
-    return np.where(x < 1.0, (1.0 - x * x) ** 2, 0.0)
+    return np.where(x < 1.0, plateau * (1.0 - x * x) ** 2, 0.0)
 
 
 def read_flux_table(source):
@@ -102,19 +108,20 @@ def write_flux_table(path, rows, comments=()):
 
 
 def table_factor(frequency, freq, factor):
-    """F at ``frequency`` [Hz], linear in f between the table's rows and from F(0) = 1 (the
-    hard-sphere limit) to its first row; above its last row a ParameterError."""
+    """F at ``frequency`` [Hz], linear in f between the table's rows and the first row's below
+    it (the low-frequency plateau: the mustard-seed DEM gives 0.80–0.84 of Richman's flux at
+    1–2 kHz, not 1); above its last row a ParameterError."""
     if frequency > freq[-1] * (1.0 + 1e-12):
         raise ParameterError("frequency", f"the flux_table covers frequencies up to "
                              f"{freq[-1]:g} Hz, got {frequency:g} Hz: extend the table "
                              f"(tools/dem_frequency_sweep.py --flux-table) or use contact_time")
-    return float(np.interp(frequency, np.concatenate(([0.0], freq)),
-                           np.concatenate(([1.0], factor))))
+    return float(np.interp(frequency, freq, factor))
 
 
-def flux_factor(frequency, flux_table=None, contact_time=None, collapse=None, factor=None):
+def flux_factor(frequency, flux_table=None, contact_time=None, collapse=None, factor=None,
+                plateau=None):
     """F(f) [-] from exactly one of ``flux_table``, ``contact_time`` t_c [s] (with ``collapse``
-    x_c, default :data:`DEFAULT_COLLAPSE`) or a given ``factor``."""
+    x_c, default :data:`DEFAULT_COLLAPSE`, and ``plateau`` F0, default 1) or a given ``factor``."""
     given = [k for k, v in (("flux_table", flux_table), ("contact_time", contact_time),
                             ("flux_factor", factor)) if v is not None]
     if len(given) != 1:
@@ -123,21 +130,26 @@ def flux_factor(frequency, flux_table=None, contact_time=None, collapse=None, fa
                              f"flux_factor (a number); got {', '.join(given) or 'none'}")
     if collapse is not None and contact_time is None:
         raise ParameterError("collapse", "collapse (the closed form's x_c) goes with contact_time")
+    if plateau is not None and contact_time is None:
+        raise ParameterError("plateau", "plateau (the closed form's low-frequency F0) goes with "
+                             "contact_time")
     if flux_table is not None:
         return table_factor(frequency, *read_flux_table(flux_table))
     if contact_time is not None:
         tc = positive_finite("contact_time", contact_time, "grain-base contact time, s")
         xc = DEFAULT_COLLAPSE if collapse is None else positive_finite(
             "collapse", collapse, "omega*t_c at which the flux vanishes")
-        return float(closed_form_factor(2.0 * math.pi * frequency * tc, xc))
+        f0 = 1.0 if plateau is None else positive_finite(
+            "plateau", plateau, "the flux factor at low frequency, F0")
+        return float(closed_form_factor(2.0 * math.pi * frequency * tc, xc, f0))
     if isinstance(factor, bool) or not isinstance(factor, numbers.Real) or not math.isfinite(factor):
         raise ParameterError("flux_factor", f"flux_factor must be a finite number, got {factor!r}")
     return float(factor)
 
 
-def _factor(frequency, flux_table, contact_time, collapse, factor):
+def _factor(frequency, flux_table, contact_time, collapse, factor, plateau):
     return flux_factor(frequency, flux_table=flux_table, contact_time=contact_time,
-                       collapse=collapse, factor=factor)
+                       collapse=collapse, factor=factor, plateau=plateau)
 
 
 class _CarrierAveraged(StaticFrame):
@@ -151,14 +163,15 @@ class FrequencyFluxForcing(_CarrierAveraged):
     """A sine carrier averaged out (steady): the base is a Richman wall with V = a0ω/√2 and the
     flux factor F(f) (thesis §5.6). ``frequency`` f [Hz], exactly one of ``amplitude`` a0 [m],
     ``acceleration`` Γ [g] or ``velocity`` a0ω [m/s, peak]; exactly one of ``flux_table``,
-    ``contact_time`` [s] (+ ``collapse``) or ``flux_factor`` (module docstring)."""
+    ``contact_time`` [s] (+ ``collapse``, ``plateau``) or ``flux_factor`` (module docstring)."""
 
     name = "frequency_flux"
     period = None
     periods = ()
 
     def __init__(self, frequency, amplitude=None, acceleration=None, velocity=None,
-                 flux_table=None, contact_time=None, collapse=None, flux_factor=None):
+                 flux_table=None, contact_time=None, collapse=None, flux_factor=None,
+                 plateau=None):
         carrier = SineForcing(frequency, amplitude, acceleration, velocity)
         self.frequency = carrier.frequency
         self.amplitude = carrier.amplitude
@@ -167,7 +180,8 @@ class FrequencyFluxForcing(_CarrierAveraged):
         self.peak_velocity = carrier.peak_velocity
         #: the carrier's Γ, for the record (the frame does not accelerate)
         self.gamma = carrier.gamma
-        self.flux_factor = _factor(self.frequency, flux_table, contact_time, collapse, flux_factor)
+        self.flux_factor = _factor(self.frequency, flux_table, contact_time, collapse, flux_factor,
+                                   plateau)
 
     def __repr__(self):
         return (f"FrequencyFluxForcing(frequency={self.frequency!r}, amplitude={self.amplitude!r}, "
@@ -181,7 +195,7 @@ class FrequencyFluxForcing(_CarrierAveraged):
 class _AveragedAM(_CarrierAveraged):
     """An AM drive (``drive``, :mod:`granpetsc_forcing.modulated`) with its carrier averaged out."""
 
-    def __init__(self, drive, flux_table, contact_time, collapse, factor):
+    def __init__(self, drive, flux_table, contact_time, collapse, factor, plateau):
         self.drive = drive
         self.frequency = drive.frequency
         self.modulation_frequency = drive.modulation_frequency
@@ -195,7 +209,8 @@ class _AveragedAM(_CarrierAveraged):
         #: the carrier's peak velocity a_hi ω_c at the high level [m/s]
         self.peak_velocity = drive.peak_velocity
         self.gamma = drive.gamma
-        self.flux_factor = _factor(self.frequency, flux_table, contact_time, collapse, factor)
+        self.flux_factor = _factor(self.frequency, flux_table, contact_time, collapse, factor,
+                                   plateau)
 
     def __repr__(self):
         return f"{type(self).__name__}({self.drive!r}, flux_factor={self.flux_factor!r})"
@@ -211,28 +226,31 @@ class _AveragedAM(_CarrierAveraged):
 
 class SquareAMAveragedForcing(_AveragedAM):
     """:class:`~granpetsc_forcing.modulated.SquareAMForcing` (same parameters) with the carrier
-    averaged out, plus one of ``flux_table``, ``contact_time`` (+ ``collapse``), ``flux_factor``."""
+    averaged out, plus one of ``flux_table``, ``contact_time`` (+ ``collapse``, ``plateau``),
+    ``flux_factor``."""
 
     name = "square_am_averaged"
 
     def __init__(self, frequency, modulation_frequency, duty, ratio=0.5, rise_time=None,
                  amplitude=None, acceleration=None, velocity=None, onset_cycles=0,
-                 flux_table=None, contact_time=None, collapse=None, flux_factor=None):
+                 flux_table=None, contact_time=None, collapse=None, flux_factor=None,
+                 plateau=None):
         drive = SquareAMForcing(frequency, modulation_frequency, duty, ratio, rise_time,
                                 amplitude, acceleration, velocity, onset_cycles)
-        super().__init__(drive, flux_table, contact_time, collapse, flux_factor)
+        super().__init__(drive, flux_table, contact_time, collapse, flux_factor, plateau)
         self.duty = drive.duty
 
 
 class SineAMAveragedForcing(_AveragedAM):
     """:class:`~granpetsc_forcing.modulated.SineAMForcing` (same parameters) with the carrier
-    averaged out, plus one of ``flux_table``, ``contact_time`` (+ ``collapse``), ``flux_factor``."""
+    averaged out, plus one of ``flux_table``, ``contact_time`` (+ ``collapse``, ``plateau``),
+    ``flux_factor``."""
 
     name = "sine_am_averaged"
 
     def __init__(self, frequency, modulation_frequency, ratio=0.5, amplitude=None,
                  acceleration=None, velocity=None, onset_cycles=0, flux_table=None,
-                 contact_time=None, collapse=None, flux_factor=None):
+                 contact_time=None, collapse=None, flux_factor=None, plateau=None):
         drive = SineAMForcing(frequency, modulation_frequency, ratio, amplitude, acceleration,
                               velocity, onset_cycles)
-        super().__init__(drive, flux_table, contact_time, collapse, flux_factor)
+        super().__init__(drive, flux_table, contact_time, collapse, flux_factor, plateau)
