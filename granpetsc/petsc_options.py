@@ -7,9 +7,8 @@ CLI has called ``petsc4py.init``.
 
 from __future__ import annotations
 
-import os
-
 import math
+import os
 
 
 def option_name(key: str) -> str:

@@ -87,6 +87,8 @@ def parse_args(argv=None):
 
 def bed_scene(model, e_target, count, args):
     """The vibrated bed of a C_φ run (ch. 5 mustard seeds, R = 7 mm, elastic walls, no lid)."""
+    from granpetsc_dem.measure import CYCLE_AVERAGE_PHASES
+
     return {
         "model": model,
         "grains": {"count": int(count), "diameter": 2.3e-3, "mass": 6.47e-6, "restitution": e_target},
@@ -94,8 +96,8 @@ def bed_scene(model, e_target, count, args):
         "walls": {"base": {"model": "jenkins_louge", "restitution": 1.0},
                   "side": {"model": "jenkins_louge", "restitution": 1.0}},
         "forcing": {"model": "sine", "frequency": args.frequency, "velocity": args.velocity},
-        # 24 phases: the cycle-averaged θ0 is the phase average (granpetsc_dem.measure.cycle_sums)
-        "numerics": {"grid": [2, 120], "output_phases": 24},
+        # the cycle-averaged θ0 is the phase average (granpetsc_dem.measure.cycle_sums)
+        "numerics": {"grid": [2, 120], "output_phases": CYCLE_AVERAGE_PHASES},
     }
 
 

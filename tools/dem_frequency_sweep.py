@@ -44,12 +44,15 @@ import _simrun  # noqa: E402
 DEFAULT_FREQS_KHZ = (1.0, 2.0, 3.0, 5.0, 8.0, 11.11, 15.0, 20.0, 25.0, 30.0)
 
 
-def run_one(scene_path, freq_hz, warmup, duration, grains=None, seed=None, phases=24):
-    """One DEM run at ``freq_hz``; ``phases``: numerics.output_phases, over which the base θ0
-    (and so the Richman reference) is the phase average (granpetsc_dem.measure.cycle_sums)."""
+def run_one(scene_path, freq_hz, warmup, duration, grains=None, seed=None, phases=None):
+    """One DEM run at ``freq_hz``; ``phases``: numerics.output_phases (default
+    granpetsc_dem.measure.CYCLE_AVERAGE_PHASES), over which the base θ0 (and so the Richman
+    reference) is the phase average (granpetsc_dem.measure.cycle_sums)."""
     from granpetsc.config import load_scene
+    from granpetsc_dem.measure import CYCLE_AVERAGE_PHASES
     from granpetsc_dem.model import DEMModel
 
+    phases = CYCLE_AVERAGE_PHASES if phases is None else phases
     sets = [f"forcing.frequency={freq_hz!r}", f"dem.warmup={warmup!r}", f"dem.duration={duration!r}",
             f"numerics.output_phases={phases}"]
     if grains:

@@ -99,6 +99,8 @@ def trend_table(rows, steady, atd):
 
 
 def main(argv=None):
+    from granpetsc_dem.measure import CYCLE_AVERAGE_PHASES
+
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--freqs", nargs="+", type=float, default=list(FREQS), help="Hz")
@@ -107,7 +109,7 @@ def main(argv=None):
     ap.add_argument("--warmup", type=int, default=200_000, help="warm-up collisions")
     ap.add_argument("--collisions", type=int, default=600_000, help="sampled collisions")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--md-phases", type=int, default=24,
+    ap.add_argument("--md-phases", type=int, default=CYCLE_AVERAGE_PHASES,
                     help="numerics.output_phases of the MD runs: its cycle-averaged θ is the "
                          "average of the phase-resolved θ (granpetsc_dem.measure.cycle_sums)")
     ap.add_argument("--continuum", default="",

@@ -34,7 +34,6 @@ import math
 import os
 import time
 
-
 from granpetsc.diagnostics.cycles import STEADY_WINDOW, CycleTracker
 from granpetsc.diagnostics.integrals import integrals
 from granpetsc.errors import Interrupted, SolverError

@@ -34,6 +34,11 @@ def bin_geometry(cell_radius, height, nr, nz):
     return r_edges, z_edges, volume
 
 
+#: Output phases the tools give particle runs whose cycle-averaged θ is compared (thesis Figs. 5.16,
+#: 5.21, 7.16-7.18): at the Fig. 5.21 drive they leave ~0.003 in T* of the window swing (12: 0.01).
+CYCLE_AVERAGE_PHASES = 24
+
+
 def cycle_sums(bins):
     """Cycle-average bin sums (nz, nr, NSAMP) from ``bins`` (nphase + 1, nz, nr, NSAMP) whose
     temperatures are the phase averages of the phase-resolved ones: θ = Σ_p n_p θ_p / Σ_p n_p.
@@ -70,20 +75,18 @@ def phase_window_warnings(forcing, nphase, theta0):
     a window of Δ = 2π P/(nphase p_f) radians (P the phase period) varies by ⟨v_b²⟩ Δ²/12
     (capped at ⟨v_b²⟩: a carrier under an amplitude modulation), a third of which enters θ."""
     traits = forcing_traits(forcing)
-    if not traits.period or not traits.periods or not theta0 or theta0 <= 0.0:
+    if not traits.period or not traits.periods or nphase <= 0 or theta0 <= 0.0:
         return []
-    fastest = min(traits.periods)
-    if nphase <= 0:
-        return []
-    width = 2.0 * math.pi * traits.period / (nphase * fastest)
-    bias = traits.rms_velocity ** 2 * min(1.0, width * width / 12.0) / 3.0
+    width = 2.0 * math.pi * traits.period / (nphase * min(traits.periods))
+    swing = width * width / 12.0
+    bias = traits.rms_velocity ** 2 * min(1.0, swing) / 3.0
     if bias <= 0.05 * theta0:
         return []
     return [f"the cycle-averaged granular temperature may hold up to {bias:.3g} m²/s² "
             f"({100 * bias / theta0:.0f} % of the base row's θ) of the base velocity's swing within "
             f"each of the {nphase} phase windows: raise numerics.output_phases"
             + (" (an amplitude-modulated carrier swings within any window of the modulation: read "
-               "the phase-resolved θ instead)" if width * width / 12.0 >= 1.0 else "")]
+               "the phase-resolved θ instead)" if swing >= 1.0 else "")]
 
 
 def fields(sums, nsamples, volume, grain_volume, diameter, gravity):
