@@ -127,8 +127,10 @@ class ColumnDiscretisation(RZDiscretisation):
     row u = 0, zero for every column state) and accepts Ẋ in either layout. The column has no
     side wall: whatever the side-wall plugin, its ghost velocity is the slip one and its heat
     flux and the flux's linearisation zero (no plugin call), the adiabatic slip wall that scene
-    validation asks for.
+    validation asks for. Its Jacobian leaves out the radial momentum equation (u is no unknown).
     """
+
+    solves_radial_momentum = False
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)

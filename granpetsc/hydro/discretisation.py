@@ -43,6 +43,9 @@ class RZDiscretisation:
     the residual (manufactured solutions).
     """
 
+    #: whether u is an unknown whose equation the Jacobian differentiates (not on a 1-D column)
+    solves_radial_momentum = True
+
     def __init__(self, grid, scales, closure, walls, frame_acceleration, phi_floor=1e-8,
                  theta_floor=1e-8):
         self.grid = grid
@@ -332,7 +335,8 @@ class RZDiscretisation:
             np.ascontiguousarray(P0), L["unknown"], K, dK_dphi, dK_dtheta, walls,
             b.owns, b.reflections, self.r_centre, self.r_east, self.grid.dr, self.grid.dz,
             self.phi_floor, self.frame_acceleration(t), self.has_dufour,
-            self.has_first_order_cooling, np.ascontiguousarray(xdot), float(shift), blocks)
+            self.has_first_order_cooling, np.ascontiguousarray(xdot), float(shift),
+            self.solves_radial_momentum, blocks)
         return blocks
 
     def ijacobian(self, ts, t, X, Xdot, shift, J, Pmat):

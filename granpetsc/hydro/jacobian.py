@@ -386,29 +386,38 @@ def reverse_ghost_rules(W, Pf, owns, reflections, J, I):
     for side in (3, 2, 1, 0):
         if not owns[side]:
             continue
-        for a in range(size):
-            JJ = J - _C + a
-            for b in range(size):
-                II = I - _C + b
-                if JJ < 0 or JJ >= NY or II < 0 or II >= NX:
-                    continue
-                if side == 3:            # lid: ghost row NY − 1, v = 0 on the lid face NY − 2
-                    if JJ == NY - 1:
-                        _reverse_wall_ghost(W, a, b, -1, 0, V, U, reflections[2], Pf[JJ - 1, II],
-                                            Pf[JJ - 2, II])
-                    elif JJ == NY - 2:
-                        _reverse_copy(W, a, b, a, b, V, 0.0)
-                elif side == 2:          # base: ghost row 0 (its v is the base face's)
-                    if JJ == 0:
+        if side >= 2:                    # lid, base: the window rows on the ghost rows
+            first, last = (NY - 2, NY - 1) if side == 3 else (0, 0)
+            for JJ in range(max(first, J - _C), min(last, J + _C) + 1):
+                a = JJ - J + _C
+                for b in range(size):
+                    II = I - _C + b
+                    if II < 0 or II >= NX:
+                        continue
+                    if side == 3:        # lid: ghost row NY − 1, v = 0 on the lid face NY − 2
+                        if JJ == NY - 1:
+                            _reverse_wall_ghost(W, a, b, -1, 0, V, U, reflections[2],
+                                                Pf[JJ - 1, II], Pf[JJ - 2, II])
+                        else:
+                            _reverse_copy(W, a, b, a, b, V, 0.0)
+                    else:                # base: ghost row 0 (its v is the base face's)
                         _reverse_wall_ghost(W, a, b, 1, 0, V, U, reflections[1], Pf[JJ + 1, II],
                                             Pf[JJ + 2, II])
-                elif side == 1:          # side wall: ghost column NX − 1, u = 0 on its face NX − 2
+            continue
+        first, last = (NX - 2, NX - 1) if side == 1 else (0, 0)
+        for II in range(max(first, I - _C), min(last, I + _C) + 1):   # the ghost columns
+            b = II - I + _C
+            for a in range(size):
+                JJ = J - _C + a
+                if JJ < 0 or JJ >= NY:
+                    continue
+                if side == 1:            # side wall: ghost column NX − 1, u = 0 on its face NX − 2
                     if II == NX - 1:
                         _reverse_wall_ghost(W, a, b, 0, -1, U, V, reflections[0], Pf[JJ, II - 1],
                                             Pf[JJ, II - 2])
-                    elif II == NX - 2:
+                    else:
                         _reverse_copy(W, a, b, a, b, U, 0.0)
-                elif II == 0:            # axis: φ, θ, v even, u = 0
+                else:                    # axis: φ, θ, v even, u = 0
                     _reverse_copy(W, a, b, a, b + 1, V, 1.0)
                     _reverse_copy(W, a, b, a, b + 1, THETA, 1.0)
                     _reverse_copy(W, a, b, a, b + 1, PHI, 1.0)
@@ -418,14 +427,17 @@ def reverse_ghost_rules(W, Pf, owns, reflections, J, I):
 # ------------------------------------------------------------------ assembly
 @njit(cache=True)
 def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections, rc, re, dr,
-                    dz, phi_floor, frame_acceleration, dufour, first_order, xdot, shift, blocks):
+                    dz, phi_floor, frame_acceleration, dufour, first_order, xdot, shift, radial,
+                    blocks):
     """Fill ``blocks`` (ny, nx, 4, 9, 4) [row cell, row comp, neighbour, column comp].
 
     ``P0`` is the padded patch before the ghost rules, ``unknown`` marks its cells that are
     unknowns of this rank (owned or ghost); ``K`` (NY, NX, NCOEF) and its pointwise derivatives
     are on the ghost-filled patch; every entry of ``blocks`` is written; ``walls`` (3, 7, n) holds the base, lid and side
     linearisations (:meth:`~granpetsc.hydro.boundaries.Wall.linearisation`); ``owns`` = (axis,
-    side, base, lid). Neighbour nb = 3(dj + 1) + (di + 1).
+    side, base, lid). Neighbour nb = 3(dj + 1) + (di + 1). Without ``radial`` (a 1-D column,
+    whose u is no unknown) the u rows are the identity and the radial momentum equation is not
+    differentiated: a third of the work (the other rows do not read it).
     """
     NY, NX = P0.shape[0], P0.shape[1]
     ny, nx = NY - 2, NX - 2
@@ -449,8 +461,10 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
             W[:] = 0.0
             WK[:] = 0.0
             mass(W, P, re, irc, idr, idz, J, I)
-            u_inertia = radial_momentum(W, WK, P, K, S, xdot[j, i, U], rc, irc, ire, idr, idz,
-                                        axis, phi_floor, J, I)
+            u_inertia = 0.0
+            if radial:
+                u_inertia = radial_momentum(W, WK, P, K, S, xdot[j, i, U], rc, irc, ire, idr,
+                                            idz, axis, phi_floor, J, I)
             v_inertia = axial_momentum(W, WK, P, K, S, xdot[j, i, V], re, irc, idr, idz, axis,
                                        phi_floor, frame_acceleration, J, I)
             if P[J, I, PHI] > phi_floor:
@@ -484,7 +498,7 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
                             blocks[j, i, row, nb, c] = (W[row, _C + dj - 1, _C + di - 1, c]
                                                         if known else 0.0)
             diag = (1.0, 1.5 * max(P[J, I, PHI], phi_floor), u_inertia, v_inertia)
-            if owns[1] and i == nx - 1:   # the side wall's u: an algebraic row u = 0
+            if not radial or owns[1] and i == nx - 1:   # u = 0: an algebraic row
                 blocks[j, i, U] = 0.0
                 blocks[j, i, U, 4, U] = 1.0
                 diag = (diag[0], diag[1], 0.0, diag[3])
