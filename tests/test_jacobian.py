@@ -117,3 +117,44 @@ def test_declared_closure_derivatives_equal_differenced_ones():
     for a, b in ((d_phi, e_phi), (d_theta, e_theta)):
         scale = np.abs(b).max(axis=(0, 1))
         assert np.all(np.abs(a - b).max(axis=(0, 1)) <= 1e-5 * scale + 1e-300)
+
+
+class DifferencedDerivatives:
+    """A closure with ``derivatives()`` taken by central differences of another's coefficients
+    (every key, the Dufour coefficient μ_φ and ζ_U included)."""
+
+    KEYS = ("p", "eta", "lambda_b", "kappa", "zeta0", "mu_phi", "zeta_U")
+
+    def __init__(self, closure):
+        self.closure = closure
+
+    def coefficients(self, phi, theta):
+        return self.closure.coefficients(phi, theta)
+
+    def derivatives(self, phi, theta):
+        out = {}
+        for name, (dphi, dtheta) in (("phi", (1e-7 * phi, 0.0)), ("theta", (0.0, 1e-7 * theta))):
+            up = self.closure.coefficients(phi + dphi, theta + dtheta)
+            down = self.closure.coefficients(phi - dphi, theta - dtheta)
+            step = 2.0 * (dphi if name == "phi" else dtheta)
+            for key in self.KEYS:
+                out[f"d{key}_d{name}"] = (up[key] - down[key]) / step
+        return out
+
+
+def test_declared_dufour_and_first_order_derivatives_equal_differenced_ones():
+    """A closure with the Dufour term (Garzó–Dufty) that declares derivatives: the product rule
+    of the packed φμ_φ, in scaled units, and ζ_U agree with the core's own differencing."""
+    model, X = perturbed_model_state((4, 10), "garzo_dufty_slip_richman")
+    disc = model.disc
+    assert disc.has_dufour and disc.has_first_order_cooling
+    P = model.grid.padded_patch(X).copy()
+    disc.fill_boundaries(P)
+    phi, theta = P[..., 0], P[..., 1]
+    K, e_phi, e_theta = disc.linearised_coefficients(phi, theta)
+    disc.closure = DifferencedDerivatives(disc.closure)
+    K2, d_phi, d_theta = disc.linearised_coefficients(phi, theta)
+    np.testing.assert_array_equal(K, K2)
+    for a, b in ((d_phi, e_phi), (d_theta, e_theta)):
+        scale = np.abs(b).max(axis=(0, 1))
+        assert np.all(np.abs(a - b).max(axis=(0, 1)) <= 1e-5 * scale + 1e-300)

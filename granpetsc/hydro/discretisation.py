@@ -34,6 +34,14 @@ _COEFFICIENT_KEYS = ((K_P, "p", 0), (K_ETA, "eta", 1), (K_LAMBDA, "lambda_b", 1)
                      (K_ZETA_U, "zeta_U", None))
 
 
+def _stacked(arrays, shape):
+    """(len(arrays),) + ``shape`` float array of ``arrays`` broadcast to ``shape``."""
+    if all(np.shape(a) == shape for a in arrays):
+        return np.array(arrays, dtype=float).reshape((len(arrays),) + shape)
+    return np.array([np.broadcast_to(a, shape) for a in arrays], dtype=float).reshape(
+        (len(arrays),) + shape)
+
+
 class RZDiscretisation:
     """Residual and Jacobian of the r–z model; :meth:`ifunction` and :meth:`ijacobian` are the
     PETSc TS callbacks.
@@ -77,10 +85,13 @@ class RZDiscretisation:
     # ------------------------------------------------------------------ closure
     def coefficient_array(self, phi, theta):
         """Closure coefficients in scaled units on floored φ, θ: array (..., NCOEF), K_* indices."""
-        s = self.scales
-        phic = np.clip(phi, self.phi_floor, PHI_CEILING)
-        theta_si = np.maximum(theta, self.theta_floor) * s.theta
-        return self._pack(phic, theta_si)
+        return self._pack(*self._floored(phi, theta))
+
+    def _floored(self, phi, theta):
+        """(φ clipped to [floor, ceiling], θ ≥ floor in m²/s²): the closure's arguments (NaN
+        stays NaN)."""
+        return (np.minimum(np.maximum(phi, self.phi_floor), PHI_CEILING),
+                np.maximum(theta, self.theta_floor) * self.scales.theta)
 
     def _pack(self, phic, theta_si):
         """One closure call on floored SI arguments, packed into a scaled K array."""
@@ -144,17 +155,10 @@ class RZDiscretisation:
         derivatives = getattr(self.closure, "derivatives", None)
         if not callable(derivatives):
             return None
-        s = self.scales
-        phic = np.clip(phi, self.phi_floor, PHI_CEILING)
-        theta_si = np.maximum(theta, self.theta_floor) * s.theta
+        phic, theta_si = self._floored(phi, theta)
         K = self._pack(phic, theta_si) if K is None else K
         d = derivatives(phic, theta_si)
-        free_phi = (phi > self.phi_floor) & (phi < PHI_CEILING)
-        free_theta = theta > self.theta_floor
-        d_phi, d_theta = np.zeros(K.shape), np.zeros(K.shape)
-        d_phi[..., K_PHI], d_theta[..., K_THETA] = free_phi, free_theta
-        covered = [K_PHI, K_THETA]
-        mu_phi = K[..., K_DUFOUR] / K[..., K_PHI] if self.has_dufour else None
+        covered, columns, units, d_phi_si, d_theta_si = [K_PHI, K_THETA], [], [], [], []
         for column, key, scale in _COEFFICIENT_KEYS:
             if column == K_DUFOUR and not self.has_dufour or (
                     column == K_ZETA_U and not self.has_first_order_cooling):
@@ -162,14 +166,17 @@ class RZDiscretisation:
                 continue
             if f"d{key}_dphi" not in d or f"d{key}_dtheta" not in d:
                 continue
-            dp, dt = np.asarray(d[f"d{key}_dphi"]), np.asarray(d[f"d{key}_dtheta"])
-            if column == K_DUFOUR:          # φμ_φ: the product rule
-                dp = mu_phi + phic * dp
-                dt = phic * dt
-            unit = self._scale[scale] if scale is not None else 1.0
-            np.multiply(dp, free_phi / unit, out=d_phi[..., column])
-            np.multiply(dt, free_theta * (s.theta / unit), out=d_theta[..., column])
+            columns.append(column)
+            units.append(self._scale[scale] if scale is not None else 1.0)
+            d_phi_si.append(d[f"d{key}_dphi"])
+            d_theta_si.append(d[f"d{key}_dtheta"])
             covered.append(column)
+        d_phi, d_theta = np.empty(K.shape), np.empty(K.shape)
+        d_phi_si, d_theta_si = (_stacked(a, phic.shape) for a in (d_phi_si, d_theta_si))
+        stencil.pack_derivatives(np.array(columns, dtype=np.int64), d_phi_si, d_theta_si,
+                                 np.array(units, dtype=float), np.ascontiguousarray(phi, dtype=float),
+                                 np.ascontiguousarray(theta, dtype=float), self.phi_floor,
+                                 PHI_CEILING, self.theta_floor, self.scales.theta, K, d_phi, d_theta)
         return K, (d_phi, d_theta), covered
 
     def fill_boundaries(self, P):

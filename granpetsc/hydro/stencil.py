@@ -428,6 +428,40 @@ def pack_coefficients(p, eta, lambda_b, kappa, zeta0, mu_phi, zeta_u, phi, theta
 
 
 @njit(cache=True)
+def pack_derivatives(columns, d_phi_si, d_theta_si, units, phi, theta, phi_floor, phi_ceiling,
+                     theta_floor, theta_scale, K, d_phi, d_theta):
+    """A closure's declared derivatives (SI) → scaled ∂K/∂φ, ∂K/∂θ (..., NCOEF) with the floors'
+    chain rule (0 where a floor or the ceiling holds φ or θ); K columns without a derivative 0.
+
+    ``d_*_si[m]`` is the derivative of K column ``columns[m]``, whose scale is ``units[m]``, on
+    the floored arguments (φ, θ [m²/s²] of ``K``); ``phi``, ``theta`` are the unfloored scaled
+    values. The Dufour column holds φμ_φ: its derivatives take the product rule.
+    """
+    n = phi.size
+    Kf = K.reshape(n, NCOEF)
+    dpf, dtf = d_phi.reshape(n, NCOEF), d_theta.reshape(n, NCOEF)
+    phif, thf = phi.ravel(), theta.ravel()
+    dps, dts = d_phi_si.reshape(columns.size, n), d_theta_si.reshape(columns.size, n)
+    for k in range(n):
+        free_phi = 1.0 if phi_floor < phif[k] < phi_ceiling else 0.0
+        free_theta = 1.0 if thf[k] > theta_floor else 0.0
+        for c in range(NCOEF):
+            dpf[k, c] = 0.0
+            dtf[k, c] = 0.0
+        dpf[k, K_PHI] = free_phi
+        dtf[k, K_THETA] = free_theta
+        phic = Kf[k, K_PHI]
+        for m in range(columns.size):
+            c = columns[m]
+            dp, dt = dps[m, k], dts[m, k]
+            if c == K_DUFOUR:   # d(φμ_φ) = μ_φ dφ + φ dμ_φ, μ_φ in SI
+                dp = Kf[k, K_DUFOUR] * units[m] / phic + phic * dp
+                dt = phic * dt
+            dpf[k, c] = dp * (free_phi / units[m])
+            dtf[k, c] = dt * (free_theta * (theta_scale / units[m]))
+
+
+@njit(cache=True)
 def residual_from_terms(T, xdot, raw, owns, phi_max, F):
     """Residual ``F`` of the owned terms ``T`` (:func:`combine_residual`); ``owns`` = (base, lid,
     side). Returns False (and F = NaN) when the state is outside the closure's domain
