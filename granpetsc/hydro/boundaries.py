@@ -127,6 +127,39 @@ def wall_inputs(values, phi_floor, phi_ceiling, theta_floor, theta_scale, pressu
         o[2, k] = max(v[2, k], 0.0) * pressure_scale
 
 
+#: relative forward-difference step of the wall flux linearisation (≈ √ε), and its floor
+LINEARISATION_STEP, LINEARISATION_FLOOR = 1.5e-8, 1e-2
+
+
+@njit(cache=True)
+def perturbed_wall_inputs(values, phi_floor, phi_ceiling, theta_floor, theta_scale,
+                          pressure_scale, h, out):
+    """The plugin's arguments (3, 4, n) (:func:`wall_inputs`) of scaled wall values (3, n) and of
+    the three values each moved by its forward-difference step ``h`` (3, n, written here)."""
+    n = values.shape[1]
+    stacked = np.empty((3, 4, n))
+    for k in range(3):
+        for m in range(n):
+            h[k, m] = LINEARISATION_STEP * max(abs(values[k, m]), LINEARISATION_FLOOR)
+            for variant in range(4):
+                stacked[k, variant, m] = values[k, m]
+            stacked[k, k + 1, m] += h[k, m]
+    wall_inputs(stacked, phi_floor, phi_ceiling, theta_floor, theta_scale, pressure_scale, out)
+
+
+@njit(cache=True)
+def linearisation_from_fluxes(flux, flux_scale, h, values, out):
+    """(7, n) linearisation of the fluxes (4, n) [SI] of :func:`perturbed_wall_inputs`' four
+    variants: the scaled flux, its forward differences by φ_w, θ_w, p_w, the wall values."""
+    n = values.shape[1]
+    for m in range(n):
+        base = flux[0, m] / flux_scale
+        out[0, m] = base
+        for k in range(3):
+            out[1 + k, m] = (flux[1 + k, m] / flux_scale - base) / h[k, m]
+            out[4 + k, m] = values[k, m]
+
+
 # ------------------------------------------------------------------------- side objects
 class Axis:
     """The symmetry axis r = 0 (no flux, no plugin)."""
@@ -186,15 +219,15 @@ class Wall:
         Forward differences of :meth:`heat_flux` in one plugin call on the stacked base and
         perturbed values (the flux is pointwise in the wall values).
         """
-        h = 1.5e-8 * np.maximum(np.abs(values), 1e-2)
-        stacked = np.repeat(values[:, None, :], 4, axis=1)
-        for k in range(3):
-            stacked[k, 1 + k] += h[k]
-        flux = self.heat_flux(stacked, t)
+        s = self.scales
+        values = np.ascontiguousarray(values)
+        h = np.empty(values.shape)
+        si = np.empty((3, 4, values.shape[1]))
+        perturbed_wall_inputs(values, self.phi_floor, self.phi_ceiling, self.theta_floor, s.theta,
+                              s.pressure, h, si)
+        flux = np.asarray(self.plugin.heat_flux(si[0], si[1], si[2], t * s.time), dtype=float)
         out = np.empty((7, values.shape[1]))
-        out[0] = flux[0]
-        out[1:4] = (flux[1:] - flux[0]) / h
-        out[4:] = values
+        linearisation_from_fluxes(np.ascontiguousarray(flux), s.heat_flux, h, values, out)
         return out
 
 
