@@ -85,15 +85,16 @@ class Grid:
     def padded_patch(self, X):
         """Owned block of global vector ``X`` plus one neighbour layer: array (ny+2, nx+2, 4).
 
-        Entries beyond a physical boundary are zero; the caller fills them. The array is reused
-        between calls: copy it to keep it.
+        Entries beyond a physical boundary are zero (never written); the caller fills them in a
+        copy. The array is read-only and reused between calls: copy it to keep or change it.
         """
         self.da.globalToLocal(X, self._local)
         gny, gnx = self.gye - self.gys, self.gxe - self.gxs
         local = self._local.getArray(readonly=True).reshape(gny, gnx, 4)
         padded = self._padded
-        padded[...] = 0.0
+        padded.flags.writeable = True
         padded[self._off_y:self._off_y + gny, self._off_x:self._off_x + gnx] = local
+        padded.flags.writeable = False
         return padded
 
     def jacobian_matrix(self):

@@ -77,14 +77,17 @@ class ColumnGrid(Grid):
     # ------------------------------------------------------------------ patches
     def padded_patch(self, X):
         """The (ny + 2, 3, 4) padded patch of the 2-D layout: the column in the middle, u = 0,
-        the ghost columns (axis, side wall) and rows beyond a wall zero for the caller to fill.
-        Reused between calls: copy it to keep it."""
+        the ghost columns (axis, side wall) and rows beyond a wall zero (never written) for the
+        caller to fill in a copy. Read-only and reused between calls: copy it to keep or change
+        it."""
         self.da.globalToLocal(X, self._local)
         local = self._local.getArray(readonly=True).reshape(-1, len(COLUMN_COMPONENTS))
-        padded = self._padded
-        padded[...] = 0.0
-        padded[self._off_y:self._off_y + local.shape[0], 1][:, COLUMN_COMPONENTS] = local
-        return padded
+        self._padded.flags.writeable = True
+        rows = self._padded[self._off_y:self._off_y + local.shape[0], 1]
+        for k, component in enumerate(COLUMN_COMPONENTS):
+            rows[:, component] = local[:, k]
+        self._padded.flags.writeable = False
+        return self._padded
 
     def owned(self, X, readonly=True):
         """Owned block of ``X`` as an (ny, 1, 3) view (φ, θ, v)."""

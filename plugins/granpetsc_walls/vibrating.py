@@ -136,8 +136,9 @@ class VibratingBaseWall:
 
     def _inputs(self, phi, theta, p):
         """(θ, P) broadcast: P the pressure the flux is taken with (``base_pressure``)."""
-        phi, theta, p = np.broadcast_arrays(
-            np.asarray(phi, dtype=float), np.asarray(theta, dtype=float), np.asarray(p, dtype=float))
+        theta, p = np.asarray(theta, dtype=float), np.asarray(p, dtype=float)
+        if not np.shape(phi) == theta.shape == p.shape:
+            phi, theta, p = np.broadcast_arrays(np.asarray(phi, dtype=float), theta, p)
         return theta, wall_pressure(self.base_pressure, self.weight_pressure, p)
 
     def velocity_at(self, t):
