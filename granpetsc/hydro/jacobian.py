@@ -376,16 +376,46 @@ def _reverse_wall_ghost(W, a, b, da, db, normal, tangential, reflection, first, 
 
 
 @njit(cache=True)
-def reverse_ghost_rules(W, Pf, owns, reflections, J, I):
+def _fold_column(W, Pf, reflection, J):
+    """The side and axis rules in reverse on a patch of one radial cell (window column 1 the
+    cell, 0 the axis ghost, 2 the side-wall ghost): the axis ghost is the cell (φ, θ, v; u = 0),
+    the side ghost's φ, θ are 2f − min(f_axis, 2f) with f_axis = f, so ∂/∂f = d₁ + d₂ of
+    :func:`_reverse_extrapolation` (1 for f > 0), its v is the cell's times ``reflection``, and u
+    is zero on the side face (the cell's own u) and beyond."""
+    NY = Pf.shape[0]
+    for a in range(W.shape[1]):
+        JJ = J - _C + a
+        if JJ < 0 or JJ >= NY:
+            continue
+        for c in (THETA, PHI):
+            f = Pf[JJ, 1, c]
+            slope = (2.0 if f <= 2.0 * f else 0.0) + (-1.0 if f < 2.0 * f else 0.0)
+            for row in range(4):
+                W[row, a, 1, c] += W[row, a, 0, c] + slope * W[row, a, 2, c]
+        for row in range(4):
+            W[row, a, 1, V] += W[row, a, 0, V] + reflection * W[row, a, 2, V]
+            for b in (0, 2):
+                for c in range(4):
+                    W[row, a, b, c] = 0.0
+            W[row, a, 1, U] = 0.0
+
+
+@njit(cache=True)
+def reverse_ghost_rules(W, Pf, owns, reflections, J, I, column):
     """Take the window ``W`` (rows, 3, 3, 4) of derivatives with respect to the ghost-filled
     patch ``Pf`` around padded cell (J, I) back through :func:`fill_ghosts` (lid, base, side,
     axis: the reverse of their order), so that it holds derivatives with respect to the values
-    the rules read. ``owns`` = (axis, side, base, lid), ``reflections`` = (side, base, lid)."""
+    the rules read. ``owns`` = (axis, side, base, lid), ``reflections`` = (side, base, lid).
+    With ``column`` (one radial cell between the axis and the side wall) the side and axis
+    rules are taken back together by :func:`_fold_column`."""
     NY, NX = Pf.shape[0], Pf.shape[1]
     size = W.shape[1]
     for side in (3, 2, 1, 0):
         if not owns[side]:
             continue
+        if column and side <= 1:
+            _fold_column(W, Pf, reflections[0], J)
+            break
         if side >= 2:                    # lid, base: the window rows on the ghost rows
             first, last = (NY - 2, NY - 1) if side == 3 else (0, 0)
             for JJ in range(max(first, J - _C), min(last, J + _C) + 1):
@@ -442,6 +472,7 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
     NY, NX = P0.shape[0], P0.shape[1]
     ny, nx = NY - 2, NX - 2
     axis = owns[0]
+    column = not radial and nx == 1 and owns[0] and owns[1]
     wall_owns = np.array([owns[2], owns[3], owns[1]])
     P = P0.copy()
     fill_ghosts(P, owns, reflections)
@@ -488,7 +519,7 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
                         W[row, a, b, PHI] += gp
                         W[row, a, b, THETA] += gt
             if J <= 1 or J >= NY - 3 or I <= 1 or I >= NX - 3:   # a ghost rule reaches here
-                reverse_ghost_rules(W, P, owns, reflections, J, I)
+                reverse_ghost_rules(W, P, owns, reflections, J, I, column)
             for dj in range(3):
                 for di in range(3):
                     nb = 3 * dj + di
