@@ -50,21 +50,42 @@ def edges_from_centres(centres):
     return np.concatenate(([c[0] - (mid[0] - c[0])], mid, [c[-1] + (c[-1] - mid[-1])]))
 
 
-_LOW_LEVEL = {}   # the link creation property list and string dtype, made on first use
+_LOW_LEVEL = {}   # h5py's low-level modules, the link creation property list, types, spaces
 
 
 def _low_level():
-    """{lcpl: link creation property list with intermediate groups, string: h5py's
-    variable-length UTF-8 dtype}."""
+    """{h5a, h5d, h5s, h5t: h5py's low-level modules, lcpl: link creation property list with
+    intermediate groups, string: h5py's variable-length UTF-8 dtype, types: {dtype or
+    "string": (file type, memory type)}, spaces: {shape: dataspace}} (made on first use; the
+    types and spaces are reused: HDF5 copies them into every object made with them)."""
     if not _LOW_LEVEL:
         import h5py
-        from h5py import h5p, h5t
+        from h5py import h5a, h5d, h5p, h5s, h5t
 
         lcpl = h5p.create(h5p.LINK_CREATE)
         lcpl.set_create_intermediate_group(True)
         lcpl.set_char_encoding(h5t.CSET_UTF8)
-        _LOW_LEVEL.update(lcpl=lcpl, string=h5py.string_dtype())
+        _LOW_LEVEL.update(h5a=h5a, h5d=h5d, h5s=h5s, h5t=h5t, lcpl=lcpl,
+                          string=h5py.string_dtype(), types={}, spaces={})
     return _LOW_LEVEL
+
+
+def _types(ll, dtype, key):
+    """(file type, memory type) of numpy ``dtype`` as h5py's AttributeManager.create makes
+    them: the file type logical, the memory type bit for bit (cached under ``key``)."""
+    types = ll["types"].get(key)
+    if types is None:
+        h5t = ll["h5t"]
+        types = ll["types"][key] = (h5t.py_create(dtype, logical=True), h5t.py_create(dtype))
+    return types
+
+
+def _space(ll, shape):
+    """The simple dataspace of ``shape`` (cached)."""
+    space = ll["spaces"].get(shape)
+    if space is None:
+        space = ll["spaces"][shape] = ll["h5s"].create_simple(shape)
+    return space
 
 
 def put_dataset(group, name, data, attrs=None):
@@ -73,18 +94,17 @@ def put_dataset(group, name, data, attrs=None):
     low-level API, at half the high-level cost: most of the write time of a small result or
     checkpoint file is h5py's per-object Python (tools/kinetic_z_speed.py). Other data go the
     high-level way."""
-    from h5py import h5d, h5s, h5t
-
     a = np.asarray(data, order="C")
     if a.dtype.kind not in "biuf" or a.ndim == 0:
         group.create_dataset(name, data=data)
         for key, value in (attrs or {}).items():
             group[name].attrs[key] = value
         return
-    ds = h5d.create(group.id, name.encode("utf-8"), h5t.py_create(a.dtype, logical=True),
-                    h5s.create_simple(a.shape), lcpl=_low_level()["lcpl"])
+    ll = _low_level()
+    ds = ll["h5d"].create(group.id, name.encode("utf-8"), _types(ll, a.dtype, a.dtype)[0],
+                          _space(ll, a.shape), lcpl=ll["lcpl"])
     if a.size:
-        ds.write(h5s.ALL, h5s.ALL, a)
+        ds.write(ll["h5s"].ALL, ll["h5s"].ALL, a)
     for key, value in (attrs or {}).items():
         if not _new_attr(ds, key, value):
             group[name].attrs[key] = value
@@ -100,20 +120,20 @@ def put_attr(obj, name, value):
 def _new_attr(oid, name, value):
     """Create attribute ``name`` = ``value`` on low-level object ``oid``; False (nothing done)
     if it exists or is of another kind than str, bool, number, numeric array."""
-    from h5py import h5a, h5s, h5t
-
+    ll = _low_level()
     key = name.encode("utf-8")
     if isinstance(value, str):
-        a = np.array(value, dtype=_low_level()["string"])
+        a = np.array(value, dtype=ll["string"])
+        types = _types(ll, a.dtype, "string")
     else:
         a = np.asarray(value, order="C")   # (a 0-d array stays 0-d: a scalar attribute)
         if a.dtype.kind not in "biuf":
             return False
-    if h5a.exists(oid, key):
+        types = _types(ll, a.dtype, a.dtype)
+    if ll["h5a"].exists(oid, key):
         return False
-    # as h5py's AttributeManager.create: the file type logical, the memory type bit for bit
-    attr = h5a.create(oid, key, h5t.py_create(a.dtype, logical=True), h5s.create_simple(a.shape))
-    attr.write(a, mtype=h5t.py_create(a.dtype))
+    attr = ll["h5a"].create(oid, key, types[0], _space(ll, a.shape))
+    attr.write(a, mtype=types[1])
     return True
 
 
