@@ -25,6 +25,8 @@ class KineticClosure:
         self.diameter = positive_finite("diameter", diameter, "particle diameter in m")
         self.particle_density = positive_finite("particle_density", particle_density,
                                                 "solid density in kg/m^3")
+        #: whether g0 is a built-in (compiled, warning-free, shaped like φ) or a user's callable
+        self._g0_builtin = not callable(g0)
         if callable(g0):
             self.g0_name = getattr(g0, "__name__", repr(g0))
             self._g0 = g0
@@ -46,4 +48,14 @@ class KineticClosure:
     def chi(self, phi):
         """Radial distribution at contact and its derivative, ``(chi, dchi_dphi)`` (thesis Eq. 3.5)."""
         return self._g0(np.asarray(phi, dtype=float))
+
+    def chi_shaped(self, phi):
+        """:meth:`chi` of a float array ``phi`` as two arrays of its shape; a user's numpy g0 is
+        evaluated with its division warnings silenced (past the singularity it gives inf or
+        NaN, which the core rejects), a built-in one needs neither."""
+        if self._g0_builtin:
+            return self._g0(phi)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            chi, dchi = self._g0(phi)
+        return np.broadcast_to(chi, phi.shape), np.broadcast_to(dchi, phi.shape)
 

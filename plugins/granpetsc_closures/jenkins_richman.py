@@ -102,8 +102,7 @@ class JenkinsRichman(KineticClosure):
         phi, theta = np.asarray(phi, dtype=float), np.asarray(theta, dtype=float)
         if phi.shape != theta.shape:
             phi, theta = np.broadcast_arrays(phi, theta)
-        with np.errstate(divide="ignore", invalid="ignore"):   # a user's numpy g0
-            chi = np.broadcast_to(self.chi(phi)[0], phi.shape)
+        chi = self.chi_shaped(phi)[0]
         flat = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (phi, theta, chi)]
         values = np.empty((5, flat[0].size))
         _coefficients(*flat, self.restitution, self.diameter, self.particle_density, values)
@@ -124,8 +123,7 @@ class JenkinsRichman(KineticClosure):
         phi, theta = np.asarray(phi, dtype=float), np.asarray(theta, dtype=float)
         if phi.shape != theta.shape:
             phi, theta = np.broadcast_arrays(phi, theta)
-        with np.errstate(divide="ignore", invalid="ignore"):   # a user's numpy g0
-            chi, dchi = (np.broadcast_to(a, phi.shape) for a in self.chi(phi))
+        chi, dchi = self.chi_shaped(phi)
         flat = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (phi, theta, chi, dchi)]
         values = np.empty((len(_DERIVATIVE_KEYS), flat[0].size))
         _derivatives(*flat, self.restitution, self.diameter, self.particle_density, values)
