@@ -24,5 +24,4 @@ class AdiabaticWall:
 
     def heat_flux(self, phi, theta, p, t):
         """Energy flux into the gas [W/m²]: identically 0, shaped like the broadcast inputs."""
-        shape = np.broadcast_shapes(np.shape(phi), np.shape(theta), np.shape(p))
-        return np.zeros(shape)
+        return np.zeros(np.broadcast(phi, theta, p).shape)
