@@ -34,14 +34,6 @@ _COEFFICIENT_KEYS = ((K_P, "p", 0), (K_ETA, "eta", 1), (K_LAMBDA, "lambda_b", 1)
                      (K_ZETA_U, "zeta_U", None))
 
 
-def _stacked(arrays, shape):
-    """(len(arrays),) + ``shape`` float array of ``arrays`` broadcast to ``shape``."""
-    if all(np.shape(a) == shape for a in arrays):
-        return np.array(arrays, dtype=float).reshape((len(arrays),) + shape)
-    return np.array([np.broadcast_to(a, shape) for a in arrays], dtype=float).reshape(
-        (len(arrays),) + shape)
-
-
 class RZDiscretisation:
     """Residual and Jacobian of the r–z model; :meth:`ifunction` and :meth:`ijacobian` are the
     PETSc TS callbacks.
@@ -81,6 +73,7 @@ class RZDiscretisation:
         self.jacobian_evaluations = 0
         self._last_terms = None
         self._layout = None
+        self._derivative_plan = None
 
     # ------------------------------------------------------------------ closure
     def coefficient_array(self, phi, theta):
@@ -158,26 +151,40 @@ class RZDiscretisation:
         phic, theta_si = self._floored(phi, theta)
         K = self._pack(phic, theta_si) if K is None else K
         d = derivatives(phic, theta_si)
-        covered, columns, units, d_phi_si, d_theta_si = [K_PHI, K_THETA], [], [], [], []
+        plan = self._derivative_plan
+        if plan is None or plan["keys"] != d.keys() or plan["d_phi_si"].shape[1:] != phic.shape:
+            plan = self._derivative_plan = self._plan_derivatives(d.keys(), phic.shape)
+        d_phi_si, d_theta_si = plan["d_phi_si"], plan["d_theta_si"]
+        for m, (name_phi, name_theta) in enumerate(plan["names"]):
+            d_phi_si[m] = d[name_phi]      # (a scalar or a broadcastable array too)
+            d_theta_si[m] = d[name_theta]
+        d_phi, d_theta = np.empty(K.shape), np.empty(K.shape)
+        stencil.pack_derivatives(plan["columns"], d_phi_si, d_theta_si, plan["units"],
+                                 np.ascontiguousarray(phi, dtype=float),
+                                 np.ascontiguousarray(theta, dtype=float), self.phi_floor,
+                                 PHI_CEILING, self.theta_floor, self.scales.theta, K, d_phi, d_theta)
+        return K, (d_phi, d_theta), plan["covered"]
+
+    def _plan_derivatives(self, keys, shape):
+        """What :meth:`_declared_derivatives` packs for a closure whose ``derivatives()`` has
+        ``keys`` on arguments of ``shape``: the K columns, their scales, the key pairs, the
+        columns covered (declared or identically zero) and buffers for the SI derivatives."""
+        covered, columns, units, names = [K_PHI, K_THETA], [], [], []
         for column, key, scale in _COEFFICIENT_KEYS:
             if column == K_DUFOUR and not self.has_dufour or (
                     column == K_ZETA_U and not self.has_first_order_cooling):
                 covered.append(column)      # identically zero
                 continue
-            if f"d{key}_dphi" not in d or f"d{key}_dtheta" not in d:
+            if f"d{key}_dphi" not in keys or f"d{key}_dtheta" not in keys:
                 continue
             columns.append(column)
             units.append(self._scale[scale] if scale is not None else 1.0)
-            d_phi_si.append(d[f"d{key}_dphi"])
-            d_theta_si.append(d[f"d{key}_dtheta"])
+            names.append((f"d{key}_dphi", f"d{key}_dtheta"))
             covered.append(column)
-        d_phi, d_theta = np.empty(K.shape), np.empty(K.shape)
-        d_phi_si, d_theta_si = (_stacked(a, phic.shape) for a in (d_phi_si, d_theta_si))
-        stencil.pack_derivatives(np.array(columns, dtype=np.int64), d_phi_si, d_theta_si,
-                                 np.array(units, dtype=float), np.ascontiguousarray(phi, dtype=float),
-                                 np.ascontiguousarray(theta, dtype=float), self.phi_floor,
-                                 PHI_CEILING, self.theta_floor, self.scales.theta, K, d_phi, d_theta)
-        return K, (d_phi, d_theta), covered
+        return {"keys": set(keys), "columns": np.array(columns, dtype=np.int64),
+                "units": np.array(units, dtype=float), "names": names, "covered": covered,
+                "d_phi_si": np.empty((len(names),) + shape),
+                "d_theta_si": np.empty((len(names),) + shape)}
 
     def fill_boundaries(self, P):
         """Ghost values beyond the physical boundaries of padded patch ``P`` (in place)."""
