@@ -80,6 +80,7 @@ class Grid:
         self._off_y = self.gys - (self.ys - 1)
         self._off_x = self.gxs - (self.xs - 1)
         self._to_zero = None
+        self._cell_volumes = None
 
     # ------------------------------------------------------------------ patches
     def padded_patch(self, X):
@@ -123,9 +124,16 @@ class Grid:
 
     # --------------------------------------------------------------- geometry
     def cell_volumes(self):
-        """Owned cell volumes 2π r_i Δr Δz (exact annulus volumes), shape (ny, nx)."""
-        r = self.r_centre[1:-1]
-        return np.broadcast_to(2.0 * np.pi * r * self.dr * self.dz, (self.ny, self.nx))
+        """Owned cell volumes 2π r_i Δr Δz (exact annulus volumes), shape (ny, nx), contiguous
+        and read-only (made once)."""
+        volumes = self._cell_volumes
+        if volumes is None:
+            r = self.r_centre[1:-1]
+            volumes = np.ascontiguousarray(np.broadcast_to(2.0 * np.pi * r * self.dr * self.dz,
+                                                           (self.ny, self.nx)))
+            volumes.flags.writeable = False
+            self._cell_volumes = volumes
+        return volumes
 
     def global_r(self):
         """Cell-centre radii of the whole grid, length nr."""

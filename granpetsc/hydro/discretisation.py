@@ -284,7 +284,7 @@ class RZDiscretisation:
         balance no longer depends on it)."""
         x = self.grid.owned(X)
         y = Y.getArray().reshape(x.shape)
-        volume = np.ascontiguousarray(self.grid.cell_volumes())
+        volume = self.grid.cell_volumes()
         local = np.empty(3)
         stencil.positive_step(x, y, volume, local)
         comm = self.grid.comm.tompi4py()
