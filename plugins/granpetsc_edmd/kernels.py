@@ -406,34 +406,47 @@ def build_cells(P, gs, head, nxt, prv, cell):
 
 
 @njit(cache=True, error_model="numpy")
-def cross_time(P, s6, cell, i, t):
-    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell ``cell[i]``."""
+def _axis_cross(P, s6, cell, i, ax, t):
+    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell ``cell[i]``
+    through one of the two faces normal to axis ``ax``; (INF, −1) if never."""
     per = P[GEOM] == 1.0
     g = P[GRAV]
-    best, face = INF, -1
+    ci, n, w = cell[i, ax], int(P[NCX + ax]), P[CWX + ax]
+    lo = P[X0 + ax] + ci * w
+    q, v = s6[ax], s6[3 + ax]
+    hi = lo + w
+    if ax < 2 or g == 0.0:
+        if v > 0.0 and (per or ci < n - 1):
+            return t + max(hi - q, 0.0) / v, 2 * ax + 1
+        if v < 0.0 and (per or ci > 0):
+            return t + max(q - lo, 0.0) / (-v), 2 * ax
+        return INF, -1
+    if ci < n - 1:
+        tau = _rise_to(q, v, g, hi)
+        if tau < INF:  # a rise through the upper face comes before any fall
+            return t + tau, 5
+    if ci > 0:
+        tau = _fall_to(q, v, g, lo)
+        if tau < INF:
+            return t + tau, 4
+    return INF, -1
+
+
+@njit(cache=True, error_model="numpy")
+def cross_time(P, s6, cell, xt, xf, i, t, axis):
+    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell ``cell[i]``: the
+    earliest of its axes' crossings remembered in ``xt[i]`` (times), ``xf[i]`` (faces), which
+    are first computed anew for every axis (``axis`` < 0: a new trajectory) or only for axis
+    ``axis`` (just crossed: on the same trajectory only that axis' cell coordinate changed)."""
     for ax in range(3):
-        ci, n, w = cell[i, ax], int(P[NCX + ax]), P[CWX + ax]
-        lo = P[X0 + ax] + ci * w
-        q, v = s6[ax], s6[3 + ax]
-        hi = lo + w
-        if ax < 2 or g == 0.0:
-            if v > 0.0 and (per or ci < n - 1):
-                tau = max(hi - q, 0.0) / v
-                if tau < best:
-                    best, face = tau, 2 * ax + 1
-            elif v < 0.0 and (per or ci > 0):
-                tau = max(q - lo, 0.0) / (-v)
-                if tau < best:
-                    best, face = tau, 2 * ax
-        else:
-            tau = _rise_to(q, v, g, hi) if ci < n - 1 else INF
-            if tau < best:
-                best, face = tau, 5
-            if ci > 0 and tau >= INF:  # a rise through the upper face comes before any fall
-                tau = _fall_to(q, v, g, lo)
-                if tau < best:
-                    best, face = tau, 4
-    return t + best, face
+        if axis < 0 or ax == axis:
+            xt[i, ax], xf[i, ax] = _axis_cross(P, s6, cell, i, ax, t)
+    best, face = xt[i, 0], xf[i, 0]
+    if xt[i, 1] < best:
+        best, face = xt[i, 1], xf[i, 1]
+    if xt[i, 2] < best:
+        best, face = xt[i, 2], xf[i, 2]
+    return best, face
 
 
 # ----------------------------------------------------------------------------- calendar
@@ -556,13 +569,13 @@ def _walls_in_reach(P, cz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
-                   walls):
+def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i, t, si, best,
+                   partner, walls, axis):
     """Finish grain i's prediction from its earliest pair / side event (``best``, ``partner``):
     with ``walls``, the base and the lid searched only up to its cell crossing (it is
     re-predicted there, so a later impact need not be found now); remember the earliest
     non-crossing event in ``bt``, ``bp``, ``bc`` and schedule it or the earlier crossing."""
-    tcross, face = cross_time(P, si, cell, i, t)
+    tcross, face = cross_time(P, si, cell, xt, xf, i, t, axis)
     if walls:
         reach_base, reach_lid = _walls_in_reach(P, cell[i, 2])
         if reach_base:
@@ -585,7 +598,7 @@ def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si
 
 
 @njit(cache=True, error_model="numpy")
-def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t,
+def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i, t,
             si):
     """Schedule grain i's earliest event after time t: pairs over the 27 cells around it, the
     walls, its cell crossing."""
@@ -612,19 +625,19 @@ def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, 
         ts = side_time(P, si, t)
         if ts < best:
             best, partner = ts, SIDE
-    _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
-                   not per)
+    _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i, t, si, best,
+                   partner, not per, -1)
 
 
 @njit(cache=True, error_model="numpy")
 def predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt,
-                           bp, bc, i, t, face, si):
+                           bp, bc, xt, xf, i, t, face, si):
     """Re-schedule grain i after it crossed ``face`` into its current cell: its trajectory is
     unchanged, so its remembered non-crossing event still holds, only the 9 cells that have
     just come into range (the slab beyond the new cell) are searched, and the base and lid
     again up to the next crossing unless the remembered event is one of them."""
     if bp[i] >= 0 and bc[i] != cnt[bp[i]]:  # the remembered partner has collided since
-        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
+        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i,
                 t, si)
         return
     at_time(gs, i, t, P[GRAV], si)
@@ -648,8 +661,8 @@ def predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, is
                     best, partner = _scan_cell(P, gs, head, nxt, i, t, c1 + w * stride[a2],
                                                si, best, partner)
     walls = not per and bp[i] != BASE and bp[i] != LID
-    _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
-                   walls)
+    _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i, t, si, best,
+                   partner, walls, ax)
 
 
 # ----------------------------------------------------------------------------- collisions
@@ -757,9 +770,10 @@ def collide_wall(P, gs, i, kind, t, acc, ist, log):
 
 
 @njit(cache=True, error_model="numpy")
-def crossing(P, gs, cell, head, nxt, prv, i, face, t):
-    """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box)."""
-    move(gs, i, t, P[GRAV])
+def crossing(P, gs, cell, head, nxt, prv, i, face):
+    """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box).
+    Its stored state is not advanced: the flight is unchanged, and advancing it would only
+    round it differently."""
     c = cell_index(P, cell[i, 0], cell[i, 1], cell[i, 2])
     _unlink(head, nxt, prv, i, c)
     ax = face // 2
@@ -858,7 +872,7 @@ def kinetic_temperature(P, gs, t):
 
 @njit(cache=True, error_model="numpy")
 def initialise(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst, bt, bp,
-               bc):
+               bc, xt, xf):
     """Cell lists and one calendar entry per grain at the current time."""
     build_cells(P, gs, head, nxt, prv, cell)
     hkey[:] = INF
@@ -867,13 +881,13 @@ def initialise(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
         hpos[i] = i
     si = np.empty(6)
     for i in range(gs.shape[0]):
-        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
+        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i,
                 fst[T_NOW], si)
 
 
 @njit(cache=True, error_model="numpy")
 def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
-            bt, bp, bc, acc, bins, ke, log, stop_collisions, t_end, sampling):
+            bt, bp, bc, xt, xf, acc, bins, ke, log, stop_collisions, t_end, sampling):
     """Process events until ``stop_collisions`` collisions in total, time ``t_end``, a full KE
     buffer or log; returns the reason (:data:`DONE_COLLISIONS`, ...).
 
@@ -906,20 +920,20 @@ def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
         fst[T_NOW] = te
         if ef[i] >= 0:
             face = ef[i]
-            crossing(P, gs, cell, head, nxt, prv, i, face, te)
+            crossing(P, gs, cell, head, nxt, prv, i, face)
             ist[NCROSS] += 1
             ist[EVENTS] += 1
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
             predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef,
-                                   ist, bt, bp, bc, i, te, face, si)
+                                   ist, bt, bp, bc, xt, xf, i, te, face, si)
             continue
         j = bp[i]
         if j >= 0:
             if bc[i] != cnt[j]:
                 ist[REPREDICT] += 1
                 predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp,
-                        bc, i, te, si)
+                        bc, xt, xf, i, te, si)
                 continue
             collide_pair(P, gs, i, j, te, acc, ist, log)
             cnt[i] += 1
@@ -928,9 +942,9 @@ def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
                 overlap_check(P, gs, j, te, acc, ist, si, sj)
-            predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc,
+            predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf,
                     i, te, si)
-            predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc,
+            predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf,
                     j, te, si)
             continue
         if j != NONE:
@@ -939,7 +953,7 @@ def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
         ist[EVENTS] += 1
         if debug:
             overlap_check(P, gs, i, te, acc, ist, si, sj)
-        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
+        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i,
                 te, si)
 
 

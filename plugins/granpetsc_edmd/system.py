@@ -137,6 +137,8 @@ class EDMDSystem:
         self.heap = np.arange(self.n, dtype=np.int32)
         self.hpos = np.arange(self.n, dtype=np.int32)
         self.ef = np.full(self.n, -1, np.int32)
+        self.xt = np.full((self.n, 3), K.INF)
+        self.xf = np.full((self.n, 3), -1, np.int32)
         self.ist = np.zeros(K.NIST, np.int64)
         self.fst = np.zeros(K.NFST)
         self.acc = np.zeros(K.NACC)
@@ -224,10 +226,10 @@ class EDMDSystem:
         self.ist[:] = 0
         K.initialise(self.P, self.gs, self.cnt, self.cell, self.head, self.nxt, self.prv,
                      self.hkey, self.heap, self.hpos, self.ef, self.ist, self.fst, self.bt, self.bp,
-                     self.bc)
+                     self.bc, self.xt, self.xf)
 
     ARRAYS = ("gs", "cnt", "cell", "head", "nxt", "prv", "hkey", "heap",
-              "hpos", "ef", "ist", "fst", "bt", "bp", "bc", "acc", "bins", "ke", "P")
+              "hpos", "ef", "ist", "fst", "bt", "bp", "bc", "xt", "xf", "acc", "bins", "ke", "P")
 
     def state(self):
         """Every array of the realisation (copies), for a checkpoint."""
@@ -260,7 +262,8 @@ class EDMDSystem:
         while True:
             code = K.advance(self.P, self.gs, self.cnt, self.cell,
                              self.head, self.nxt, self.prv, self.hkey, self.heap, self.hpos,
-                             self.ef, self.ist, self.fst, self.bt, self.bp, self.bc, self.acc,
+                             self.ef, self.ist, self.fst, self.bt, self.bp, self.bc, self.xt,
+                             self.xf, self.acc,
                              self.bins, self.ke, self.log,
                              int(stop_collisions), float(min(t_end, 1e300)), bool(sampling))
             if code == K.KE_FULL:
