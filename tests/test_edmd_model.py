@@ -78,7 +78,7 @@ def test_restart_continues_bit_for_bit(tmp_path):
         np.testing.assert_array_equal(fa["phase_02/theta"][()], fc["phase_02/theta"][()])
     with h5py.File(tmp_path / "a" / checkpoint_name(0)) as fa, \
             h5py.File(tmp_path / "c" / checkpoint_name(0)) as fc:
-        for name in ("gs", "cnt", "hkey"):
+        for name in ("gs", "gi", "hkey"):
             np.testing.assert_array_equal(fa[name][()], fc[name][()])
 
 

@@ -5,21 +5,24 @@ Grains fly on parabolas under gravity between instantaneous binary collisions (t
 grain–grain by Eq. 2.10 with restitution e, grain–wall (base, cylinder side, lid) by Eq. 2.9 with
 the wall's e_w, the base and the lid moving with the drive z_b(t).  Each grain keeps its own clock:
 its state, the row ``gs[i]`` of position (columns 0–2) and velocity (3–5) valid at the time
-``gs[i, T_STATE]`` and the time of its last collision ``gs[i, T_LAST]`` (8 doubles, 64 bytes, so
-a pair test reads one contiguous row), is moved only when it takes part in an event (lazy
-update, no O(N) work per event).
+``gs[i, T_STATE]`` and the time of its last collision ``gs[i, T_LAST]`` (the first 64 bytes of
+the row, so a pair test reads one cache line), is moved only when it collides (lazy update, no
+O(N) work per event).  Everything else the loop keeps per grain is in the same float row and in
+one row of the integer record ``gi`` (columns :data:`CX` ...), so an event touches three cache
+lines of its grain instead of one per array, and the kernels pass few arrays.
 
 Event calendar: one entry per grain (Rapaport; Lubachevsky), its earliest predicted event, in
-an indexed 4-ary min-heap (``hkey`` times in heap order, ``heap`` their grains, ``hpos`` each
-grain's place), updated in place whenever the grain is re-predicted.  The event is the grain's
-cell crossing through face ``ef[i]`` (0..5: −x, +x, −y, +y, −z, +z) or, when ``ef[i]`` is −1, its
-remembered earliest other event: time ``bt[i]``, partner ``bp[i]`` (≥ 0 a grain, :data:`BASE`,
-:data:`SIDE`, :data:`LID` or :data:`NONE`: re-predict) and the partner's collision counter
-``bc[i]`` at prediction; when that counter has changed since, the event is void and the grain
-is re-predicted then (lazy invalidation).  Cell lists: a uniform grid of cells at least one
-diameter wide (``cell[i]`` the coordinates of grain i's cell), doubly linked lists per cell, a
-crossing event when a grain leaves its cell, so a pair is searched only over the 27 neighbouring
-cells; after a crossing only the 9 newly neighbouring cells.  The base and the lid are searched
+an indexed 4-ary min-heap (``hkey`` times in heap order, ``heap`` their grains, ``gi[i, HPOS]``
+each grain's place), updated in place whenever the grain is re-predicted.  The event is the
+grain's cell crossing through face ``gi[i, EF]`` (0..5: −x, +x, −y, +y, −z, +z) or, when that is
+−1, its remembered earliest other event: time ``gs[i, BT]``, partner ``gi[i, BP]`` (≥ 0 a grain,
+:data:`BASE`, :data:`SIDE`, :data:`LID` or :data:`NONE`: re-predict) and the partner's collision
+counter ``gi[i, BC]`` at prediction; when that counter has changed since, the event is void and
+the grain is re-predicted then (lazy invalidation).  Cell lists: a uniform grid of cells at least
+one diameter wide (``gi[i, CX:CX+3]`` the coordinates of grain i's cell), doubly linked lists
+per cell, a crossing event when a grain leaves its cell, so a pair is searched only over the 27
+neighbouring cells; after a crossing only the 9 newly neighbouring cells, and only the crossed
+axis' next crossing is computed anew (the others are remembered per axis).  The base and the lid are searched
 only up to the grain's next crossing (and again after it), and only from the layers of cells that
 reach down to max z_b + d/2 (up to the lowest lid position − d/2): higher up no contact is
 possible before the next crossing (:func:`_walls_in_reach`).
@@ -64,9 +67,17 @@ FKIND, AMP, OMEGA, GEOM, BOX, HASLID, NCX, NCY, NCZ, X0, Y0, Z0, CWX, CWY, CWZ =
 DTS, PERIOD, NPHASE, DEBUG, VMIN = range(25, 30)
 FM, RATIO, DUTY, WIDTH = range(30, 34)
 
-# columns of the grain states ``gs`` after position (0-2) and velocity (3-5)
-T_STATE, T_LAST = 6, 7
-NGS = 8
+# columns of the float grain record ``gs`` after position (0-2) and velocity (3-5): the state's
+# time, the last collision's, the remembered non-crossing event's and the next crossing's per axis
+# (XT + 0..2); 16 columns, two cache lines (state and clock in the first, for the pair tests)
+T_STATE, T_LAST, BT, XT = 6, 7, 8, 9
+NGS = 16
+# columns of the integer grain record ``gi`` (int32, 16 columns, one cache line): cell
+# coordinates (CX + 0..2), cell-list links, the scheduled crossing's face (−1: the remembered
+# event), the remembered partner and its collision counter at prediction, the grain's own
+# collision counter, its place in the heap and its next crossing's face per axis (XF + 0..2)
+CX, NXT, PRV, EF, BP, BC, CNT, HPOS, XF = 0, 3, 4, 5, 6, 7, 8, 9, 10
+NGI = 16
 # integer state ``ist``
 EVENTS, NPAIR, NBASE, NSIDE, NLID, NCROSS, NTC, SAMPLE_K, NSAMP, OVERLAPS, NLOG, REPREDICT, \
     SAMPLE_K0, NSLOW, NROOT = range(15)
@@ -367,51 +378,52 @@ def cell_of(P, x, y, z):
 
 
 @njit(cache=True, error_model="numpy")
-def _link(head, nxt, prv, i, c):
+def _link(head, gi, i, c):
     """Put grain i at the head of the list of the cell of linear index c."""
-    prv[i] = -1
-    nxt[i] = head[c]
+    gi[i, PRV] = -1
+    gi[i, NXT] = head[c]
     if head[c] >= 0:
-        prv[head[c]] = i
+        gi[head[c], PRV] = i
     head[c] = i
 
 
 @njit(cache=True, error_model="numpy")
-def _unlink(head, nxt, prv, i, c):
+def _unlink(head, gi, i, c):
     """Take grain i out of the list of its cell, of linear index c."""
-    if prv[i] >= 0:
-        nxt[prv[i]] = nxt[i]
+    p, q = gi[i, PRV], gi[i, NXT]
+    if p >= 0:
+        gi[p, NXT] = q
     else:
-        head[c] = nxt[i]
-    if nxt[i] >= 0:
-        prv[nxt[i]] = prv[i]
-    nxt[i] = -1
-    prv[i] = -1
+        head[c] = q
+    if q >= 0:
+        gi[q, PRV] = p
+    gi[i, NXT] = -1
+    gi[i, PRV] = -1
 
 
 @njit(cache=True, error_model="numpy")
-def cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz):
+def cell_insert(P, head, gi, i, cx, cy, cz):
     """Put grain i at the head of the list of cell (cx, cy, cz)."""
-    cell[i, 0], cell[i, 1], cell[i, 2] = cx, cy, cz
-    _link(head, nxt, prv, i, cell_index(P, cx, cy, cz))
+    gi[i, CX], gi[i, CX + 1], gi[i, CX + 2] = cx, cy, cz
+    _link(head, gi, i, cell_index(P, cx, cy, cz))
 
 
 @njit(cache=True, error_model="numpy")
-def build_cells(P, gs, head, nxt, prv, cell):
+def build_cells(P, gs, head, gi):
     """(Re)build the cell lists from the stored positions (grains in increasing index)."""
     head[:] = -1
     for i in range(gs.shape[0] - 1, -1, -1):
         cx, cy, cz = cell_of(P, gs[i, 0], gs[i, 1], gs[i, 2])
-        cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz)
+        cell_insert(P, head, gi, i, cx, cy, cz)
 
 
 @njit(cache=True, error_model="numpy")
-def _axis_cross(P, s6, cell, i, ax, t):
-    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell ``cell[i]``
+def _axis_cross(P, s6, gi, i, ax, t):
+    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell
     through one of the two faces normal to axis ``ax``; (INF, −1) if never."""
     per = P[GEOM] == 1.0
     g = P[GRAV]
-    ci, n, w = cell[i, ax], int(P[NCX + ax]), P[CWX + ax]
+    ci, n, w = gi[i, CX + ax], int(P[NCX + ax]), P[CWX + ax]
     lo = P[X0 + ax] + ci * w
     q, v = s6[ax], s6[3 + ax]
     hi = lo + w
@@ -433,19 +445,19 @@ def _axis_cross(P, s6, cell, i, ax, t):
 
 
 @njit(cache=True, error_model="numpy")
-def cross_time(P, s6, cell, xt, xf, i, t, axis):
-    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell ``cell[i]``: the
-    earliest of its axes' crossings remembered in ``xt[i]`` (times), ``xf[i]`` (faces), which
+def cross_time(P, s6, gs, gi, i, t, axis):
+    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell: the earliest of
+    its axes' crossings remembered in ``gs[i, XT:XT+3]`` (times), ``gi[i, XF:XF+3]`` (faces), which
     are first computed anew for every axis (``axis`` < 0: a new trajectory) or only for axis
     ``axis`` (just crossed: on the same trajectory only that axis' cell coordinate changed)."""
     for ax in range(3):
         if axis < 0 or ax == axis:
-            xt[i, ax], xf[i, ax] = _axis_cross(P, s6, cell, i, ax, t)
-    best, face = xt[i, 0], xf[i, 0]
-    if xt[i, 1] < best:
-        best, face = xt[i, 1], xf[i, 1]
-    if xt[i, 2] < best:
-        best, face = xt[i, 2], xf[i, 2]
+            gs[i, XT + ax], gi[i, XF + ax] = _axis_cross(P, s6, gi, i, ax, t)
+    best, face = gs[i, XT], gi[i, XF]
+    if gs[i, XT + 1] < best:
+        best, face = gs[i, XT + 1], gi[i, XF + 1]
+    if gs[i, XT + 2] < best:
+        best, face = gs[i, XT + 2], gi[i, XF + 2]
     return best, face
 
 
@@ -453,7 +465,7 @@ def cross_time(P, s6, cell, xt, xf, i, t, axis):
 
 
 @njit(cache=True, error_model="numpy")
-def _sift_up(hkey, heap, hpos, k):
+def _sift_up(hkey, heap, gi, k):
     t, i = hkey[k], heap[k]
     while k > 0:
         p = (k - 1) >> 2
@@ -461,15 +473,15 @@ def _sift_up(hkey, heap, hpos, k):
             break
         hkey[k] = hkey[p]
         heap[k] = heap[p]
-        hpos[heap[k]] = k
+        gi[heap[k], HPOS] = k
         k = p
     hkey[k] = t
     heap[k] = i
-    hpos[i] = k
+    gi[i, HPOS] = k
 
 
 @njit(cache=True, error_model="numpy")
-def _sift_down(hkey, heap, hpos, k):
+def _sift_down(hkey, heap, gi, k):
     n = heap.shape[0]
     t, i = hkey[k], heap[k]
     while True:
@@ -493,23 +505,23 @@ def _sift_down(hkey, heap, hpos, k):
             break
         hkey[k] = tm
         heap[k] = heap[m]
-        hpos[heap[k]] = k
+        gi[heap[k], HPOS] = k
         k = m
     hkey[k] = t
     heap[k] = i
-    hpos[i] = k
+    gi[i, HPOS] = k
 
 
 @njit(cache=True, error_model="numpy")
-def schedule(hkey, heap, hpos, i, t):
+def schedule(hkey, heap, gi, i, t):
     """Set the time of grain i's one calendar entry to t [s] and restore the heap order."""
-    k = hpos[i]
+    k = gi[i, HPOS]
     old = hkey[k]
     hkey[k] = t
     if t < old:
-        _sift_up(hkey, heap, hpos, k)
+        _sift_up(hkey, heap, gi, k)
     else:
-        _sift_down(hkey, heap, hpos, k)
+        _sift_down(hkey, heap, gi, k)
 
 
 # ----------------------------------------------------------------------------- prediction
@@ -526,7 +538,7 @@ def schedule(hkey, heap, hpos, i, t):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _scan_cell(P, gs, head, nxt, i, t, c, si, best, partner):
+def _scan_cell(P, gs, head, gi, i, t, c, si, best, partner):
     """Earliest pair event of grain i (state ``si`` at t) with the grains of cell c."""
     g = P[GRAV]
     k = head[c]
@@ -540,7 +552,7 @@ def _scan_cell(P, gs, head, nxt, i, t, c, si, best, partner):
                            si[5] - (gs[k, 5] - g * tau), t)
             if tk < best:
                 best, partner = tk, k
-        k = nxt[k]
+        k = gi[k, NXT]
     return best, partner
 
 
@@ -569,15 +581,14 @@ def _walls_in_reach(P, cz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i, t, si, best,
-                   partner, walls, axis):
+def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, axis):
     """Finish grain i's prediction from its earliest pair / side event (``best``, ``partner``):
     with ``walls``, the base and the lid searched only up to its cell crossing (it is
     re-predicted there, so a later impact need not be found now); remember the earliest
-    non-crossing event in ``bt``, ``bp``, ``bc`` and schedule it or the earlier crossing."""
-    tcross, face = cross_time(P, si, cell, xt, xf, i, t, axis)
+    non-crossing event (columns BT, BP, BC) and schedule it or the earlier crossing."""
+    tcross, face = cross_time(P, si, gs, gi, i, t, axis)
     if walls:
-        reach_base, reach_lid = _walls_in_reach(P, cell[i, 2])
+        reach_base, reach_lid = _walls_in_reach(P, gi[i, CX + 2])
         if reach_base:
             tb = base_time(P, si, t, min(best, tcross), ist)
             if tb < best:
@@ -586,25 +597,25 @@ def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, 
             tlid = lid_time(P, si, t, min(best, tcross), ist)
             if tlid < best:
                 best, partner = tlid, LID
-    bt[i] = best
-    bp[i] = partner
-    bc[i] = cnt[partner] if partner >= 0 else 0
-    ef[i] = -1
+    gs[i, BT] = best
+    gi[i, BP] = partner
+    gi[i, BC] = gi[partner, CNT] if partner >= 0 else 0
+    gi[i, EF] = -1
     if tcross < best:
-        best, ef[i] = tcross, face
+        best, gi[i, EF] = tcross, face
     elif best >= INF:
         best = t + 1.0
-    schedule(hkey, heap, hpos, i, best)
+    schedule(hkey, heap, gi, i, best)
 
 
 @njit(cache=True, error_model="numpy")
-def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i, t,
+def predict(P, gs, gi, head, hkey, heap, ist, i, t,
             si):
     """Schedule grain i's earliest event after time t: pairs over the 27 cells around it, the
     walls, its cell crossing."""
     at_time(gs, i, t, P[GRAV], si)
     best, partner = INF, NONE
-    cx, cy, cz = cell[i, 0], cell[i, 1], cell[i, 2]
+    cx, cy, cz = gi[i, CX], gi[i, CX + 1], gi[i, CX + 2]
     ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
     per = P[GEOM] == 1.0
     xs = (_wrap(cx - 1, ncx, per), np.int64(cx), _wrap(cx + 1, ncx, per))
@@ -619,50 +630,47 @@ def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, 
             c0 = ncx * (y + ncy * z)
             for x in xs:
                 if x >= 0:
-                    best, partner = _scan_cell(P, gs, head, nxt, i, t, c0 + x, si, best,
+                    best, partner = _scan_cell(P, gs, head, gi, i, t, c0 + x, si, best,
                                                partner)
     if not per:
         ts = side_time(P, si, t)
         if ts < best:
             best, partner = ts, SIDE
-    _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i, t, si, best,
-                   partner, not per, -1)
+    _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, not per, -1)
 
 
 @njit(cache=True, error_model="numpy")
-def predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt,
-                           bp, bc, xt, xf, i, t, face, si):
+def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si):
     """Re-schedule grain i after it crossed ``face`` into its current cell: its trajectory is
     unchanged, so its remembered non-crossing event still holds, only the 9 cells that have
     just come into range (the slab beyond the new cell) are searched, and the base and lid
     again up to the next crossing unless the remembered event is one of them."""
-    if bp[i] >= 0 and bc[i] != cnt[bp[i]]:  # the remembered partner has collided since
-        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i,
+    if gi[i, BP] >= 0 and gi[i, BC] != gi[gi[i, BP], CNT]:  # the partner has collided since
+        predict(P, gs, gi, head, hkey, heap, ist, i,
                 t, si)
         return
     at_time(gs, i, t, P[GRAV], si)
-    best, partner = bt[i], bp[i]
+    best, partner = gs[i, BT], gi[i, BP]
     per = P[GEOM] == 1.0
     ax = face // 2
     a1, a2 = (1 if ax == 0 else 0), (1 if ax == 2 else 2)  # the other two axes, in order
     n0, n1, n2 = int(P[NCX + ax]), int(P[NCX + a1]), int(P[NCX + a2])
     stride = (1, int(P[NCX]), int(P[NCX]) * int(P[NCY]))
-    q = _wrap(cell[i, ax] + (1 if face % 2 == 1 else -1), n0, per)
+    q = _wrap(gi[i, CX + ax] + (1 if face % 2 == 1 else -1), n0, per)
     if q >= 0:
         c0 = q * stride[ax]
         for d1 in range(-1, 2):
-            u = _wrap(cell[i, a1] + d1, n1, per)
+            u = _wrap(gi[i, CX + a1] + d1, n1, per)
             if u < 0:
                 continue
             c1 = c0 + u * stride[a1]
             for d2 in range(-1, 2):
-                w = _wrap(cell[i, a2] + d2, n2, per)
+                w = _wrap(gi[i, CX + a2] + d2, n2, per)
                 if w >= 0:
-                    best, partner = _scan_cell(P, gs, head, nxt, i, t, c1 + w * stride[a2],
+                    best, partner = _scan_cell(P, gs, head, gi, i, t, c1 + w * stride[a2],
                                                si, best, partner)
-    walls = not per and bp[i] != BASE and bp[i] != LID
-    _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i, t, si, best,
-                   partner, walls, ax)
+    walls = not per and gi[i, BP] != BASE and gi[i, BP] != LID
+    _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, ax)
 
 
 # ----------------------------------------------------------------------------- collisions
@@ -770,14 +778,14 @@ def collide_wall(P, gs, i, kind, t, acc, ist, log):
 
 
 @njit(cache=True, error_model="numpy")
-def crossing(P, gs, cell, head, nxt, prv, i, face):
+def crossing(P, gs, gi, head, i, face):
     """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box).
     Its stored state is not advanced: the flight is unchanged, and advancing it would only
     round it differently."""
-    c = cell_index(P, cell[i, 0], cell[i, 1], cell[i, 2])
-    _unlink(head, nxt, prv, i, c)
+    c = cell_index(P, gi[i, CX], gi[i, CX + 1], gi[i, CX + 2])
+    _unlink(head, gi, i, c)
     ax = face // 2
-    q, n = cell[i, ax] + (1 if face % 2 == 1 else -1), int(P[NCX + ax])
+    q, n = gi[i, CX + ax] + (1 if face % 2 == 1 else -1), int(P[NCX + ax])
     if q < 0:
         q = n - 1
         gs[i, ax] += P[BOX]
@@ -785,8 +793,8 @@ def crossing(P, gs, cell, head, nxt, prv, i, face):
         q = 0
         gs[i, ax] -= P[BOX]
     stride = 1 if ax == 0 else (int(P[NCX]) if ax == 1 else int(P[NCX]) * int(P[NCY]))
-    _link(head, nxt, prv, i, c + (q - cell[i, ax]) * stride)
-    cell[i, ax] = q
+    _link(head, gi, i, c + (q - gi[i, CX + ax]) * stride)
+    gi[i, CX + ax] = q
 
 
 @njit(cache=True, error_model="numpy")
@@ -871,23 +879,22 @@ def kinetic_temperature(P, gs, t):
 
 
 @njit(cache=True, error_model="numpy")
-def initialise(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst, bt, bp,
-               bc, xt, xf):
+def initialise(P, gs, gi, head, hkey, heap, ist, fst):
     """Cell lists and one calendar entry per grain at the current time."""
-    build_cells(P, gs, head, nxt, prv, cell)
+    build_cells(P, gs, head, gi)
     hkey[:] = INF
     for i in range(gs.shape[0]):
         heap[i] = i
-        hpos[i] = i
+        gi[i, HPOS] = i
     si = np.empty(6)
     for i in range(gs.shape[0]):
-        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i,
+        predict(P, gs, gi, head, hkey, heap, ist, i,
                 fst[T_NOW], si)
 
 
 @njit(cache=True, error_model="numpy")
-def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
-            bt, bp, bc, xt, xf, acc, bins, ke, log, stop_collisions, t_end, sampling):
+def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_collisions, t_end,
+            sampling):
     """Process events until ``stop_collisions`` collisions in total, time ``t_end``, a full KE
     buffer or log; returns the reason (:data:`DONE_COLLISIONS`, ...).
 
@@ -918,50 +925,45 @@ def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
             return LOG_FULL
         i = heap[0]
         fst[T_NOW] = te
-        if ef[i] >= 0:
-            face = ef[i]
-            crossing(P, gs, cell, head, nxt, prv, i, face)
+        if gi[i, EF] >= 0:
+            face = gi[i, EF]
+            crossing(P, gs, gi, head, i, face)
             ist[NCROSS] += 1
             ist[EVENTS] += 1
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
-            predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef,
-                                   ist, bt, bp, bc, xt, xf, i, te, face, si)
+            predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, te, face, si)
             continue
-        j = bp[i]
+        j = gi[i, BP]
         if j >= 0:
-            if bc[i] != cnt[j]:
+            if gi[i, BC] != gi[j, CNT]:
                 ist[REPREDICT] += 1
-                predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp,
-                        bc, xt, xf, i, te, si)
+                predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
                 continue
             collide_pair(P, gs, i, j, te, acc, ist, log)
-            cnt[i] += 1
-            cnt[j] += 1
+            gi[i, CNT] += 1
+            gi[j, CNT] += 1
             ist[EVENTS] += 1
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
                 overlap_check(P, gs, j, te, acc, ist, si, sj)
-            predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf,
-                    i, te, si)
-            predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf,
-                    j, te, si)
+            predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
+            predict(P, gs, gi, head, hkey, heap, ist, j, te, si)
             continue
         if j != NONE:
             collide_wall(P, gs, i, j, te, acc, ist, log)
-            cnt[i] += 1
+            gi[i, CNT] += 1
         ist[EVENTS] += 1
         if debug:
             overlap_check(P, gs, i, te, acc, ist, si, sj)
-        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, xt, xf, i,
-                te, si)
+        predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
 
 
 # ----------------------------------------------------------------------------- insertion
 
 
 @njit(cache=True, error_model="numpy")
-def _overlaps(P, gs, head, nxt, x, y, z, c):
+def _overlaps(P, gs, head, gi, x, y, z, c):
     """True if the point (x, y, z) is closer than d to a grain of cell c."""
     d2 = P[DIAM] * P[DIAM]
     L = P[BOX]
@@ -974,12 +976,12 @@ def _overlaps(P, gs, head, nxt, x, y, z, c):
             rz -= L * math.floor(rz / L + 0.5)
         if rx * rx + ry * ry + rz * rz < d2:
             return True
-        k = nxt[k]
+        k = gi[k, NXT]
     return False
 
 
 @njit(cache=True, error_model="numpy")
-def insert(P, cand, gs, nplaced, head, nxt, prv, cell):
+def insert(P, cand, gs, nplaced, head, gi):
     """Random sequential insertion: accept candidate points (rows of ``cand``, in order) that
     overlap no grain placed so far; returns the new count.  ``gs`` rows [0, nplaced) are placed;
     the cell lists hold them."""
@@ -997,9 +999,9 @@ def insert(P, cand, gs, nplaced, head, nxt, prv, cell):
                     xx, yy = _wrap(cx + dx, ncx, per), _wrap(cy + dy, ncy, per)
                     zz = _wrap(cz + dz, ncz, per)
                     if ok and xx >= 0 and yy >= 0 and zz >= 0:
-                        ok = not _overlaps(P, gs, head, nxt, x, y, z, xx + ncx * (yy + ncy * zz))
+                        ok = not _overlaps(P, gs, head, gi, x, y, z, xx + ncx * (yy + ncy * zz))
         if ok:
             gs[nplaced, 0], gs[nplaced, 1], gs[nplaced, 2] = x, y, z
-            cell_insert(P, head, nxt, prv, cell, nplaced, cx, cy, cz)
+            cell_insert(P, head, gi, nplaced, cx, cy, cz)
             nplaced += 1
     return nplaced

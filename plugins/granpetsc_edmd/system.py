@@ -68,6 +68,16 @@ def forcing_params(forcing):
     return params
 
 
+def _cache_aligned(a, line=64):
+    """A copy of array ``a`` starting on a ``line``-byte boundary (the grain records: each row
+    then spans whole cache lines)."""
+    buf = np.empty(a.nbytes + line, np.uint8)
+    off = -buf.ctypes.data % line
+    out = buf[off:off + a.nbytes].view(a.dtype).reshape(a.shape)
+    out[...] = a
+    return out
+
+
 class EDMDSystem:
     """One realisation: N hard spheres in the cylinder cell (``geometry="cylinder"``: base moving
     with ``forcing``, side wall of radius ``cell_radius``, optional lid ``lid_height`` above the
@@ -124,21 +134,11 @@ class EDMDSystem:
         self.nphase = int(P[K.NPHASE])
         ncell = int(np.prod(ncs))
         nz, nr = bins
-        self.gs = np.zeros((self.n, K.NGS))
-        self.cnt = np.zeros(self.n, np.int64)
-        self.cell = np.zeros((self.n, 3), np.int32)
+        self.gs = _cache_aligned(np.zeros((self.n, K.NGS)))
+        self.gi = _cache_aligned(np.full((self.n, K.NGI), -1, np.int32))
         self.head = np.full(ncell, -1, np.int32)
-        self.nxt = np.full(self.n, -1, np.int32)
-        self.prv = np.full(self.n, -1, np.int32)
-        self.bt = np.zeros(self.n)
-        self.bp = np.zeros(self.n, np.int32)
-        self.bc = np.zeros(self.n, np.int64)
         self.hkey = np.full(self.n, K.INF)
         self.heap = np.arange(self.n, dtype=np.int32)
-        self.hpos = np.arange(self.n, dtype=np.int32)
-        self.ef = np.full(self.n, -1, np.int32)
-        self.xt = np.full((self.n, 3), K.INF)
-        self.xf = np.full((self.n, 3), -1, np.int32)
         self.ist = np.zeros(K.NIST, np.int64)
         self.fst = np.zeros(K.NFST)
         self.acc = np.zeros(K.NACC)
@@ -208,7 +208,7 @@ class EDMDSystem:
                 if zhi <= zlo:
                     raise ValueError("the cell is lower than a grain plus the drive's stroke")
                 cand = np.column_stack([r * np.cos(a), r * np.sin(a), rng.uniform(zlo, zhi, m)])
-            placed = K.insert(P, cand, self.gs, placed, self.head, self.nxt, self.prv, self.cell)
+            placed = K.insert(P, cand, self.gs, placed, self.head, self.gi)
             tries += m
             if tries > 2000 * self.n + 100000:
                 raise ValueError(f"random insertion placed only {placed} of {self.n} grains: "
@@ -221,15 +221,12 @@ class EDMDSystem:
         self.gs[:, 3:6] = vel
         self.gs[:, K.T_STATE] = t
         self.fst[K.T_NOW] = t
-        self.cnt[:] = 0
+        self.gi[:, K.CNT] = 0
         self.gs[:, K.T_LAST] = -1.0e300
         self.ist[:] = 0
-        K.initialise(self.P, self.gs, self.cnt, self.cell, self.head, self.nxt, self.prv,
-                     self.hkey, self.heap, self.hpos, self.ef, self.ist, self.fst, self.bt, self.bp,
-                     self.bc, self.xt, self.xf)
+        K.initialise(self.P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist, self.fst)
 
-    ARRAYS = ("gs", "cnt", "cell", "head", "nxt", "prv", "hkey", "heap",
-              "hpos", "ef", "ist", "fst", "bt", "bp", "bc", "xt", "xf", "acc", "bins", "ke", "P")
+    ARRAYS = ("gs", "gi", "head", "hkey", "heap", "ist", "fst", "acc", "bins", "ke", "P")
 
     def state(self):
         """Every array of the realisation (copies), for a checkpoint."""
@@ -242,8 +239,13 @@ class EDMDSystem:
             raise ValueError(f"the checkpoint was made with different settings ({', '.join(diff)})")
         if data["bins"].shape != self.bins.shape:
             raise ValueError("the checkpoint's bins do not match numerics.grid / output_phases")
+        if any(name not in data or np.shape(data[name]) != getattr(self, name).shape
+               for name in ("gs", "gi")):
+            raise ValueError("the checkpoint was written by an older layout of the event loop's "
+                             "grain records; rerun it without edmd.restart")
         for name in self.ARRAYS:
             setattr(self, name, np.array(data[name], dtype=getattr(self, name).dtype))
+        self.gs, self.gi = _cache_aligned(self.gs), _cache_aligned(self.gi)
 
     # ------------------------------------------------------------------ running
 
@@ -260,11 +262,8 @@ class EDMDSystem:
         """Advance until ``stop_collisions`` collisions in total (or time ``t_end``); returns the
         kernel's reason code.  Grows the KE buffer as needed."""
         while True:
-            code = K.advance(self.P, self.gs, self.cnt, self.cell,
-                             self.head, self.nxt, self.prv, self.hkey, self.heap, self.hpos,
-                             self.ef, self.ist, self.fst, self.bt, self.bp, self.bc, self.xt,
-                             self.xf, self.acc,
-                             self.bins, self.ke, self.log,
+            code = K.advance(self.P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist,
+                             self.fst, self.acc, self.bins, self.ke, self.log,
                              int(stop_collisions), float(min(t_end, 1e300)), bool(sampling))
             if code == K.KE_FULL:
                 self.ke = np.concatenate([self.ke, np.zeros(self.ke.size)])
