@@ -12,8 +12,8 @@ one row of the integer record ``gi`` (columns :data:`CX` ...), so an event touch
 lines of its grain instead of one per array, and the kernels pass few arrays.
 
 Event calendar: one entry per grain (Rapaport; Lubachevsky), its earliest predicted event, in
-an indexed 4-ary min-heap (``hkey`` times in heap order, ``heap`` their grains, ``gi[i, HPOS]``
-each grain's place), updated in place whenever the grain is re-predicted.  The event is the
+an indexed 4-ary min-heap (``hkey`` times in heap order, ``heap[0]`` their grains, ``heap[1, i]``
+grain i's place: a compact array, as the sifts touch it at every level), updated in place whenever the grain is re-predicted.  The event is the
 grain's cell crossing through face ``gi[i, EF]`` (0..5: −x, +x, −y, +y, −z, +z) or, when that is
 −1, its remembered earliest other event: time ``gs[i, BT]``, partner ``gi[i, BP]`` (≥ 0 a grain,
 :data:`BASE`, :data:`SIDE`, :data:`LID` or :data:`NONE`: re-predict) and the partner's collision
@@ -75,8 +75,8 @@ NGS = 16
 # columns of the integer grain record ``gi`` (int32, 16 columns, one cache line): cell
 # coordinates (CX + 0..2), cell-list links, the scheduled crossing's face (−1: the remembered
 # event), the remembered partner and its collision counter at prediction, the grain's own
-# collision counter, its place in the heap and its next crossing's face per axis (XF + 0..2)
-CX, NXT, PRV, EF, BP, BC, CNT, HPOS, XF = 0, 3, 4, 5, 6, 7, 8, 9, 10
+# collision counter and its next crossing's face per axis (XF + 0..2)
+CX, NXT, PRV, EF, BP, BC, CNT, XF = 0, 3, 4, 5, 6, 7, 8, 9
 NGI = 16
 # integer state ``ist``
 EVENTS, NPAIR, NBASE, NSIDE, NLID, NCROSS, NTC, SAMPLE_K, NSAMP, OVERLAPS, NLOG, REPREDICT, \
@@ -465,25 +465,25 @@ def cross_time(P, s6, gs, gi, i, t, axis):
 
 
 @njit(cache=True, error_model="numpy")
-def _sift_up(hkey, heap, gi, k):
-    t, i = hkey[k], heap[k]
+def _sift_up(hkey, heap, k):
+    t, i = hkey[k], heap[0, k]
     while k > 0:
         p = (k - 1) >> 2
         if hkey[p] <= t:
             break
         hkey[k] = hkey[p]
-        heap[k] = heap[p]
-        gi[heap[k], HPOS] = k
+        heap[0, k] = heap[0, p]
+        heap[1, heap[0, k]] = k
         k = p
     hkey[k] = t
-    heap[k] = i
-    gi[i, HPOS] = k
+    heap[0, k] = i
+    heap[1, i] = k
 
 
 @njit(cache=True, error_model="numpy")
-def _sift_down(hkey, heap, gi, k):
-    n = heap.shape[0]
-    t, i = hkey[k], heap[k]
+def _sift_down(hkey, heap, k):
+    n = hkey.shape[0]
+    t, i = hkey[k], heap[0, k]
     while True:
         c = 4 * k + 1
         if c + 3 < n:  # a full node (all but at most one): the four children unrolled
@@ -504,24 +504,24 @@ def _sift_down(hkey, heap, gi, k):
         if tm >= t:
             break
         hkey[k] = tm
-        heap[k] = heap[m]
-        gi[heap[k], HPOS] = k
+        heap[0, k] = heap[0, m]
+        heap[1, heap[0, k]] = k
         k = m
     hkey[k] = t
-    heap[k] = i
-    gi[i, HPOS] = k
+    heap[0, k] = i
+    heap[1, i] = k
 
 
 @njit(cache=True, error_model="numpy")
-def schedule(hkey, heap, gi, i, t):
+def schedule(hkey, heap, i, t):
     """Set the time of grain i's one calendar entry to t [s] and restore the heap order."""
-    k = gi[i, HPOS]
+    k = heap[1, i]
     old = hkey[k]
     hkey[k] = t
     if t < old:
-        _sift_up(hkey, heap, gi, k)
+        _sift_up(hkey, heap, k)
     else:
-        _sift_down(hkey, heap, gi, k)
+        _sift_down(hkey, heap, k)
 
 
 # ----------------------------------------------------------------------------- prediction
@@ -605,7 +605,7 @@ def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, a
         best, gi[i, EF] = tcross, face
     elif best >= INF:
         best = t + 1.0
-    schedule(hkey, heap, gi, i, best)
+    schedule(hkey, heap, i, best)
 
 
 @njit(cache=True, error_model="numpy")
@@ -884,8 +884,8 @@ def initialise(P, gs, gi, head, hkey, heap, ist, fst):
     build_cells(P, gs, head, gi)
     hkey[:] = INF
     for i in range(gs.shape[0]):
-        heap[i] = i
-        gi[i, HPOS] = i
+        heap[0, i] = i
+        heap[1, i] = i
     si = np.empty(6)
     for i in range(gs.shape[0]):
         predict(P, gs, gi, head, hkey, heap, ist, i,
@@ -923,7 +923,7 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
             return DONE_TIME
         if log.shape[0] > 0 and ist[NLOG] >= log.shape[0]:
             return LOG_FULL
-        i = heap[0]
+        i = heap[0, 0]
         fst[T_NOW] = te
         if gi[i, EF] >= 0:
             face = gi[i, EF]

@@ -138,7 +138,7 @@ class EDMDSystem:
         self.gi = _cache_aligned(np.full((self.n, K.NGI), -1, np.int32))
         self.head = np.full(ncell, -1, np.int32)
         self.hkey = np.full(self.n, K.INF)
-        self.heap = np.arange(self.n, dtype=np.int32)
+        self.heap = np.tile(np.arange(self.n, dtype=np.int32), (2, 1))
         self.ist = np.zeros(K.NIST, np.int64)
         self.fst = np.zeros(K.NFST)
         self.acc = np.zeros(K.NACC)
@@ -240,7 +240,7 @@ class EDMDSystem:
         if data["bins"].shape != self.bins.shape:
             raise ValueError("the checkpoint's bins do not match numerics.grid / output_phases")
         if any(name not in data or np.shape(data[name]) != getattr(self, name).shape
-               for name in ("gs", "gi")):
+               for name in ("gs", "gi", "heap")):
             raise ValueError("the checkpoint was written by an older layout of the event loop's "
                              "grain records; rerun it without edmd.restart")
         for name in self.ARRAYS:
