@@ -51,7 +51,10 @@ compiled; :func:`granpetsc_edmd.system.forcing_params` checks them against the p
 import math
 
 import numpy as np
+from llvmlite import ir
 from numba import njit
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from granpetsc_dem.kernels import phase_index, sample
 
@@ -95,6 +98,28 @@ BASE, SIDE, LID, NONE = -1, -2, -3, -10
 INF = 1.0e300
 # return codes of :func:`advance`
 DONE_COLLISIONS, DONE_TIME, KE_FULL, LOG_FULL = range(4)
+
+
+# ----------------------------------------------------------------------------- memory
+
+
+@intrinsic
+def _prefetch(typingctx, arr, i, col):
+    """Ask the CPU to fetch the cache line of ``arr[i, col]`` (llvm.prefetch: a read, kept in all
+    cache levels); no effect on results."""
+    def codegen(context, builder, sig, args):
+        aryty = sig.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        idx = [context.cast(builder, v, t, types.intp) for v, t in zip(args[1:], sig.args[1:])]
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, idx)
+        i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+            "llvm.prefetch.p0i8")
+        builder.call(fn, [builder.bitcast(ptr, i8p), ir.Constant(i32, 0), ir.Constant(i32, 3),
+                          ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+    return types.void(arr, i, col), codegen
 
 
 # ----------------------------------------------------------------------------- base motion
@@ -893,6 +918,24 @@ def initialise(P, gs, gi, head, hkey, heap, ist, fst):
 
 
 @njit(cache=True, error_model="numpy")
+def _prefetch_next(gs, gi, hkey, heap):
+    """Prefetch the records of the grain with the second earliest event (the root's earliest
+    child), most often the next event's grain: its records then arrive while the current event
+    is processed, instead of stalling the next one."""
+    n = hkey.shape[0]
+    if n < 5:
+        return
+    m, tm = 1, hkey[1]
+    for c in range(2, 5):
+        if hkey[c] < tm:
+            m, tm = c, hkey[c]
+    j = heap[0, m]
+    _prefetch(gs, j, 0)
+    _prefetch(gs, j, 8)
+    _prefetch(gi, j, 0)
+
+
+@njit(cache=True, error_model="numpy")
 def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_collisions, t_end,
             sampling):
     """Process events until ``stop_collisions`` collisions in total, time ``t_end``, a full KE
@@ -925,6 +968,7 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
             return LOG_FULL
         i = heap[0, 0]
         fst[T_NOW] = te
+        _prefetch_next(gs, gi, hkey, heap)
         if gi[i, EF] >= 0:
             face = gi[i, EF]
             crossing(P, gs, gi, head, i, face)
