@@ -7,25 +7,29 @@ the wall's e_w, the base and the lid moving with the drive z_b(t).  Each grain k
 its state, the row ``gs[i]`` of position (columns 0–2) and velocity (3–5) valid at the time
 ``gs[i, T_STATE]`` and the time of its last collision ``gs[i, T_LAST]`` (the first 64 bytes of
 the row, so a pair test reads one cache line), is moved only when it collides (lazy update, no
-O(N) work per event).  Everything else the loop keeps per grain is in the same float row and in
-one row of the integer record ``gi`` (columns :data:`CX` ...), so an event touches three cache
-lines of its grain instead of one per array, and the kernels pass few arrays.
+O(N) work per event; a cell crossing leaves it as it is).  What else the loop keeps per grain is
+in the rest of that row and in one row of the integer record ``gi`` (columns :data:`CX` ...,
+64-byte aligned), so an event touches three cache lines of its grain rather than one per array,
+and the kernels pass few arrays.
 
 Event calendar: one entry per grain (Rapaport; Lubachevsky), its earliest predicted event, in
 an indexed 4-ary min-heap (``hkey`` times in heap order, ``heap[0]`` their grains, ``heap[1, i]``
-grain i's place: a compact array, as the sifts touch it at every level), updated in place whenever the grain is re-predicted.  The event is the
-grain's cell crossing through face ``gi[i, EF]`` (0..5: −x, +x, −y, +y, −z, +z) or, when that is
-−1, its remembered earliest other event: time ``gs[i, BT]``, partner ``gi[i, BP]`` (≥ 0 a grain,
-:data:`BASE`, :data:`SIDE`, :data:`LID` or :data:`NONE`: re-predict) and the partner's collision
-counter ``gi[i, BC]`` at prediction; when that counter has changed since, the event is void and
-the grain is re-predicted then (lazy invalidation).  Cell lists: a uniform grid of cells at least
-one diameter wide (``gi[i, CX:CX+3]`` the coordinates of grain i's cell), doubly linked lists
-per cell, a crossing event when a grain leaves its cell, so a pair is searched only over the 27
+grain i's place, compact, as the sifts write it at every level), updated in place whenever the
+grain is re-predicted.  The event is the grain's cell crossing through face ``gi[i, EF]`` (0..5:
+−x, +x, −y, +y, −z, +z) or, when that is −1, its remembered earliest other event: time
+``gs[i, BT]``, partner ``gi[i, BP]`` (≥ 0 a grain, :data:`BASE`, :data:`SIDE`, :data:`LID` or
+:data:`NONE`: re-predict) and the partner's collision counter ``gi[i, BC]`` at prediction; when
+that counter has changed since, the event is void and the grain is re-predicted then (lazy
+invalidation).  The loop prefetches the records of the grain with the second earliest entry
+(the root's earliest child), most often the next event's.  Cell lists: a uniform grid of cells
+at least one diameter wide (``gi[i, CX:CX+3]`` grain i's cell), doubly linked lists per cell, a
+crossing event when a grain leaves its cell, so a pair is searched only over the 27
 neighbouring cells; after a crossing only the 9 newly neighbouring cells, and only the crossed
-axis' next crossing is computed anew (the others are remembered per axis).  The base and the lid are searched
-only up to the grain's next crossing (and again after it), and only from the layers of cells that
-reach down to max z_b + d/2 (up to the lowest lid position − d/2): higher up no contact is
-possible before the next crossing (:func:`_walls_in_reach`).
+axis' next crossing is computed anew (each axis' next crossing is remembered, ``gs[i, XT:]``,
+``gi[i, XF:]``).  The base and the lid are searched only up to the grain's next crossing (and
+again after it), and only from the layers of cells that reach down to max z_b + d/2 (up to the
+lowest lid position − d/2): higher up no contact is possible before the next crossing
+(:func:`_walls_in_reach`).
 
 Exact event times: pairs from the quadratic |r + v τ| = d (gravity is common, so the relative
 motion is straight); side wall |x_⊥ + v_⊥ τ| = R − d/2; the base from the first root of
@@ -610,7 +614,9 @@ def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, a
     """Finish grain i's prediction from its earliest pair / side event (``best``, ``partner``):
     with ``walls``, the base and the lid searched only up to its cell crossing (it is
     re-predicted there, so a later impact need not be found now); remember the earliest
-    non-crossing event (columns BT, BP, BC) and schedule it or the earlier crossing."""
+    non-crossing event (columns BT, BP, BC) and schedule it or the earlier crossing.  ``axis``
+    ≥ 0 (after a crossing): ``best``, ``partner`` may be the remembered event, whose partner's
+    counter at prediction is kept, so it is found void when due if the partner collided since."""
     tcross, face = cross_time(P, si, gs, gi, i, t, axis)
     if walls:
         reach_base, reach_lid = _walls_in_reach(P, gi[i, CX + 2])
@@ -622,9 +628,10 @@ def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, a
             tlid = lid_time(P, si, t, min(best, tcross), ist)
             if tlid < best:
                 best, partner = tlid, LID
+    if axis < 0 or partner != gi[i, BP]:  # a new event; a kept one keeps the counter it had
+        gi[i, BC] = gi[partner, CNT] if partner >= 0 else 0
     gs[i, BT] = best
     gi[i, BP] = partner
-    gi[i, BC] = gi[partner, CNT] if partner >= 0 else 0
     gi[i, EF] = -1
     if tcross < best:
         best, gi[i, EF] = tcross, face
@@ -669,11 +676,11 @@ def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si):
     """Re-schedule grain i after it crossed ``face`` into its current cell: its trajectory is
     unchanged, so its remembered non-crossing event still holds, only the 9 cells that have
     just come into range (the slab beyond the new cell) are searched, and the base and lid
-    again up to the next crossing unless the remembered event is one of them."""
-    if gi[i, BP] >= 0 and gi[i, BC] != gi[gi[i, BP], CNT]:  # the partner has collided since
-        predict(P, gs, gi, head, hkey, heap, ist, i,
-                t, si)
-        return
+    again up to the next crossing unless the remembered event is one of them.  A remembered
+    pair event whose partner has collided since is kept as it is: it bounds the search as well
+    as a valid one (no grain whose flight is unchanged meets i before it; one that changed
+    re-predicted itself, with i among its neighbours) and is found void when due, when i is
+    re-predicted (lazy invalidation, as in :func:`advance`)."""
     at_time(gs, i, t, P[GRAV], si)
     best, partner = gs[i, BT], gi[i, BP]
     per = P[GEOM] == 1.0
