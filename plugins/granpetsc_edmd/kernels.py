@@ -564,6 +564,23 @@ def schedule(hkey, heap, i, t):
 # parabola helpers, gave nothing; inlining crossing (alone, or with predict_after_crossing) into
 # advance made the loop about 12 % (2.2x) slower; branch-free selects in the heap's sift-down
 # about 6 % slower.
+# Where the time goes (perf, with a map of the compiled functions' addresses, 2026-12-20 02:20
+# UTC, the 1 000-grain bed): predict_after_crossing 28 % (mostly the neighbours' state rows),
+# predict 20 %, the heap's sift-down 12 %, the crossing times 15 % (divisions, the z root),
+# advance 7 %, the base's root search 9 % (sin/cos of the drive), crossing 5 %; for 20 000 grains
+# predict_after_crossing is 44 %, nearly half of it waiting for the neighbours' rows (cache
+# misses).  Alternated in one process with the commit before each (the median of 40 ratios of
+# 0.15 s chunks at 1 000 grains, of 16 at 20 000; load 0.8-2): the per-grain records
+# gi/gs 1.08x and 1.04x, the heap place back in a compact array 1.07x and 1.00x, prefetching the
+# next grain's records 0.99x and 1.18x, keeping void remembered events at a crossing 1.00x and
+# 1.05x.  Tried and dropped: a ghost layer of empty cells instead of the scans' bounds tests
+# (1.0x); an 8-ary heap (0.96x at 1 000); a calendar queue (Brown 1988: 2N buckets of twice the
+# mean time between events, re-tuned every N events; bitwise the heap's results) 0.95x and
+# 0.70x; the cell-list links in a compact array of their own 1.04x and 0.93x, or the next link
+# in the state's cache line 1.02x and 1.00x; a straight axis' next crossing as the last plus the
+# remembered cell width / |v| (no division) 0.98x; prefetching every scanned cell's first grain
+# before the scan 0.94x and 0.96x; the neighbour loops over one flat cell counter 0.66x;
+# inlining _axis_cross 1.02x and 0.98x.
 
 
 @njit(cache=True, error_model="numpy", inline="always")
