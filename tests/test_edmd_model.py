@@ -90,6 +90,18 @@ def test_restart_with_other_settings_is_an_input_error(tmp_path):
         EDMDModel(scene_from_dict(d), MPI.COMM_SELF).run(str(tmp_path / "x"))
 
 
+def test_restart_from_an_older_record_layout_is_an_input_error(tmp_path):
+    """A checkpoint of the loop before the per-grain records (separate cnt, cell, ... arrays, no
+    gi) is refused with the reason, not misread."""
+    EDMDModel(scene_from_dict(smoke_dict(collisions=5_000)), MPI.COMM_SELF).run(str(tmp_path))
+    with h5py.File(tmp_path / checkpoint_name(0), "a") as f:
+        f["cnt"] = np.zeros(len(f["gs"]), np.int64)
+        del f["gi"]
+    d = smoke_dict(collisions=10_000, restart=str(tmp_path))
+    with pytest.raises(InputError, match="older layout"):
+        EDMDModel(scene_from_dict(d), MPI.COMM_SELF).run(str(tmp_path / "x"))
+
+
 @pytest.mark.parametrize("key, value", [("tc", -1.0), ("collisions", 0), ("seed", "one"),
                                         ("sample_interval", 0.0), ("colisions", 5)])
 def test_bad_edmd_keys_name_the_key(key, value):
