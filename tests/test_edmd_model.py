@@ -78,7 +78,7 @@ def test_restart_continues_bit_for_bit(tmp_path):
         np.testing.assert_array_equal(fa["phase_02/theta"][()], fc["phase_02/theta"][()])
     with h5py.File(tmp_path / "a" / checkpoint_name(0)) as fa, \
             h5py.File(tmp_path / "c" / checkpoint_name(0)) as fc:
-        for name in ("gs", "cnt", "hkey"):
+        for name in ("gs", "gi", "hkey"):
             np.testing.assert_array_equal(fa[name][()], fc[name][()])
 
 
@@ -87,6 +87,18 @@ def test_restart_with_other_settings_is_an_input_error(tmp_path):
     d = smoke_dict(collisions=10_000, restart=str(tmp_path))
     d["grains"]["restitution"] = 0.7
     with pytest.raises(InputError, match="edmd.restart"):
+        EDMDModel(scene_from_dict(d), MPI.COMM_SELF).run(str(tmp_path / "x"))
+
+
+def test_restart_from_an_older_record_layout_is_an_input_error(tmp_path):
+    """A checkpoint of the loop before the per-grain records (separate cnt, cell, ... arrays, no
+    gi) is refused with the reason, not misread."""
+    EDMDModel(scene_from_dict(smoke_dict(collisions=5_000)), MPI.COMM_SELF).run(str(tmp_path))
+    with h5py.File(tmp_path / checkpoint_name(0), "a") as f:
+        f["cnt"] = np.zeros(len(f["gs"]), np.int64)
+        del f["gi"]
+    d = smoke_dict(collisions=10_000, restart=str(tmp_path))
+    with pytest.raises(InputError, match="older layout"):
         EDMDModel(scene_from_dict(d), MPI.COMM_SELF).run(str(tmp_path / "x"))
 
 

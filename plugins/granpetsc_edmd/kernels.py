@@ -5,24 +5,31 @@ Grains fly on parabolas under gravity between instantaneous binary collisions (t
 grain–grain by Eq. 2.10 with restitution e, grain–wall (base, cylinder side, lid) by Eq. 2.9 with
 the wall's e_w, the base and the lid moving with the drive z_b(t).  Each grain keeps its own clock:
 its state, the row ``gs[i]`` of position (columns 0–2) and velocity (3–5) valid at the time
-``gs[i, T_STATE]`` and the time of its last collision ``gs[i, T_LAST]`` (8 doubles, 64 bytes, so
-a pair test reads one contiguous row), is moved only when it takes part in an event (lazy
-update, no O(N) work per event).
+``gs[i, T_STATE]`` and the time of its last collision ``gs[i, T_LAST]`` (the first 64 bytes of
+the row, so a pair test reads one cache line), is moved only when it collides (lazy update, no
+O(N) work per event; a cell crossing leaves it as it is).  What else the loop keeps per grain is
+in the rest of that row and in one row of the integer record ``gi`` (columns :data:`CX` ...,
+64-byte aligned), so an event touches three cache lines of its grain rather than one per array,
+and the kernels pass few arrays.
 
 Event calendar: one entry per grain (Rapaport; Lubachevsky), its earliest predicted event, in
-an indexed 4-ary min-heap (``hkey`` times in heap order, ``heap`` their grains, ``hpos`` each
-grain's place), updated in place whenever the grain is re-predicted.  The event is the grain's
-cell crossing through face ``ef[i]`` (0..5: −x, +x, −y, +y, −z, +z) or, when ``ef[i]`` is −1, its
-remembered earliest other event: time ``bt[i]``, partner ``bp[i]`` (≥ 0 a grain, :data:`BASE`,
-:data:`SIDE`, :data:`LID` or :data:`NONE`: re-predict) and the partner's collision counter
-``bc[i]`` at prediction; when that counter has changed since, the event is void and the grain
-is re-predicted then (lazy invalidation).  Cell lists: a uniform grid of cells at least one
-diameter wide (``cell[i]`` the coordinates of grain i's cell), doubly linked lists per cell, a
-crossing event when a grain leaves its cell, so a pair is searched only over the 27 neighbouring
-cells; after a crossing only the 9 newly neighbouring cells.  The base and the lid are searched
-only up to the grain's next crossing (and again after it), and only from the layers of cells that
-reach down to max z_b + d/2 (up to the lowest lid position − d/2): higher up no contact is
-possible before the next crossing (:func:`_walls_in_reach`).
+an indexed 4-ary min-heap (``hkey`` times in heap order, ``heap[0]`` their grains, ``heap[1, i]``
+grain i's place, compact, as the sifts write it at every level), updated in place whenever the
+grain is re-predicted.  The event is the grain's cell crossing through face ``gi[i, EF]`` (0..5:
+−x, +x, −y, +y, −z, +z) or, when that is −1, its remembered earliest other event: time
+``gs[i, BT]``, partner ``gi[i, BP]`` (≥ 0 a grain, :data:`BASE`, :data:`SIDE`, :data:`LID` or
+:data:`NONE`: re-predict) and the partner's collision counter ``gi[i, BC]`` at prediction; when
+that counter has changed since, the event is void and the grain is re-predicted then (lazy
+invalidation).  The loop prefetches the records of the grain with the second earliest entry
+(the root's earliest child), most often the next event's.  Cell lists: a uniform grid of cells
+at least one diameter wide (``gi[i, CX:CX+3]`` grain i's cell), doubly linked lists per cell, a
+crossing event when a grain leaves its cell, so a pair is searched only over the 27
+neighbouring cells; after a crossing only the 9 newly neighbouring cells, and only the crossed
+axis' next crossing is computed anew (each axis' next crossing is remembered, ``gs[i, XT:]``,
+``gi[i, XF:]``).  The base and the lid are searched only up to the grain's next crossing (and
+again after it), and only from the layers of cells that reach down to max z_b + d/2 (up to the
+lowest lid position − d/2): higher up no contact is possible before the next crossing
+(:func:`_walls_in_reach`).
 
 Exact event times: pairs from the quadratic |r + v τ| = d (gravity is common, so the relative
 motion is straight); side wall |x_⊥ + v_⊥ τ| = R − d/2; the base from the first root of
@@ -48,7 +55,10 @@ compiled; :func:`granpetsc_edmd.system.forcing_params` checks them against the p
 import math
 
 import numpy as np
+from llvmlite import ir
 from numba import njit
+from numba.core import cgutils, types
+from numba.extending import intrinsic
 
 from granpetsc_dem.kernels import phase_index, sample
 
@@ -64,9 +74,17 @@ FKIND, AMP, OMEGA, GEOM, BOX, HASLID, NCX, NCY, NCZ, X0, Y0, Z0, CWX, CWY, CWZ =
 DTS, PERIOD, NPHASE, DEBUG, VMIN = range(25, 30)
 FM, RATIO, DUTY, WIDTH = range(30, 34)
 
-# columns of the grain states ``gs`` after position (0-2) and velocity (3-5)
-T_STATE, T_LAST = 6, 7
-NGS = 8
+# columns of the float grain record ``gs`` after position (0-2) and velocity (3-5): the state's
+# time, the last collision's, the remembered non-crossing event's and the next crossing's per axis
+# (XT + 0..2); 16 columns, two cache lines (state and clock in the first, for the pair tests)
+T_STATE, T_LAST, BT, XT = 6, 7, 8, 9
+NGS = 16
+# columns of the integer grain record ``gi`` (int32, 16 columns, one cache line): cell
+# coordinates (CX + 0..2), cell-list links, the scheduled crossing's face (−1: the remembered
+# event), the remembered partner and its collision counter at prediction, the grain's own
+# collision counter and its next crossing's face per axis (XF + 0..2)
+CX, NXT, PRV, EF, BP, BC, CNT, XF = 0, 3, 4, 5, 6, 7, 8, 9
+NGI = 16
 # integer state ``ist``
 EVENTS, NPAIR, NBASE, NSIDE, NLID, NCROSS, NTC, SAMPLE_K, NSAMP, OVERLAPS, NLOG, REPREDICT, \
     SAMPLE_K0, NSLOW, NROOT = range(15)
@@ -84,6 +102,28 @@ BASE, SIDE, LID, NONE = -1, -2, -3, -10
 INF = 1.0e300
 # return codes of :func:`advance`
 DONE_COLLISIONS, DONE_TIME, KE_FULL, LOG_FULL = range(4)
+
+
+# ----------------------------------------------------------------------------- memory
+
+
+@intrinsic
+def _prefetch(typingctx, arr, i, col):
+    """Ask the CPU to fetch the cache line of ``arr[i, col]`` (llvm.prefetch: a read, kept in all
+    cache levels); no effect on results."""
+    def codegen(context, builder, sig, args):
+        aryty = sig.args[0]
+        ary = context.make_array(aryty)(context, builder, args[0])
+        idx = [context.cast(builder, v, t, types.intp) for v, t in zip(args[1:], sig.args[1:])]
+        ptr = cgutils.get_item_pointer(context, builder, aryty, ary, idx)
+        i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+        fn = cgutils.get_or_insert_function(
+            builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
+            "llvm.prefetch.p0i8")
+        builder.call(fn, [builder.bitcast(ptr, i8p), ir.Constant(i32, 0), ir.Constant(i32, 3),
+                          ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+    return types.void(arr, i, col), codegen
 
 
 # ----------------------------------------------------------------------------- base motion
@@ -367,98 +407,112 @@ def cell_of(P, x, y, z):
 
 
 @njit(cache=True, error_model="numpy")
-def _link(head, nxt, prv, i, c):
+def _link(head, gi, i, c):
     """Put grain i at the head of the list of the cell of linear index c."""
-    prv[i] = -1
-    nxt[i] = head[c]
+    gi[i, PRV] = -1
+    gi[i, NXT] = head[c]
     if head[c] >= 0:
-        prv[head[c]] = i
+        gi[head[c], PRV] = i
     head[c] = i
 
 
 @njit(cache=True, error_model="numpy")
-def _unlink(head, nxt, prv, i, c):
+def _unlink(head, gi, i, c):
     """Take grain i out of the list of its cell, of linear index c."""
-    if prv[i] >= 0:
-        nxt[prv[i]] = nxt[i]
+    p, q = gi[i, PRV], gi[i, NXT]
+    if p >= 0:
+        gi[p, NXT] = q
     else:
-        head[c] = nxt[i]
-    if nxt[i] >= 0:
-        prv[nxt[i]] = prv[i]
-    nxt[i] = -1
-    prv[i] = -1
+        head[c] = q
+    if q >= 0:
+        gi[q, PRV] = p
+    gi[i, NXT] = -1
+    gi[i, PRV] = -1
 
 
 @njit(cache=True, error_model="numpy")
-def cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz):
+def cell_insert(P, head, gi, i, cx, cy, cz):
     """Put grain i at the head of the list of cell (cx, cy, cz)."""
-    cell[i, 0], cell[i, 1], cell[i, 2] = cx, cy, cz
-    _link(head, nxt, prv, i, cell_index(P, cx, cy, cz))
+    gi[i, CX], gi[i, CX + 1], gi[i, CX + 2] = cx, cy, cz
+    _link(head, gi, i, cell_index(P, cx, cy, cz))
 
 
 @njit(cache=True, error_model="numpy")
-def build_cells(P, gs, head, nxt, prv, cell):
+def build_cells(P, gs, head, gi):
     """(Re)build the cell lists from the stored positions (grains in increasing index)."""
     head[:] = -1
     for i in range(gs.shape[0] - 1, -1, -1):
         cx, cy, cz = cell_of(P, gs[i, 0], gs[i, 1], gs[i, 2])
-        cell_insert(P, head, nxt, prv, cell, i, cx, cy, cz)
+        cell_insert(P, head, gi, i, cx, cy, cz)
 
 
 @njit(cache=True, error_model="numpy")
-def cross_time(P, s6, cell, i, t):
-    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell ``cell[i]``."""
+def _axis_cross(P, s6, gi, i, ax, t):
+    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell
+    through one of the two faces normal to axis ``ax``; (INF, −1) if never."""
     per = P[GEOM] == 1.0
     g = P[GRAV]
-    best, face = INF, -1
+    ci, n, w = gi[i, CX + ax], int(P[NCX + ax]), P[CWX + ax]
+    lo = P[X0 + ax] + ci * w
+    q, v = s6[ax], s6[3 + ax]
+    hi = lo + w
+    if ax < 2 or g == 0.0:
+        if v > 0.0 and (per or ci < n - 1):
+            return t + max(hi - q, 0.0) / v, 2 * ax + 1
+        if v < 0.0 and (per or ci > 0):
+            return t + max(q - lo, 0.0) / (-v), 2 * ax
+        return INF, -1
+    if ci < n - 1:
+        tau = _rise_to(q, v, g, hi)
+        if tau < INF:  # a rise through the upper face comes before any fall
+            return t + tau, 5
+    if ci > 0:
+        tau = _fall_to(q, v, g, lo)
+        if tau < INF:
+            return t + tau, 4
+    return INF, -1
+
+
+@njit(cache=True, error_model="numpy")
+def cross_time(P, s6, gs, gi, i, t, axis):
+    """(time [s], face) at which grain i with state ``s6`` at t leaves its cell: the earliest of
+    its axes' crossings remembered in ``gs[i, XT:XT+3]`` (times), ``gi[i, XF:XF+3]`` (faces), which
+    are first computed anew for every axis (``axis`` < 0: a new trajectory) or only for axis
+    ``axis`` (just crossed: on the same trajectory only that axis' cell coordinate changed)."""
     for ax in range(3):
-        ci, n, w = cell[i, ax], int(P[NCX + ax]), P[CWX + ax]
-        lo = P[X0 + ax] + ci * w
-        q, v = s6[ax], s6[3 + ax]
-        hi = lo + w
-        if ax < 2 or g == 0.0:
-            if v > 0.0 and (per or ci < n - 1):
-                tau = max(hi - q, 0.0) / v
-                if tau < best:
-                    best, face = tau, 2 * ax + 1
-            elif v < 0.0 and (per or ci > 0):
-                tau = max(q - lo, 0.0) / (-v)
-                if tau < best:
-                    best, face = tau, 2 * ax
-        else:
-            tau = _rise_to(q, v, g, hi) if ci < n - 1 else INF
-            if tau < best:
-                best, face = tau, 5
-            if ci > 0 and tau >= INF:  # a rise through the upper face comes before any fall
-                tau = _fall_to(q, v, g, lo)
-                if tau < best:
-                    best, face = tau, 4
-    return t + best, face
+        if axis < 0 or ax == axis:
+            gs[i, XT + ax], gi[i, XF + ax] = _axis_cross(P, s6, gi, i, ax, t)
+    best, face = gs[i, XT], gi[i, XF]
+    if gs[i, XT + 1] < best:
+        best, face = gs[i, XT + 1], gi[i, XF + 1]
+    if gs[i, XT + 2] < best:
+        best, face = gs[i, XT + 2], gi[i, XF + 2]
+    return best, face
 
 
 # ----------------------------------------------------------------------------- calendar
 
 
 @njit(cache=True, error_model="numpy")
-def _sift_up(hkey, heap, hpos, k):
-    t, i = hkey[k], heap[k]
+def _sift_up(hkey, heap, k):
+    t, i = hkey[k], heap[0, k]
     while k > 0:
         p = (k - 1) >> 2
         if hkey[p] <= t:
             break
         hkey[k] = hkey[p]
-        heap[k] = heap[p]
-        hpos[heap[k]] = k
+        heap[0, k] = heap[0, p]
+        heap[1, heap[0, k]] = k
         k = p
     hkey[k] = t
-    heap[k] = i
-    hpos[i] = k
+    heap[0, k] = i
+    heap[1, i] = k
 
 
 @njit(cache=True, error_model="numpy")
-def _sift_down(hkey, heap, hpos, k):
-    n = heap.shape[0]
-    t, i = hkey[k], heap[k]
+def _sift_down(hkey, heap, k):
+    n = hkey.shape[0]
+    t, i = hkey[k], heap[0, k]
     while True:
         c = 4 * k + 1
         if c + 3 < n:  # a full node (all but at most one): the four children unrolled
@@ -479,24 +533,24 @@ def _sift_down(hkey, heap, hpos, k):
         if tm >= t:
             break
         hkey[k] = tm
-        heap[k] = heap[m]
-        hpos[heap[k]] = k
+        heap[0, k] = heap[0, m]
+        heap[1, heap[0, k]] = k
         k = m
     hkey[k] = t
-    heap[k] = i
-    hpos[i] = k
+    heap[0, k] = i
+    heap[1, i] = k
 
 
 @njit(cache=True, error_model="numpy")
-def schedule(hkey, heap, hpos, i, t):
+def schedule(hkey, heap, i, t):
     """Set the time of grain i's one calendar entry to t [s] and restore the heap order."""
-    k = hpos[i]
+    k = heap[1, i]
     old = hkey[k]
     hkey[k] = t
     if t < old:
-        _sift_up(hkey, heap, hpos, k)
+        _sift_up(hkey, heap, k)
     else:
-        _sift_down(hkey, heap, hpos, k)
+        _sift_down(hkey, heap, k)
 
 
 # ----------------------------------------------------------------------------- prediction
@@ -510,10 +564,27 @@ def schedule(hkey, heap, hpos, i, t):
 # parabola helpers, gave nothing; inlining crossing (alone, or with predict_after_crossing) into
 # advance made the loop about 12 % (2.2x) slower; branch-free selects in the heap's sift-down
 # about 6 % slower.
+# Where the time goes (perf, with a map of the compiled functions' addresses, 2026-12-20 02:20
+# UTC, the 1 000-grain bed): predict_after_crossing 28 % (mostly the neighbours' state rows),
+# predict 20 %, the heap's sift-down 12 %, the crossing times 15 % (divisions, the z root),
+# advance 7 %, the base's root search 9 % (sin/cos of the drive), crossing 5 %; for 20 000 grains
+# predict_after_crossing is 44 %, nearly half of it waiting for the neighbours' rows (cache
+# misses).  Alternated in one process with the commit before each (the median of 40 ratios of
+# 0.15 s chunks at 1 000 grains, of 16 at 20 000; load 0.8-2): the per-grain records
+# gi/gs 1.08x and 1.04x, the heap place back in a compact array 1.07x and 1.00x, prefetching the
+# next grain's records 0.99x and 1.18x, keeping void remembered events at a crossing 1.00x and
+# 1.05x.  Tried and dropped: a ghost layer of empty cells instead of the scans' bounds tests
+# (1.0x); an 8-ary heap (0.96x at 1 000); a calendar queue (Brown 1988: 2N buckets of twice the
+# mean time between events, re-tuned every N events; bitwise the heap's results) 0.95x and
+# 0.70x; the cell-list links in a compact array of their own 1.04x and 0.93x, or the next link
+# in the state's cache line 1.02x and 1.00x; a straight axis' next crossing as the last plus the
+# remembered cell width / |v| (no division) 0.98x; prefetching every scanned cell's first grain
+# before the scan 0.94x and 0.96x; the neighbour loops over one flat cell counter 0.66x;
+# inlining _axis_cross 1.02x and 0.98x.
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _scan_cell(P, gs, head, nxt, i, t, c, si, best, partner):
+def _scan_cell(P, gs, head, gi, i, t, c, si, best, partner):
     """Earliest pair event of grain i (state ``si`` at t) with the grains of cell c."""
     g = P[GRAV]
     k = head[c]
@@ -527,7 +598,7 @@ def _scan_cell(P, gs, head, nxt, i, t, c, si, best, partner):
                            si[5] - (gs[k, 5] - g * tau), t)
             if tk < best:
                 best, partner = tk, k
-        k = nxt[k]
+        k = gi[k, NXT]
     return best, partner
 
 
@@ -556,15 +627,16 @@ def _walls_in_reach(P, cz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
-                   walls):
+def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, axis):
     """Finish grain i's prediction from its earliest pair / side event (``best``, ``partner``):
     with ``walls``, the base and the lid searched only up to its cell crossing (it is
     re-predicted there, so a later impact need not be found now); remember the earliest
-    non-crossing event in ``bt``, ``bp``, ``bc`` and schedule it or the earlier crossing."""
-    tcross, face = cross_time(P, si, cell, i, t)
+    non-crossing event (columns BT, BP, BC) and schedule it or the earlier crossing.  ``axis``
+    ≥ 0 (after a crossing): ``best``, ``partner`` may be the remembered event, whose partner's
+    counter at prediction is kept, so it is found void when due if the partner collided since."""
+    tcross, face = cross_time(P, si, gs, gi, i, t, axis)
     if walls:
-        reach_base, reach_lid = _walls_in_reach(P, cell[i, 2])
+        reach_base, reach_lid = _walls_in_reach(P, gi[i, CX + 2])
         if reach_base:
             tb = base_time(P, si, t, min(best, tcross), ist)
             if tb < best:
@@ -573,25 +645,26 @@ def _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si
             tlid = lid_time(P, si, t, min(best, tcross), ist)
             if tlid < best:
                 best, partner = tlid, LID
-    bt[i] = best
-    bp[i] = partner
-    bc[i] = cnt[partner] if partner >= 0 else 0
-    ef[i] = -1
+    if axis < 0 or partner != gi[i, BP]:  # a new event; a kept one keeps the counter it had
+        gi[i, BC] = gi[partner, CNT] if partner >= 0 else 0
+    gs[i, BT] = best
+    gi[i, BP] = partner
+    gi[i, EF] = -1
     if tcross < best:
-        best, ef[i] = tcross, face
+        best, gi[i, EF] = tcross, face
     elif best >= INF:
         best = t + 1.0
-    schedule(hkey, heap, hpos, i, best)
+    schedule(hkey, heap, i, best)
 
 
 @njit(cache=True, error_model="numpy")
-def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t,
+def predict(P, gs, gi, head, hkey, heap, ist, i, t,
             si):
     """Schedule grain i's earliest event after time t: pairs over the 27 cells around it, the
     walls, its cell crossing."""
     at_time(gs, i, t, P[GRAV], si)
     best, partner = INF, NONE
-    cx, cy, cz = cell[i, 0], cell[i, 1], cell[i, 2]
+    cx, cy, cz = gi[i, CX], gi[i, CX + 1], gi[i, CX + 2]
     ncx, ncy, ncz = int(P[NCX]), int(P[NCY]), int(P[NCZ])
     per = P[GEOM] == 1.0
     xs = (_wrap(cx - 1, ncx, per), np.int64(cx), _wrap(cx + 1, ncx, per))
@@ -606,50 +679,47 @@ def predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, 
             c0 = ncx * (y + ncy * z)
             for x in xs:
                 if x >= 0:
-                    best, partner = _scan_cell(P, gs, head, nxt, i, t, c0 + x, si, best,
+                    best, partner = _scan_cell(P, gs, head, gi, i, t, c0 + x, si, best,
                                                partner)
     if not per:
         ts = side_time(P, si, t)
         if ts < best:
             best, partner = ts, SIDE
-    _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
-                   not per)
+    _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, not per, -1)
 
 
 @njit(cache=True, error_model="numpy")
-def predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt,
-                           bp, bc, i, t, face, si):
+def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si):
     """Re-schedule grain i after it crossed ``face`` into its current cell: its trajectory is
     unchanged, so its remembered non-crossing event still holds, only the 9 cells that have
     just come into range (the slab beyond the new cell) are searched, and the base and lid
-    again up to the next crossing unless the remembered event is one of them."""
-    if bp[i] >= 0 and bc[i] != cnt[bp[i]]:  # the remembered partner has collided since
-        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
-                t, si)
-        return
+    again up to the next crossing unless the remembered event is one of them.  A remembered
+    pair event whose partner has collided since is kept as it is: it bounds the search as well
+    as a valid one (no grain whose flight is unchanged meets i before it; one that changed
+    re-predicted itself, with i among its neighbours) and is found void when due, when i is
+    re-predicted (lazy invalidation, as in :func:`advance`)."""
     at_time(gs, i, t, P[GRAV], si)
-    best, partner = bt[i], bp[i]
+    best, partner = gs[i, BT], gi[i, BP]
     per = P[GEOM] == 1.0
     ax = face // 2
     a1, a2 = (1 if ax == 0 else 0), (1 if ax == 2 else 2)  # the other two axes, in order
     n0, n1, n2 = int(P[NCX + ax]), int(P[NCX + a1]), int(P[NCX + a2])
     stride = (1, int(P[NCX]), int(P[NCX]) * int(P[NCY]))
-    q = _wrap(cell[i, ax] + (1 if face % 2 == 1 else -1), n0, per)
+    q = _wrap(gi[i, CX + ax] + (1 if face % 2 == 1 else -1), n0, per)
     if q >= 0:
         c0 = q * stride[ax]
         for d1 in range(-1, 2):
-            u = _wrap(cell[i, a1] + d1, n1, per)
+            u = _wrap(gi[i, CX + a1] + d1, n1, per)
             if u < 0:
                 continue
             c1 = c0 + u * stride[a1]
             for d2 in range(-1, 2):
-                w = _wrap(cell[i, a2] + d2, n2, per)
+                w = _wrap(gi[i, CX + a2] + d2, n2, per)
                 if w >= 0:
-                    best, partner = _scan_cell(P, gs, head, nxt, i, t, c1 + w * stride[a2],
+                    best, partner = _scan_cell(P, gs, head, gi, i, t, c1 + w * stride[a2],
                                                si, best, partner)
-    walls = not per and bp[i] != BASE and bp[i] != LID
-    _schedule_best(P, cnt, cell, hkey, heap, hpos, ef, ist, bt, bp, bc, i, t, si, best, partner,
-                   walls)
+    walls = not per and gi[i, BP] != BASE and gi[i, BP] != LID
+    _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, ax)
 
 
 # ----------------------------------------------------------------------------- collisions
@@ -757,13 +827,14 @@ def collide_wall(P, gs, i, kind, t, acc, ist, log):
 
 
 @njit(cache=True, error_model="numpy")
-def crossing(P, gs, cell, head, nxt, prv, i, face, t):
-    """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box)."""
-    move(gs, i, t, P[GRAV])
-    c = cell_index(P, cell[i, 0], cell[i, 1], cell[i, 2])
-    _unlink(head, nxt, prv, i, c)
+def crossing(P, gs, gi, head, i, face):
+    """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box).
+    Its stored state is not advanced: the flight is unchanged, and advancing it would only
+    round it differently."""
+    c = cell_index(P, gi[i, CX], gi[i, CX + 1], gi[i, CX + 2])
+    _unlink(head, gi, i, c)
     ax = face // 2
-    q, n = cell[i, ax] + (1 if face % 2 == 1 else -1), int(P[NCX + ax])
+    q, n = gi[i, CX + ax] + (1 if face % 2 == 1 else -1), int(P[NCX + ax])
     if q < 0:
         q = n - 1
         gs[i, ax] += P[BOX]
@@ -771,8 +842,8 @@ def crossing(P, gs, cell, head, nxt, prv, i, face, t):
         q = 0
         gs[i, ax] -= P[BOX]
     stride = 1 if ax == 0 else (int(P[NCX]) if ax == 1 else int(P[NCX]) * int(P[NCY]))
-    _link(head, nxt, prv, i, c + (q - cell[i, ax]) * stride)
-    cell[i, ax] = q
+    _link(head, gi, i, c + (q - gi[i, CX + ax]) * stride)
+    gi[i, CX + ax] = q
 
 
 @njit(cache=True, error_model="numpy")
@@ -857,23 +928,40 @@ def kinetic_temperature(P, gs, t):
 
 
 @njit(cache=True, error_model="numpy")
-def initialise(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst, bt, bp,
-               bc):
+def initialise(P, gs, gi, head, hkey, heap, ist, fst):
     """Cell lists and one calendar entry per grain at the current time."""
-    build_cells(P, gs, head, nxt, prv, cell)
+    build_cells(P, gs, head, gi)
     hkey[:] = INF
     for i in range(gs.shape[0]):
-        heap[i] = i
-        hpos[i] = i
+        heap[0, i] = i
+        heap[1, i] = i
     si = np.empty(6)
     for i in range(gs.shape[0]):
-        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
+        predict(P, gs, gi, head, hkey, heap, ist, i,
                 fst[T_NOW], si)
 
 
 @njit(cache=True, error_model="numpy")
-def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
-            bt, bp, bc, acc, bins, ke, log, stop_collisions, t_end, sampling):
+def _prefetch_next(gs, gi, hkey, heap):
+    """Prefetch the records of the grain with the second earliest event (the root's earliest
+    child), most often the next event's grain: its records then arrive while the current event
+    is processed, instead of stalling the next one."""
+    n = hkey.shape[0]
+    if n < 5:
+        return
+    m, tm = 1, hkey[1]
+    for c in range(2, 5):
+        if hkey[c] < tm:
+            m, tm = c, hkey[c]
+    j = heap[0, m]
+    _prefetch(gs, j, 0)
+    _prefetch(gs, j, 8)
+    _prefetch(gi, j, 0)
+
+
+@njit(cache=True, error_model="numpy")
+def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_collisions, t_end,
+            sampling):
     """Process events until ``stop_collisions`` collisions in total, time ``t_end``, a full KE
     buffer or log; returns the reason (:data:`DONE_COLLISIONS`, ...).
 
@@ -902,52 +990,48 @@ def advance(P, gs, cnt, cell, head, nxt, prv, hkey, heap, hpos, ef, ist, fst,
             return DONE_TIME
         if log.shape[0] > 0 and ist[NLOG] >= log.shape[0]:
             return LOG_FULL
-        i = heap[0]
+        i = heap[0, 0]
         fst[T_NOW] = te
-        if ef[i] >= 0:
-            face = ef[i]
-            crossing(P, gs, cell, head, nxt, prv, i, face, te)
+        _prefetch_next(gs, gi, hkey, heap)
+        if gi[i, EF] >= 0:
+            face = gi[i, EF]
+            crossing(P, gs, gi, head, i, face)
             ist[NCROSS] += 1
             ist[EVENTS] += 1
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
-            predict_after_crossing(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef,
-                                   ist, bt, bp, bc, i, te, face, si)
+            predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, te, face, si)
             continue
-        j = bp[i]
+        j = gi[i, BP]
         if j >= 0:
-            if bc[i] != cnt[j]:
+            if gi[i, BC] != gi[j, CNT]:
                 ist[REPREDICT] += 1
-                predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp,
-                        bc, i, te, si)
+                predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
                 continue
             collide_pair(P, gs, i, j, te, acc, ist, log)
-            cnt[i] += 1
-            cnt[j] += 1
+            gi[i, CNT] += 1
+            gi[j, CNT] += 1
             ist[EVENTS] += 1
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
                 overlap_check(P, gs, j, te, acc, ist, si, sj)
-            predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc,
-                    i, te, si)
-            predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc,
-                    j, te, si)
+            predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
+            predict(P, gs, gi, head, hkey, heap, ist, j, te, si)
             continue
         if j != NONE:
             collide_wall(P, gs, i, j, te, acc, ist, log)
-            cnt[i] += 1
+            gi[i, CNT] += 1
         ist[EVENTS] += 1
         if debug:
             overlap_check(P, gs, i, te, acc, ist, si, sj)
-        predict(P, gs, cnt, cell, head, nxt, hkey, heap, hpos, ef, ist, bt, bp, bc, i,
-                te, si)
+        predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
 
 
 # ----------------------------------------------------------------------------- insertion
 
 
 @njit(cache=True, error_model="numpy")
-def _overlaps(P, gs, head, nxt, x, y, z, c):
+def _overlaps(P, gs, head, gi, x, y, z, c):
     """True if the point (x, y, z) is closer than d to a grain of cell c."""
     d2 = P[DIAM] * P[DIAM]
     L = P[BOX]
@@ -960,12 +1044,12 @@ def _overlaps(P, gs, head, nxt, x, y, z, c):
             rz -= L * math.floor(rz / L + 0.5)
         if rx * rx + ry * ry + rz * rz < d2:
             return True
-        k = nxt[k]
+        k = gi[k, NXT]
     return False
 
 
 @njit(cache=True, error_model="numpy")
-def insert(P, cand, gs, nplaced, head, nxt, prv, cell):
+def insert(P, cand, gs, nplaced, head, gi):
     """Random sequential insertion: accept candidate points (rows of ``cand``, in order) that
     overlap no grain placed so far; returns the new count.  ``gs`` rows [0, nplaced) are placed;
     the cell lists hold them."""
@@ -983,9 +1067,9 @@ def insert(P, cand, gs, nplaced, head, nxt, prv, cell):
                     xx, yy = _wrap(cx + dx, ncx, per), _wrap(cy + dy, ncy, per)
                     zz = _wrap(cz + dz, ncz, per)
                     if ok and xx >= 0 and yy >= 0 and zz >= 0:
-                        ok = not _overlaps(P, gs, head, nxt, x, y, z, xx + ncx * (yy + ncy * zz))
+                        ok = not _overlaps(P, gs, head, gi, x, y, z, xx + ncx * (yy + ncy * zz))
         if ok:
             gs[nplaced, 0], gs[nplaced, 1], gs[nplaced, 2] = x, y, z
-            cell_insert(P, head, nxt, prv, cell, nplaced, cx, cy, cz)
+            cell_insert(P, head, gi, nplaced, cx, cy, cz)
             nplaced += 1
     return nplaced
