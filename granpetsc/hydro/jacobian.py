@@ -341,11 +341,17 @@ def energy_sources(W, WK, K, S, re, irc, idr, idz, axis, first_order, J, I):
 
 # ------------------------------------------------------------------ ghost rules in reverse
 @njit(cache=True)
+def _extrapolation_slopes(f1, f2):
+    """(∂/∂f_1, ∂/∂f_2) of the ghost 2f_1 − min(f_2, 2f_1) (right derivatives at the kink
+    f_2 = 2f_1: 2 for f_1, 0 for f_2)."""
+    return (2.0 if f2 <= 2.0 * f1 else 0.0), (-1.0 if f2 < 2.0 * f1 else 0.0)
+
+
+@njit(cache=True)
 def _reverse_extrapolation(W, a, b, a1, b1, a2, b2, component, f1, f2):
-    """Chain rule of the ghost 2f_1 − min(f_2, 2f_1) at window cell (a, b) from cells 1, 2 (right
-    derivatives at the kink f_2 = 2f_1: 2 for f_1, 0 for f_2)."""
-    d1 = 2.0 if f2 <= 2.0 * f1 else 0.0
-    d2 = -1.0 if f2 < 2.0 * f1 else 0.0
+    """Chain rule of the ghost 2f_1 − min(f_2, 2f_1) at window cell (a, b) from cells 1, 2
+    (:func:`_extrapolation_slopes`)."""
+    d1, d2 = _extrapolation_slopes(f1, f2)
     for row in range(4):
         g = W[row, a, b, component]
         if g != 0.0:
@@ -380,7 +386,7 @@ def _fold_column(W, Pf, reflection, J):
     """The side and axis rules in reverse on a patch of one radial cell (window column 1 the
     cell, 0 the axis ghost, 2 the side-wall ghost): the axis ghost is the cell (φ, θ, v; u = 0),
     the side ghost's φ, θ are 2f − min(f_axis, 2f) with f_axis = f, so ∂/∂f = d₁ + d₂ of
-    :func:`_reverse_extrapolation` (1 for f > 0), its v is the cell's times ``reflection``, and u
+    :func:`_extrapolation_slopes` (1 for f > 0), its v is the cell's times ``reflection``, and u
     is zero on the side face (the cell's own u) and beyond."""
     NY = Pf.shape[0]
     for a in range(W.shape[1]):
@@ -388,8 +394,8 @@ def _fold_column(W, Pf, reflection, J):
         if JJ < 0 or JJ >= NY:
             continue
         for c in (THETA, PHI):
-            f = Pf[JJ, 1, c]
-            slope = (2.0 if f <= 2.0 * f else 0.0) + (-1.0 if f < 2.0 * f else 0.0)
+            d1, d2 = _extrapolation_slopes(Pf[JJ, 1, c], Pf[JJ, 1, c])
+            slope = d1 + d2
             for row in range(4):
                 W[row, a, 1, c] += W[row, a, 0, c] + slope * W[row, a, 2, c]
         for row in range(4):
@@ -467,7 +473,7 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
     linearisations (:meth:`~granpetsc.hydro.boundaries.Wall.linearisation`); ``owns`` = (axis,
     side, base, lid). Neighbour nb = 3(dj + 1) + (di + 1). Without ``radial`` (a 1-D column,
     whose u is no unknown) the u rows are the identity and the radial momentum equation is not
-    differentiated: a third of the work (the other rows do not read it).
+    differentiated (the other rows do not read it).
     """
     NY, NX = P0.shape[0], P0.shape[1]
     ny, nx = NY - 2, NX - 2

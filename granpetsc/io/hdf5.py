@@ -70,9 +70,11 @@ def _low_level():
     return _LOW_LEVEL
 
 
-def _types(ll, dtype, key):
+def _types(ll, dtype, key=None):
     """(file type, memory type) of numpy ``dtype`` as h5py's AttributeManager.create makes
-    them: the file type logical, the memory type bit for bit (cached under ``key``)."""
+    them: the file type logical, the memory type bit for bit (cached under ``key``, default
+    ``dtype``)."""
+    key = dtype if key is None else key
     types = ll["types"].get(key)
     if types is None:
         h5t = ll["h5t"]
@@ -101,7 +103,7 @@ def put_dataset(group, name, data, attrs=None):
             group[name].attrs[key] = value
         return
     ll = _low_level()
-    ds = ll["h5d"].create(group.id, name.encode("utf-8"), _types(ll, a.dtype, a.dtype)[0],
+    ds = ll["h5d"].create(group.id, name.encode("utf-8"), _types(ll, a.dtype)[0],
                           _space(ll, a.shape), lcpl=ll["lcpl"])
     if a.size:
         ds.write(ll["h5s"].ALL, ll["h5s"].ALL, a)
@@ -129,7 +131,7 @@ def _new_attr(oid, name, value):
         a = np.asarray(value, order="C")   # (a 0-d array stays 0-d: a scalar attribute)
         if a.dtype.kind not in "biuf":
             return False
-        types = _types(ll, a.dtype, a.dtype)
+        types = _types(ll, a.dtype)
     if ll["h5a"].exists(oid, key):
         return False
     attr = ll["h5a"].create(oid, key, types[0], _space(ll, a.shape))
