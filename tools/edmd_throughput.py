@@ -33,17 +33,19 @@ EVENT_KINDS = ("events", "pair", "base", "side", "lid", "cell_crossings", "repre
                "root_iterations")
 
 
-def edmd_case(n, warmup, per_grain, v_min, seed=1):
-    """Time the EDMD on the n-grain bed; returns the results and the final state."""
+def edmd_case(n, warmup, per_grain, v_min, seed=1, bed=1.0):
+    """Time the EDMD on the n-grain bed (``bed`` times half a monolayer); returns the results and
+    the final state."""
     from granpetsc_edmd.system import EDMDSystem
     from granpetsc_forcing.sine import SineForcing
 
-    radius = D * math.sqrt(n / 2.0)
+    radius = D * math.sqrt(n / (2.0 * bed))
     s = EDMDSystem(n=n, diameter=D, mass=M, e=0.66, e_base=0.70, e_side=0.74, tc=1e-6,
                    v_min=v_min, forcing=SineForcing(frequency=FREQ, velocity=VPK), cell_radius=radius,
                    lid_height=40 * D, lid=False)
     s.place_random(seed, 0.3)
     s.run(warmup * n)
+    s.fit_cells()                      # as the edmd model does after its warm-up
     before, t_sim0 = s.counts(), s.time
     c0, ev0 = before["collisions"], before["events"]
     cpu0, wall0 = time.process_time(), time.perf_counter()
@@ -52,7 +54,8 @@ def edmd_case(n, warmup, per_grain, v_min, seed=1):
     counts = s.counts()
     coll = s.collisions - c0
     per_collision = {k: (counts[k] - before[k]) / coll for k in EVENT_KINDS}
-    res = {"grains": n, "radius_m": radius, "collisions": coll, "events": counts["events"] - ev0,
+    res = {"grains": n, "bed": bed, "radius_m": radius, "cell_width_d": s.cell_width / D,
+           "collisions": coll, "events": counts["events"] - ev0,
            "simulated_s": s.time - t_sim0, "cpu_s": cpu, "wall_s": wall,
            "collisions_per_cpu_s": coll / cpu, "collisions_per_wall_s": coll / wall,
            "events_per_cpu_s": (counts["events"] - ev0) / cpu,
@@ -92,6 +95,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--grains", nargs="+", type=int, default=[1000, 20000])
+    ap.add_argument("--beds", nargs="+", type=float, default=[1.0],
+                    help="grains per base area in units of half a close-packed monolayer")
     ap.add_argument("--warmup", type=int, default=50, help="warm-up collisions per grain")
     ap.add_argument("--collisions", type=int, default=200, help="timed collisions per grain")
     ap.add_argument("--v-min", type=float, default=1e-2,
@@ -103,8 +108,8 @@ def main(argv=None):
 
     EDMDSystem(n=4, diameter=D, mass=M, cell_radius=10 * D, lid_height=10 * D).place_random(0, 0.1)
     rows = []
-    for n in args.grains:
-        row, system = edmd_case(n, args.warmup, args.collisions, args.v_min)
+    for n, bed in ((n, bed) for bed in args.beds for n in args.grains):
+        row, system = edmd_case(n, args.warmup, args.collisions, args.v_min, bed=bed)
         if args.dem_steps:
             row["dem"] = dem_cost(system, args.dem_steps, row["simulated_s"])
             row["dem_over_edmd_cpu"] = row["dem"]["cpu_s_for_edmd_simulated_time"] / row["cpu_s"]
@@ -116,7 +121,8 @@ def main(argv=None):
 
 
 def format_row(row):
-    text = (f"N={row['grains']:6d}  {row['collisions']:9d} collisions in {row['simulated_s']:.4g} s "
+    text = (f"N={row['grains']:6d} bed {row['bed']:g}, cells {row['cell_width_d']:.2f} d: "
+            f"{row['collisions']:9d} collisions in {row['simulated_s']:.4g} s "
             f"simulated: {row['collisions_per_cpu_s'] / 1e6:.3f} M collisions/CPU-s "
             f"({row['collisions_per_wall_s'] / 1e6:.3f} M/wall-s), "
             f"{row['events_per_cpu_s'] / 1e6:.3f} M events/CPU-s, "

@@ -2,7 +2,8 @@
 (§2.2; used in §4.4, §5.3–5.6, ch. 7).
 
 ``EDMDModel(scene, comm).run(outdir)``: grains inserted at random without overlap, ``edmd.
-warmup_collisions`` collisions to reach the stationary state, then ``edmd.collisions`` sampled
+warmup_collisions`` collisions to reach the stationary state, the cell lists then fitted to the
+bed (:meth:`~granpetsc_edmd.system.EDMDSystem.fit_cells`), then ``edmd.collisions`` sampled
 collisions, binned on the continuum model's r–z grid (``numerics.grid``) every ``edmd.
 sample_interval`` s, phase-resolved over ``numerics.output_phases`` phases of the drive
 (:mod:`granpetsc_dem.measure` conventions).  Restitutions: ``grains.restitution`` (Eq. 2.10) and
@@ -154,6 +155,10 @@ class EDMDModel:
         warm, total = ed.warmup_collisions, ed.warmup_collisions + ed.collisions
         if meta["stage"] == "warmup":
             self._stage(s, warm, False, ck, meta, "warm-up")
+            width = s.fit_cells()
+            if width is not None:
+                log.info("realisation %d: cells fitted to the bed, %.3g d wide", k,
+                         width / s.P[K.DIAM])
             s.start_sampling()
             meta.update(stage="sampling", energy_initial=s.energy(), t_sample_start=s.time,
                         collisions_sample_start=s.collisions,

@@ -68,6 +68,19 @@ def forcing_params(forcing):
     return params
 
 
+#: Parameters of the cell grid (cells per axis and their widths), set by :func:`_set_grid`.
+GRID_PARAMS = (K.NCX, K.NCY, K.NCZ, K.CWX, K.CWY, K.CWZ)
+
+
+def _set_grid(P, lo, ext, ncs):
+    """The cell grid in ``P``: ``ncs`` cells per axis over the box from ``lo`` [m] of extents
+    ``ext`` [m]."""
+    for a in range(3):
+        P[K.NCX + a] = ncs[a]
+        P[K.X0 + a] = lo[a]
+        P[K.CWX + a] = ext[a] / ncs[a]
+
+
 def _cache_aligned(a, line=64):
     """A copy of array ``a`` starting on a ``line``-byte boundary (the grain records: each row
     then spans whole cache lines)."""
@@ -113,7 +126,8 @@ class EDMDSystem:
             nc = int(box // cw)
             if nc < 3:
                 raise ValueError(f"the periodic box ({box:g} m) must be at least 3 diameters wide")
-            lo, ext, ncs = (0.0, 0.0, 0.0), (box, box, box), (nc, nc, nc)
+            lo, ext = (0.0, 0.0, 0.0), (box, box, box)
+            ncs = (nc, nc, nc)
         else:
             if cell_radius <= 0.5 * diameter:
                 raise ValueError("the cell radius must exceed the grain radius")
@@ -123,12 +137,10 @@ class EDMDSystem:
             ext = (2 * cell_radius, 2 * cell_radius, ext_z)
             cw = self._cell_width(cell_size, diameter, ext[0] * ext[1] * ext[2])
             ncs = tuple(max(1, int(x // cw)) for x in ext)
-        for a, name in enumerate("xyz"):
-            vals["nc" + name] = ncs[a]
-            vals[name + "0"] = lo[a]
-            vals["cw" + name] = ext[a] / ncs[a]
+        self.fixed_cells = cell_size is not None
         for name, value in vals.items():
             P[K.IDX[name]] = value
+        _set_grid(P, lo, ext, ncs)
         self.P = P
         self.period = period
         self.nphase = int(P[K.NPHASE])
@@ -149,6 +161,15 @@ class EDMDSystem:
     #: Mean grains per cell aimed at by the automatic cell size (a dilute gas gets cells wider than
     #: d, fewer crossing events for a few more pair tests; capped at 3 d).
     GRAINS_PER_CELL = 0.2
+    #: Other grains per cell, as the average grain sees them, that :meth:`fit_cells` aims at.
+    #: On the 11 kHz mustard-seed beds of tools/edmd_throughput.py (1 000 grains, 1, 2 and 4
+    #: times half a monolayer) the fastest fixed cell widths were about 2, 1.3 and 1 d, where
+    #: this target gives 2.2, 1.3 and 1 d (the densities: :meth:`local_density`).
+    NEIGHBOURS_PER_CELL = 0.1
+    #: Side [d] of the cubes :meth:`local_density` counts the grains in.
+    DENSITY_CUBE = 2.0
+    #: Relative change of the cell width below which :meth:`fit_cells` keeps the cells.
+    FIT_TOLERANCE = 0.1
 
     def _cell_width(self, cell_size, diameter, volume):
         """Cell width [m]: ``cell_size`` (at least d) or, if None, the automatic choice."""
@@ -156,6 +177,46 @@ class EDMDSystem:
             return max(float(cell_size), diameter)
         per_d3 = self.n * diameter**3 / volume
         return diameter * min(3.0, max(1.0, (self.GRAINS_PER_CELL / max(per_d3, 1e-12)) ** (1 / 3)))
+
+    def local_density(self):
+        """Grain-weighted number density n_w [grains per d³] around the grains now: the other
+        grains in a grain's cube of side :data:`DENSITY_CUBE` d, averaged over the grains,
+        Σ_c n_c(n_c − 1) / (V Σ_c n_c) (a vibrated bed is densest where its grains are: the
+        box average misses that)."""
+        d = self.P[K.DIAM]
+        pos, _ = self.snapshot()
+        lo = np.array([self.P[K.X0], self.P[K.Y0], self.P[K.Z0]])
+        cube = np.floor((pos - lo) / (self.DENSITY_CUBE * d)).astype(np.int64)
+        cube -= cube.min(axis=0)
+        span = cube.max(axis=0) + 1
+        counts = np.bincount(cube[:, 0] + span[0] * (cube[:, 1] + span[1] * cube[:, 2]))
+        return float(np.sum(counts * (counts - 1.0)) / (self.n * self.DENSITY_CUBE**3))
+
+    def fit_cells(self):
+        """Fit the cell lists to the bed as it is now (call it once the bed is stationary, e.g.
+        after the warm-up): the cell width d·(:data:`NEIGHBOURS_PER_CELL`/n_w)^{1/3} within
+        [d, 3d] (n_w of :meth:`local_density`), unless it is within :data:`FIT_TOLERANCE` of
+        the present one, the cells were given (``cell_size``) or the box is periodic (a uniform
+        gas). Every grain is moved to the current time on its flight and every event predicted
+        anew: the trajectory goes on exactly (to round-off). Returns the new width [m] or None."""
+        P = self.P
+        if self.fixed_cells or P[K.GEOM] == 1.0:
+            return None
+        d, cw_now = P[K.DIAM], self.cell_width
+        density = max(self.local_density(), 1e-12)
+        cw = d * min(3.0, max(1.0, (self.NEIGHBOURS_PER_CELL / density) ** (1.0 / 3.0)))
+        if abs(cw / cw_now - 1.0) <= self.FIT_TOLERANCE:
+            return None
+        pos, vel = self.snapshot()
+        self.gs[:, 0:3], self.gs[:, 3:6] = pos, vel
+        self.gs[:, K.T_STATE] = self.time
+        lo = (P[K.X0], P[K.Y0], P[K.Z0])
+        ext = tuple(P[K.CWX + a] * P[K.NCX + a] for a in range(3))
+        ncs = tuple(max(1, int(x // cw)) for x in ext)
+        _set_grid(P, lo, ext, ncs)
+        self.head = np.full(int(np.prod(ncs)), -1, np.int32)
+        K.initialise(P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist, self.fst)
+        return self.cell_width
 
     # ------------------------------------------------------------------ state
 
@@ -176,6 +237,11 @@ class EDMDSystem:
     @vel.setter
     def vel(self, value):
         self.gs[:, 3:6] = value
+
+    @property
+    def cell_width(self):
+        """Lateral width of the cells [m] (x and y; the z width fits the box's height)."""
+        return float(self.P[K.CWX])
 
     @property
     def time(self):
@@ -233,9 +299,13 @@ class EDMDSystem:
         return {name: getattr(self, name).copy() for name in self.ARRAYS}
 
     def from_state(self, data):
-        """Restore :meth:`state` exactly (ValueError if the parameters differ)."""
-        if not np.array_equal(np.asarray(data["P"]), self.P):
-            diff = [K.PARAM_NAMES[q] for q in np.nonzero(np.asarray(data["P"]) != self.P)[0]]
+        """Restore :meth:`state` exactly (ValueError if the parameters differ; the cell grid may,
+        :meth:`fit_cells` changes it)."""
+        settings = np.ones(self.P.size, bool)
+        settings[list(GRID_PARAMS)] = False
+        differ = settings & (np.asarray(data["P"]) != self.P)
+        if differ.any():
+            diff = [K.PARAM_NAMES[q] for q in np.nonzero(differ)[0]]
             raise ValueError(f"the checkpoint was made with different settings ({', '.join(diff)})")
         if data["bins"].shape != self.bins.shape:
             raise ValueError("the checkpoint's bins do not match numerics.grid / output_phases")
