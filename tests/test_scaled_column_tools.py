@@ -153,3 +153,58 @@ def test_cphi_tool_with_tiny_edmd_runs(tmp_path):
     # the denser bed has the denser base
     assert res["points"][1]["eta0"] > res["points"][0]["eta0"]
     assert math.isfinite(res["fits"]["edmd"]["0.85"]["extrapolated"]["a"])
+
+
+def test_ch7_profile_cases_against_tiny_edmd_runs(tmp_path):
+    """tools/edmd_ch7_profiles.py: two profile cases, each a tiny hard-sphere MD run (dealt over
+    the ranks) of the bed of its N* and the drive of its Fr, compared with the column's solve."""
+    import edmd_ch7_profiles as prof
+
+    out = _shared(tmp_path) / "ch7_md"
+    assert prof.main(["--out", str(out), "--cases", "N1_Fr4", "N0.3_Fr0.25",
+                      "--warmup-collisions", "5000", "--collisions", "20000", "--no-plots"]) == 0
+    MPI.COMM_WORLD.Barrier()
+    res = json.loads((out / "ch7_profiles.json").read_text())
+    cases = res["cases"]
+    assert list(cases) == ["N0.3_Fr0.25", "N1_Fr4"]            # in order of (N*, Fr)
+    solved = {c["scene"]: c for c in ch7_scaling.profile_cases()}
+    for name, c in cases.items():
+        root = math.sqrt(1.0 - c["e"] ** 2)
+        assert c["grains"] == round(c["N_star"] * math.pi * 100.0 / root)
+        s = json.loads((Path(c["run"]) / "summary.json").read_text())
+        assert s["model"] == "edmd" and s["collisions"] == 20000 and s["edmd"]["lid"] is False
+        assert s["drive"]["rms_velocity_m_s"] ** 2 == pytest.approx(c["Fr"] * 9.81 * 2.3e-3)
+        assert c["model"]["T0_star"] == solved[c["scene"]]["T0_star"]
+        md = c["md"]
+        z = np.array(md["profile"]["z_star"])
+        np.testing.assert_allclose(z, (np.array(s["profiles"]["z_star"]) - 0.5) * root)
+        assert md["T0_star"] > 0 and 0 < md["phi0"] < 0.64 and md["phi_max"] > 0
+        assert md["C_phi"] == s["base"]["C_phi"] > 0
+        assert c["difference"]["bins"] > 3
+        assert math.isfinite(c["difference"]["T_rms_over_T0"])
+    assert "N* 0.3, Fr 0.25" in (out / "ch7_profiles.md").read_text()
+
+
+def test_ch7_profile_differences_of_a_known_profile():
+    """The MD profile in the column's variables and its RMS difference from the model: an MD
+    profile equal to the model's (on z* from a grain touching the base) differs by 0."""
+    import edmd_ch7_profiles as prof
+
+    e, root = 0.85, math.sqrt(1.0 - 0.85**2)
+    zc = np.linspace(0.0, 8.0, 400)
+    model = {"T0_star": 2.0, "phi_max": 0.3,
+             "profile": {"z_star": zc.tolist(), "T_star": (2.0 + 0.1 * zc).tolist(),
+                         "phi": (0.3 * np.exp(-zc)).tolist()}}
+    z_d = np.arange(0.25, 20.0, 0.5)                  # MD bin centres, in d from the base
+    zs = (z_d - 0.5) * root
+    summary = {"profiles": {"z_star": z_d.tolist(),
+                            "T_star": ((2.0 + 0.1 * zs) / root).tolist(),
+                            "phi": np.where(zs >= 0, 0.3 * np.exp(-zs), 0.0).tolist()},
+               "base": {"C_phi": 4.0}}
+    d = prof.differences(model, summary, e)
+    assert d["bins"] > 10
+    assert d["T_rms_over_T0"] < 1e-12 and d["eta_rms_over_eta_max"] < 1e-3   # linear interp.
+    fig = prof.md_figures(summary, e)
+    assert fig["T0_star"] == pytest.approx(2.0, rel=1e-12)    # the quadratic is exact on a line
+    assert fig["z_star_max"] == pytest.approx(0.25 * root)      # the first bin above contact
+    assert fig["C_phi"] == 4.0
