@@ -188,3 +188,32 @@ def test_base_row_when_half_a_diameter_is_a_bin_edge(tmp_path):
     jb = b["heat_flux"] * g["diameter"] ** 2 / (g["mass"] * GRAVITY * math.sqrt(theta0))
     assert b["J_b_star"] == pytest.approx(jb, rel=1e-6)
     assert b["C_phi"] == pytest.approx(jb / (b["eta0"] * b["Fr"]), rel=1e-12)
+
+
+def test_restart_after_the_cells_were_fitted_continues_bit_for_bit(tmp_path, caplog):
+    """Under a lid at 40 d the first cells (sized by the box average) are wider than the bed
+    needs, so the cells are fitted after the warm-up; a run stopped in the sampled part and
+    continued equals the uninterrupted one."""
+    import logging
+
+    comm = MPI.COMM_SELF
+
+    def tall(**edmd):
+        d = smoke_dict(**edmd)
+        d["cell"]["height"] = "40d"
+        return d
+
+    for name in "abc":
+        (tmp_path / name).mkdir()
+    with caplog.at_level(logging.INFO, logger="granpetsc.edmd"):
+        a = EDMDModel(scene_from_dict(tall(collisions=30_000)), comm).run(str(tmp_path / "a"))
+    assert "cells fitted to the bed" in caplog.text
+    EDMDModel(scene_from_dict(tall(collisions=10_000)), comm).run(str(tmp_path / "b"))
+    c = EDMDModel(scene_from_dict(tall(collisions=30_000, restart=str(tmp_path / "b"))),
+                  comm).run(str(tmp_path / "c"))
+    assert c["edmd"]["counts"] == a["edmd"]["counts"]
+    np.testing.assert_array_equal(c["profiles"]["T_star"], a["profiles"]["T_star"])
+    with h5py.File(tmp_path / "a" / checkpoint_name(0)) as fa, \
+            h5py.File(tmp_path / "c" / checkpoint_name(0)) as fc:
+        for name in ("gs", "gi", "head", "P"):
+            np.testing.assert_array_equal(fa[name][()], fc[name][()])
