@@ -182,6 +182,11 @@ def test_ch7_profile_cases_against_tiny_edmd_runs(tmp_path):
         assert md["C_phi"] == s["base"]["C_phi"] > 0
         assert c["difference"]["bins"] > 3
         assert math.isfinite(c["difference"]["T_rms_over_T0"])
+        # the column whose a makes its C_φ the MD's
+        assert c["model_md_cphi"]["C_phi"] == pytest.approx(md["C_phi"], rel=1e-8)
+        # more flux than the scene's a = 5.31 gives needs a larger a
+        assert (c["model_md_cphi"]["a"] > 5.31) == (md["C_phi"] > c["model"]["C_phi"])
+        assert math.isfinite(c["difference_md_cphi"]["eta_rms_over_eta_max"])
     assert "N* 0.3, Fr 0.25" in (out / "ch7_profiles.md").read_text()
 
 

@@ -21,7 +21,9 @@ occupied bins at or above z = d/2 (the thesis's three grid points,
 Per case the table gives both models' T0*, η0, η_max and its height z*_max, the centre of mass
 z*_cm, C_φ, and the root-mean-square differences of T* (relative to the model's T0*) and of η
 (relative to the model's η_max) over the bins between 1 % and 99 % of the MD bed's mass, and the
-share of the MD's collisions made elastic against inelastic collapse.  Runs are
+share of the MD's collisions made elastic against inelastic collapse; a second table the same for
+the column whose a makes its C_φ the MD's (:func:`model_with_cphi`), which separates the base
+flux closure (Eq. 7.15–7.16) from the bulk equations (Eq. 7.12–7.13).  Runs are
 dealt over MPI ranks (each serial).  Writes ``ch7_profiles.json``, ``ch7_profiles.md`` and
 ``ch7_profiles.png`` under ``--out``.
 
@@ -84,11 +86,42 @@ def case_scenes(names=None):
 def model_case(path):
     """(column section, scaled_column figures and profile) of a case scene."""
     from granpetsc.config import load_scene
-    from granpetsc_column.model import ScaledColumnModel, figures
+    from granpetsc_column.model import ScaledColumnModel
 
     scene = load_scene(path)
-    sol = ScaledColumnModel(scene).solve()
-    return scene.section("column"), {**figures(sol), "profile": ch7_scaling.profile_of(sol, 400)}
+    return scene.section("column"), _solved(ScaledColumnModel(scene).solve())
+
+
+def _solved(sol):
+    from granpetsc_column.model import figures
+
+    return {**figures(sol), "profile": ch7_scaling.profile_of(sol, 400)}
+
+
+def model_with_cphi(column, target, iterations=30):
+    """The column whose base coefficient equals ``target`` (the MD's C_φ): the a of
+    C_φ = 1 + aη0χ(η0) found by the secant method on the solution's own η0 (to 1e-10), with
+    the figures and profile of that solve; the other settings are the scene's."""
+    import dataclasses
+
+    from granpetsc_column.model import problem_from_column
+    from granpetsc_column.solver import solve
+
+    def miss(a):
+        sol = solve(problem_from_column(dataclasses.replace(column, a=a)), tol=column.tolerance)
+        return float(sol.state["cphi"]) - target, sol
+
+    a0, a1 = column.a, 2.0 * column.a
+    f0, _ = miss(a0)
+    f1, sol = miss(a1)
+    for _ in range(iterations):
+        if abs(f1) <= 1e-10 * target or f1 == f0:
+            break
+        a0, f0, a1 = a1, f1, a1 - f1 * (a1 - a0) / (f1 - f0)
+        f1, sol = miss(a1)
+    if abs(f1) > 1e-8 * target:
+        raise RuntimeError(f"no a gives C_φ = {target:.4g} (last a = {a1:.4g}, miss {f1:.2g})")
+    return {"a": a1, **_solved(sol)}
 
 
 def md_scene(column, top_star, args):
@@ -198,6 +231,9 @@ def run_cases(cases, args, out):
                              "profile": {"z_star": z.tolist(), "T_star": T.tolist(),
                                          "phi": eta.tolist()}},
                       "difference": differences(model, summary, e)}
+        with_md = model_with_cphi(column, mine[name]["md"]["C_phi"])
+        mine[name]["model_md_cphi"] = with_md
+        mine[name]["difference_md_cphi"] = differences(with_md, summary, e)
         print(f"  rank {comm.rank}: {name}: {raw['grains']['count']} grains, "
               f"{summary['collisions']} collisions -> {d}", flush=True)
     found = comm.gather(mine, root=0)
@@ -228,6 +264,20 @@ def report(results, args):
                      pair("C_phi"), fmt(diff["T_rms_over_T0"], ".2f"),
                      fmt(diff["eta_rms_over_eta_max"], ".2f"),
                      f"{100 * r['elastic_fraction']:.1f} %"])
+    lines += [_simrun.markdown_table(header, rows), "",
+              "## The column with the MD's C_φ\n",
+              "The same columns with a chosen so that their C_φ = 1 + aη0χ(η0) is the MD's: "
+              "column / MD per quantity.\n"]
+    header = ["case", "a", "T0*", "η0", "η_max", "z*_max", "z*_cm", "RMS ΔT*/T0*",
+              "RMS Δη/η_max"]
+    rows = []
+    for r in results.values():
+        m, md, diff = r["model_md_cphi"], r["md"], r["difference_md_cphi"]
+        pair = lambda key: f"{fmt(m[key])} / {fmt(md[key])}"  # noqa: E731
+        rows.append([f"N* {r['N_star']:g}, Fr {r['Fr']:g}", fmt(m["a"]), pair("T0_star"),
+                     pair("phi0"), pair("phi_max"), pair("z_star_max"),
+                     pair("z_star_centre_of_mass"), fmt(diff["T_rms_over_T0"], ".2f"),
+                     fmt(diff["eta_rms_over_eta_max"], ".2f")])
     lines += [_simrun.markdown_table(header, rows), ""]
     return "\n".join(lines)
 
@@ -243,6 +293,8 @@ def plot(results, out):
             ax = axes[row, j]
             ax.plot(r["model"]["profile"]["z_star"], r["model"]["profile"][key], "-",
                     label="scaled column")
+            ax.plot(r["model_md_cphi"]["profile"]["z_star"], r["model_md_cphi"]["profile"][key],
+                    "--", label="column, MD's C_φ")
             ax.plot(r["md"]["profile"]["z_star"], r["md"]["profile"][key], "o", ms=3,
                     label="hard-sphere MD")
             ax.set_xlabel("z*")
@@ -250,6 +302,7 @@ def plot(results, out):
             z = r["md"]["profile"]["z_star"]
             mass = np.cumsum(r["md"]["profile"]["phi"]) / np.sum(r["md"]["profile"]["phi"])
             ax.set_xlim(0.0, max(r["model"]["profile"]["z_star"][-1],
+                                 r["model_md_cphi"]["profile"]["z_star"][-1],
                                  z[int(np.searchsorted(mass, 0.99))]))
         axes[0, j].set_title(f"N* = {r['N_star']:g}, Fr = {r['Fr']:g}")
     axes[0, 0].legend(fontsize=8)
