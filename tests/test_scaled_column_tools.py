@@ -187,6 +187,8 @@ def test_ch7_profile_cases_against_tiny_edmd_runs(tmp_path):
         # more flux than the scene's a = 5.31 gives needs a larger a
         assert (c["model_md_cphi"]["a"] > 5.31) == (md["C_phi"] > c["model"]["C_phi"])
         assert math.isfinite(c["difference_md_cphi"]["eta_rms_over_eta_max"])
+        law = c["state_law"]
+        assert len(law["phi"]) == len(law["pT"]) > 3 and min(law["pT"]) > 0
     assert "N* 0.3, Fr 0.25" in (out / "ch7_profiles.md").read_text()
 
 
@@ -213,3 +215,23 @@ def test_ch7_profile_differences_of_a_known_profile():
     assert fig["T0_star"] == pytest.approx(2.0, rel=1e-12)    # the quadratic is exact on a line
     assert fig["z_star_max"] == pytest.approx(0.25 * root)      # the first bin above contact
     assert fig["C_phi"] == 4.0
+
+
+def test_ch7_state_law_of_a_bed_that_obeys_it():
+    """A stationary MD bed whose T* is m/(ηZ(η)) per bin (m the midpoint mass above) obeys the
+    equation of state exactly: the tool's p'_T (through its unit conversions) equals ηZ."""
+    import edmd_ch7_profiles as prof
+    from granpetsc_column.closures import ColumnClosure
+
+    e = 0.85
+    root = math.sqrt(1.0 - e * e)
+    z_d = np.arange(0.75, 30.0, 0.5)                       # bins above contact, in d
+    dz = 0.5 * root
+    eta = 0.2 * np.exp(-0.1 * z_d)
+    m = np.cumsum(eta[::-1])[::-1] * dz - 0.5 * eta * dz
+    T = m / ColumnClosure().reduced_pressure(eta)[0]
+    summary = {"profiles": {"z_star": z_d.tolist(), "phi": eta.tolist(),
+                            "T_star": (T / root).tolist(), "Tz_star": (2 * T / root).tolist()}}
+    law = prof.state_law(summary, e)
+    assert law["rms_pT_over_law"] < 1e-12
+    assert law["rms_pTz_over_law"] == pytest.approx(0.5, rel=1e-12)

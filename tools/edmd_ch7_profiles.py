@@ -23,9 +23,10 @@ z*_cm, C_φ, and the root-mean-square differences of T* (relative to the model's
 (relative to the model's η_max) over the bins between 1 % and 99 % of the MD bed's mass, and the
 share of the MD's collisions made elastic against inelastic collapse; a second table the same for
 the column whose a makes its C_φ the MD's (:func:`model_with_cphi`), which separates the base
-flux closure (Eq. 7.15–7.16) from the bulk equations (Eq. 7.12–7.13).  Runs are
-dealt over MPI ranks (each serial).  Writes ``ch7_profiles.json``, ``ch7_profiles.md`` and
-``ch7_profiles.png`` under ``--out``.
+flux closure (Eq. 7.15–7.16) from the bulk equations (Eq. 7.12–7.13); and the MD's equation of
+state, m(z*)/T* against η (Fig. 7.12, :func:`state_law`).  Runs are
+dealt over MPI ranks (each serial).  Writes ``ch7_profiles.json``, ``ch7_profiles.md``,
+``ch7_profiles.png`` and ``ch7_state_law.png`` under ``--out``.
 
   tools/edmd_ch7_profiles.py --out out/ch7_md                    # 10⁶ collisions a case
   mpiexec -n 2 .venv/bin/python tools/edmd_ch7_profiles.py --out out/ch7_md
@@ -176,6 +177,29 @@ def md_figures(summary, e):
             "C_phi": summary["base"].get("C_phi")}
 
 
+def state_law(summary, e):
+    """The MD's reduced pressure against η (thesis Fig. 7.12): the column's momentum balance
+    d(ηZ(η)T*)/dz* = −η integrates to ηZ T* = m(z*), the mass above z* (exact for a stationary
+    bed), so each bin gives p'_T = m/T* (and m/T_z*, with the vertical temperature) beside its η,
+    to set against the equation of state ηZ(η) = η(1 + 4ηχ) (Eq. 7.6); bins with η ≥ 10⁻³."""
+    import numpy as np
+
+    from granpetsc_column.closures import ColumnClosure
+
+    root = math.sqrt(1.0 - e * e)
+    z, T, eta = md_profile(summary, e)
+    Tz = np.array([np.nan if x is None else x for x in summary["profiles"]["Tz_star"]],
+                  float) * root
+    dz = float(z[1] - z[0])
+    above = np.cumsum(eta[::-1])[::-1] * dz - 0.5 * eta * dz     # m at the bin centres
+    use = (eta >= 1e-3) & (z >= 0.0) & np.isfinite(T) & np.isfinite(Tz)
+    law = ColumnClosure().reduced_pressure(eta[use])[0]
+    pT, pTz = above[use] / T[use], above[use] / Tz[use]
+    rms = lambda a: float(np.sqrt(np.mean(a * a))) if a.size else math.nan  # noqa: E731
+    return {"phi": eta[use].tolist(), "pT": pT.tolist(), "pTz": pTz.tolist(),
+            "rms_pT_over_law": rms(pT / law - 1.0), "rms_pTz_over_law": rms(pTz / law - 1.0)}
+
+
 def elastic_fraction(summary):
     """The share of the MD's collisions made elastic against inelastic collapse (TC model and
     below v_min)."""
@@ -231,6 +255,7 @@ def run_cases(cases, args, out):
                              "profile": {"z_star": z.tolist(), "T_star": T.tolist(),
                                          "phi": eta.tolist()}},
                       "difference": differences(model, summary, e)}
+        mine[name]["state_law"] = state_law(summary, e)
         with_md = model_with_cphi(column, mine[name]["md"]["C_phi"])
         mine[name]["model_md_cphi"] = with_md
         mine[name]["difference_md_cphi"] = differences(with_md, summary, e)
@@ -278,6 +303,15 @@ def report(results, args):
                      pair("phi0"), pair("phi_max"), pair("z_star_max"),
                      pair("z_star_centre_of_mass"), fmt(diff["T_rms_over_T0"], ".2f"),
                      fmt(diff["eta_rms_over_eta_max"], ".2f")])
+    lines += [_simrun.markdown_table(header, rows), "",
+              "## The MD's equation of state (Fig. 7.12)\n",
+              "p'_T = m(z*)/T* per bin (m the mass above, the column's momentum balance) against "
+              "ηZ(η) = η(1 + 4ηχ): RMS relative deviations, with T* and with the vertical T_z*.\n"]
+    header = ["case", "η range", "RMS p'_T/ηZ − 1 (T*)", "RMS (T_z*)"]
+    rows = [[f"N* {r['N_star']:g}, Fr {r['Fr']:g}",
+             f"{fmt(min(r['state_law']['phi']))}–{fmt(max(r['state_law']['phi']))}",
+             fmt(r["state_law"]["rms_pT_over_law"], ".3f"),
+             fmt(r["state_law"]["rms_pTz_over_law"], ".3f")] for r in results.values()]
     lines += [_simrun.markdown_table(header, rows), ""]
     return "\n".join(lines)
 
@@ -308,6 +342,21 @@ def plot(results, out):
     axes[0, 0].legend(fontsize=8)
     fig.tight_layout()
     _simrun.save_figure(fig, Path(out) / "ch7_profiles.png")
+
+    from granpetsc_column.closures import ColumnClosure
+
+    fig, ax = plt.subplots(figsize=(5.0, 4.0))
+    top = max(max(r["state_law"]["phi"]) for r in results.values())
+    eta = np.linspace(0.0, 1.1 * top, 200)
+    ax.plot(eta, ColumnClosure().reduced_pressure(eta)[0], "k-", label="ηZ(η), Eq. 7.6")
+    for r in results.values():
+        ax.plot(r["state_law"]["phi"], r["state_law"]["pT"], "o", ms=3,
+                label=f"MD N* = {r['N_star']:g}, Fr = {r['Fr']:g}")
+    ax.set_xlabel("η")
+    ax.set_ylabel("p'_T = m / T*")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    _simrun.save_figure(fig, Path(out) / "ch7_state_law.png")
 
 
 def main(argv=None) -> int:
