@@ -217,3 +217,44 @@ def test_restart_after_the_cells_were_fitted_continues_bit_for_bit(tmp_path, cap
             h5py.File(tmp_path / "c" / checkpoint_name(0)) as fc:
         for name in ("gs", "gi", "head", "P"):
             np.testing.assert_array_equal(fa[name][()], fc[name][()])
+
+
+def test_restart_within_the_warm_up_continues_bit_for_bit(tmp_path, monkeypatch):
+    """A run stopped after three tenths of its warm-up (the cells fitted after each; with no
+    tolerance every fit re-grids) and continued from that checkpoint equals the uninterrupted
+    run: the tenths are counted from the stage's start, so the fits fall on the same
+    collisions."""
+    from granpetsc_edmd.system import EDMDSystem
+
+    monkeypatch.setattr(EDMDSystem, "FIT_TOLERANCE", 0.0)
+    comm = MPI.COMM_SELF
+
+    def tall(**edmd):
+        d = smoke_dict(**edmd)
+        d["cell"]["height"] = "40d"
+        return d
+
+    class Stopped(Exception):
+        pass
+
+    class StopsInTheWarmUp(EDMDModel):
+        writes = 0
+
+        @staticmethod
+        def write_checkpoint(path, system, meta):
+            EDMDModel.write_checkpoint(path, system, meta)
+            StopsInTheWarmUp.writes += 1
+            if StopsInTheWarmUp.writes == 3:
+                raise Stopped
+
+    for name in "abc":
+        (tmp_path / name).mkdir()
+    a = EDMDModel(scene_from_dict(tall(collisions=20_000)), comm).run(str(tmp_path / "a"))
+    with pytest.raises(Stopped):
+        StopsInTheWarmUp(scene_from_dict(tall(collisions=20_000)), comm).run(str(tmp_path / "b"))
+    with h5py.File(tmp_path / "b" / checkpoint_name(0)) as f:
+        assert f.attrs["stage"] == "warmup"
+    c = EDMDModel(scene_from_dict(tall(collisions=20_000, restart=str(tmp_path / "b"))),
+                  comm).run(str(tmp_path / "c"))
+    assert c["edmd"]["counts"] == a["edmd"]["counts"]
+    np.testing.assert_array_equal(c["profiles"]["T_star"], a["profiles"]["T_star"])

@@ -2,9 +2,9 @@
 (§2.2; used in §4.4, §5.3–5.6, ch. 7).
 
 ``EDMDModel(scene, comm).run(outdir)``: grains inserted at random without overlap, ``edmd.
-warmup_collisions`` collisions to reach the stationary state, the cell lists then fitted to the
-bed (:meth:`~granpetsc_edmd.system.EDMDSystem.fit_cells`), then ``edmd.collisions`` sampled
-collisions, binned on the continuum model's r–z grid (``numerics.grid``) every ``edmd.
+warmup_collisions`` collisions to reach the stationary state (the cell lists fitted to the bed
+after each tenth of them, :meth:`~granpetsc_edmd.system.EDMDSystem.fit_cells`), then
+``edmd.collisions`` sampled collisions, binned on the continuum model's r–z grid (``numerics.grid``) every ``edmd.
 sample_interval`` s, phase-resolved over ``numerics.output_phases`` phases of the drive
 (:mod:`granpetsc_dem.measure` conventions).  Restitutions: ``grains.restitution`` (Eq. 2.10) and
 ``walls.{base,side,lid}.restitution`` (Eq. 2.9; a wall without one, e.g. ``adiabatic``, is
@@ -126,15 +126,20 @@ class EDMDModel:
 
     # ------------------------------------------------------------------ one realisation
 
-    def _stage(self, s, target, sampling, ck, meta, label):
-        """Run to ``target`` collisions in tenths, rewriting the checkpoint after each."""
-        start = s.collisions
-        chunk = max(1, (target - start) // 10)
+    def _stage(self, s, first, target, sampling, ck, meta, label):
+        """Run the stage from ``first`` to ``target`` collisions in tenths (counted from
+        ``first``, so a continued run stops where the uninterrupted one did), rewriting the
+        checkpoint after each; in the warm-up (not ``sampling``) the cell lists are fitted to the
+        bed after each tenth (:meth:`~granpetsc_edmd.system.EDMDSystem.fit_cells`)."""
+        chunk = max(1, (target - first) // 10)
         while s.collisions < target:
-            s.run(min(target, s.collisions + chunk), sampling=sampling)
+            done = (s.collisions - first) // chunk + 1
+            s.run(min(target, first + done * chunk), sampling=sampling)
+            width = None if sampling else s.fit_cells()
             self.write_checkpoint(ck, s, meta)
-            log.info("realisation %d %s: %d collisions, t = %.4g s", meta["realisation"], label,
-                     s.collisions, s.time)
+            log.info("realisation %d %s: %d collisions, t = %.4g s%s", meta["realisation"], label,
+                     s.collisions, s.time, "" if width is None else
+                     f"; cells fitted to the bed, {width / s.P[K.DIAM]:.3g} d wide")
 
     def run_realisation(self, k, outdir):
         """Warm-up and sampled run of realisation k; returns its raw results (a dict)."""
@@ -154,16 +159,12 @@ class EDMDModel:
         clock, cpu = time.perf_counter(), time.process_time()
         warm, total = ed.warmup_collisions, ed.warmup_collisions + ed.collisions
         if meta["stage"] == "warmup":
-            self._stage(s, warm, False, ck, meta, "warm-up")
-            width = s.fit_cells()
-            if width is not None:
-                log.info("realisation %d: cells fitted to the bed, %.3g d wide", k,
-                         width / s.P[K.DIAM])
+            self._stage(s, 0, warm, False, ck, meta, "warm-up")
             s.start_sampling()
             meta.update(stage="sampling", energy_initial=s.energy(), t_sample_start=s.time,
                         collisions_sample_start=s.collisions,
                         events_sample_start=int(s.ist[K.EVENTS]))
-        self._stage(s, total, True, ck, meta, "sampling")
+        self._stage(s, warm, total, True, ck, meta, "sampling")
         wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
         self.write_checkpoint(ck, s, meta)
         nsamp = int(s.ist[K.NSAMP])
