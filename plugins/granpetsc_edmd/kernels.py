@@ -37,7 +37,10 @@ h(t) = z(t) − d/2 − z_b(t), bracketed by the times the parabola enters the b
 [min z_b, max z_b] + d/2 and leaves it below, then a safeguarded Newton iteration from the left:
 with h'' ≥ −M (M = g + max|z_b''|) the curve h(t) + h'(t)s − M s²/2 bounds h from below, so
 stepping to its first zero never passes a root of h (no early root is missed, grazing included)
-and converges quadratically onto a crossing; the lid likewise with h = z_b + H − d/2 − z.
+and converges quadratically onto a crossing; where the grain is out of the band (a rebound) it
+goes straight to the parabola's return into it.  The time up to which a search proved no
+contact is kept per grain and flight (``gs[i, BLO]``), and the search after a crossing starts
+there.  The lid likewise with h = z_b + H − d/2 − z (``gs[i, LLO]``).
 
 Inelastic collapse: the TC model (Luding & McNamara 1998): a collision whose grain(s) collided
 less than t_c before uses restitution 1; and, optionally, a collision approaching slower than
@@ -76,8 +79,10 @@ FM, RATIO, DUTY, WIDTH = range(30, 34)
 
 # columns of the float grain record ``gs`` after position (0-2) and velocity (3-5): the state's
 # time, the last collision's, the remembered non-crossing event's and the next crossing's per axis
-# (XT + 0..2); 16 columns, two cache lines (state and clock in the first, for the pair tests)
-T_STATE, T_LAST, BT, XT = 6, 7, 8, 9
+# (XT + 0..2) and the base's and lid's search frontiers (BLO, LLO: on the current flight no
+# contact before these times); 16 columns, two cache lines (state and clock in the first, for
+# the pair tests)
+T_STATE, T_LAST, BT, XT, BLO, LLO = 6, 7, 8, 9, 12, 13
 NGS = 16
 # columns of the integer grain record ``gi`` (int32, 16 columns, one cache line): cell
 # coordinates (CX + 0..2), cell-list links, the scheduled crossing's face (−1: the remembered
@@ -273,67 +278,84 @@ def _first_root(P, t0, z0, w, g, sign, offset, tstart, tend, tol, ist):
     """First root in [tstart, tend] (absolute times) of h(t) = sign·(z(t) − z_b(t)) − offset,
     z(t) = z0 + w(t − t0) − g(t − t0)²/2, h(tstart) ≥ 0.  Safeguarded Newton from the left (see
     the module docstring): each step goes to the first zero of the lower bound
-    h + h's − Ms²/2, so no root is passed.  Returns INF when none before ``tend``.
+    h + h's − Ms²/2, so no root is passed; where the grain is out of the band the wall sweeps
+    (h ≥ sign·z − offset − max|z_b| > 0) it goes straight to the parabola's return into it.
+    Returns (root, frontier): the root, or INF when none before ``tend``, and the time up to
+    which there is proven to be none (the last iterate, beyond ``tend``), from which a later
+    search on the same flight may start.
     """
-    _, zb2max = _zb_bound(P)
+    zbmax, zb2max = _zb_bound(P)
     if sign > 0.0:
         M = g + zb2max      # h'' = −g − z_b'' ≥ −(g + max|z_b''|)
     else:
         M = zb2max - g      # h'' = z_b'' + g ≥ −(max|z_b''| − g)
+    edge = offset + zbmax   # the band's edge on the grain's side: sign·z > edge is out of it
     t = tstart
     for _ in range(100000):
         ist[NROOT] += 1
         tau = t - t0
+        z = z0 + w * tau - 0.5 * g * tau * tau
+        if sign * z > edge:
+            wz = w - g * tau
+            t += _descend_to(z, wz, g, edge) if sign > 0.0 else _rise_to(z, wz, g, -edge)
+            if t > tend:
+                return INF, t
+            tau = t - t0
+            z = z0 + w * tau - 0.5 * g * tau * tau
         zb, vb, _ab = base_motion(P, t)
-        h = sign * (z0 + w * tau - 0.5 * g * tau * tau - zb) - offset
+        h = sign * (z - zb) - offset
         hp = sign * (w - g * tau - vb)
         if h <= tol and hp < 0.0:
-            return t
+            return t, t
         hh = h if h > 0.0 else 0.0
         if M > 0.0:
             s = (hp + math.sqrt(hp * hp + 2.0 * M * hh)) / M
         elif hp < 0.0:
             s = hh / (-hp)
         else:
-            return INF
+            return INF, INF
         if s < 1e-15 * (1.0 + abs(t)):
             s = 1e-15 * (1.0 + abs(t))
         t = t + s
         if t > tend:
-            return INF
-    return t  # a grazing approach that never separates within the cap: collide there
+            return INF, t
+    return t, t  # a grazing approach that never separates within the cap: collide there
 
 
 @njit(cache=True, error_model="numpy")
-def base_time(P, s6, t, limit, ist):
-    """Time of the next base collision of a grain with state ``s6`` at t; INF if after ``limit``."""
+def base_time(P, s6, t, limit, ist, start):
+    """(time, frontier) of the next base collision of a grain with state ``s6`` at t: the time
+    (INF if after ``limit``) and the time before which it is proven none (:func:`_first_root`);
+    the search starts at ``start`` if later than t, a frontier of an earlier search on the same
+    flight."""
     g, rad = P[GRAV], 0.5 * P[DIAM]
     zbmax, _ = _zb_bound(P)
     z, w = s6[2], s6[5]
     if zbmax == 0.0:  # static base: the parabola's root
         tau = _fall_to(z, w, g, rad)
-        return t + tau if t + tau <= limit else INF
-    ta = t + _descend_to(z, w, g, zbmax + rad)
+        return (t + tau if t + tau <= limit else INF), start
+    ta = max(t + _descend_to(z, w, g, zbmax + rad), start)
     if ta > limit:
-        return INF
+        return INF, ta
     tb = t + _descend_to(z, w, g, -zbmax + rad)
     tol = 1e-20 * P[DIAM]
     return _first_root(P, t, z, w, g, 1.0, rad, ta, min(tb, limit), tol, ist)
 
 
 @njit(cache=True, error_model="numpy")
-def lid_time(P, s6, t, limit, ist):
-    """Time of the next lid collision (lid at z_b(t) + H) of a grain with state ``s6`` at t."""
+def lid_time(P, s6, t, limit, ist, start):
+    """(time, frontier) of the next lid collision (lid at z_b(t) + H) of a grain with state
+    ``s6`` at t, as :func:`base_time`."""
     g, rad, H = P[GRAV], 0.5 * P[DIAM], P[HLID]
     zbmax, _ = _zb_bound(P)
     z, w = s6[2], s6[5]
     if zbmax == 0.0:
         tau = _rise_to(z, w, g, H - rad)
-        return t + tau if t + tau <= limit else INF
+        return (t + tau if t + tau <= limit else INF), start
     low = H - zbmax - rad  # the lowest lid position, less a radius
-    ta = t if z >= low else t + _rise_to(z, w, g, low)
+    ta = max(t if z >= low else t + _rise_to(z, w, g, low), start)
     if ta > limit:
-        return INF
+        return INF, ta
     # the window closes when the grain falls back below the lowest lid position
     if g > 0.0:
         tapex = t + max(w / g, 0.0)
@@ -637,12 +659,14 @@ def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, a
     tcross, face = cross_time(P, si, gs, gi, i, t, axis)
     if walls:
         reach_base, reach_lid = _walls_in_reach(P, gi[i, CX + 2])
+        if axis < 0:  # a new flight: no frontier yet
+            gs[i, BLO], gs[i, LLO] = t, t
         if reach_base:
-            tb = base_time(P, si, t, min(best, tcross), ist)
+            tb, gs[i, BLO] = base_time(P, si, t, min(best, tcross), ist, gs[i, BLO])
             if tb < best:
                 best, partner = tb, BASE
         if reach_lid:
-            tlid = lid_time(P, si, t, min(best, tcross), ist)
+            tlid, gs[i, LLO] = lid_time(P, si, t, min(best, tcross), ist, gs[i, LLO])
             if tlid < best:
                 best, partner = tlid, LID
     if axis < 0 or partner != gi[i, BP]:  # a new event; a kept one keeps the counter it had
