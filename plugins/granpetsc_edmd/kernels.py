@@ -576,7 +576,7 @@ def schedule(hkey, heap, i, t):
 
 
 # ----------------------------------------------------------------------------- prediction
-# _scan_cell and _schedule_best are inlined (numba IR) into the two prediction kernels: on a quiet
+# _scan_list and _schedule_best are inlined (numba IR) into the two prediction kernels: on a quiet
 # machine 0.41-0.50 M collisions/CPU-s with it against 0.35 without (tools/edmd_throughput.py
 # --grains 1000 --dem-steps 0). Inlining the small helpers (pair_time, cross_time, schedule) as
 # well gave no gain beyond the noise but raised the first (uncached) compile of these kernels
@@ -606,10 +606,13 @@ def schedule(hkey, heap, i, t):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _scan_cell(P, gs, head, gi, i, t, c, si, best, partner):
-    """Earliest pair event of grain i (state ``si`` at t) with the grains of cell c."""
+def _scan_list(P, gs, gi, i, t, k, si, best, partner):
+    """Earliest pair event of grain i (state ``si`` at t) with grain k and those after it in
+    its cell's list.  The prediction kernels first gather the heads of the occupied cells in
+    reach into a scratch list ``sc`` (the occupancy test a branch-free count, no branch per
+    cell that the CPU cannot predict, most cells being empty in a dilute bed) and then scan
+    those lists."""
     g = P[GRAV]
-    k = head[c]
     while k >= 0:
         if k != i:
             tau = t - gs[k, T_STATE]
@@ -682,8 +685,7 @@ def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, a
 
 
 @njit(cache=True, error_model="numpy")
-def predict(P, gs, gi, head, hkey, heap, ist, i, t,
-            si):
+def predict(P, gs, gi, head, hkey, heap, ist, i, t, si, sc):
     """Schedule grain i's earliest event after time t: pairs over the 27 cells around it, the
     walls, its cell crossing."""
     at_time(gs, i, t, P[GRAV], si)
@@ -694,6 +696,7 @@ def predict(P, gs, gi, head, hkey, heap, ist, i, t,
     xs = (_wrap(cx - 1, ncx, per), np.int64(cx), _wrap(cx + 1, ncx, per))
     ys = (_wrap(cy - 1, ncy, per), np.int64(cy), _wrap(cy + 1, ncy, per))
     zs = (_wrap(cz - 1, ncz, per), np.int64(cz), _wrap(cz + 1, ncz, per))
+    n = 0
     for z in zs:
         if z < 0:
             continue
@@ -703,8 +706,11 @@ def predict(P, gs, gi, head, hkey, heap, ist, i, t,
             c0 = ncx * (y + ncy * z)
             for x in xs:
                 if x >= 0:
-                    best, partner = _scan_cell(P, gs, head, gi, i, t, c0 + x, si, best,
-                                               partner)
+                    k = head[c0 + x]
+                    sc[n] = k
+                    n += k >= 0
+    for m in range(n):
+        best, partner = _scan_list(P, gs, gi, i, t, sc[m], si, best, partner)
     if not per:
         ts = side_time(P, si, t)
         if ts < best:
@@ -713,7 +719,7 @@ def predict(P, gs, gi, head, hkey, heap, ist, i, t,
 
 
 @njit(cache=True, error_model="numpy")
-def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si):
+def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si, sc):
     """Re-schedule grain i after it crossed ``face`` into its current cell: its trajectory is
     unchanged, so its remembered non-crossing event still holds, only the 9 cells that have
     just come into range (the slab beyond the new cell) are searched, and the base and lid
@@ -732,6 +738,7 @@ def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si):
     q = _wrap(gi[i, CX + ax] + (1 if face % 2 == 1 else -1), n0, per)
     if q >= 0:
         c0 = q * stride[ax]
+        n = 0
         for d1 in range(-1, 2):
             u = _wrap(gi[i, CX + a1] + d1, n1, per)
             if u < 0:
@@ -740,8 +747,11 @@ def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si):
             for d2 in range(-1, 2):
                 w = _wrap(gi[i, CX + a2] + d2, n2, per)
                 if w >= 0:
-                    best, partner = _scan_cell(P, gs, head, gi, i, t, c1 + w * stride[a2],
-                                               si, best, partner)
+                    k = head[c1 + w * stride[a2]]
+                    sc[n] = k
+                    n += k >= 0
+        for m in range(n):
+            best, partner = _scan_list(P, gs, gi, i, t, sc[m], si, best, partner)
     walls = not per and gi[i, BP] != BASE and gi[i, BP] != LID
     _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, ax)
 
@@ -960,9 +970,9 @@ def initialise(P, gs, gi, head, hkey, heap, ist, fst):
         heap[0, i] = i
         heap[1, i] = i
     si = np.empty(6)
+    sc = np.empty(27, np.int64)
     for i in range(gs.shape[0]):
-        predict(P, gs, gi, head, hkey, heap, ist, i,
-                fst[T_NOW], si)
+        predict(P, gs, gi, head, hkey, heap, ist, i, fst[T_NOW], si, sc)
 
 
 @njit(cache=True, error_model="numpy")
@@ -995,6 +1005,7 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
     """
     si = np.empty(6)
     sj = np.empty(6)
+    sc = np.empty(27, np.int64)
     dts = P[DTS]
     debug = P[DEBUG] != 0.0
     while True:
@@ -1024,13 +1035,13 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
             ist[EVENTS] += 1
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
-            predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, te, face, si)
+            predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, te, face, si, sc)
             continue
         j = gi[i, BP]
         if j >= 0:
             if gi[i, BC] != gi[j, CNT]:
                 ist[REPREDICT] += 1
-                predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
+                predict(P, gs, gi, head, hkey, heap, ist, i, te, si, sc)
                 continue
             collide_pair(P, gs, i, j, te, acc, ist, log)
             gi[i, CNT] += 1
@@ -1039,8 +1050,8 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
                 overlap_check(P, gs, j, te, acc, ist, si, sj)
-            predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
-            predict(P, gs, gi, head, hkey, heap, ist, j, te, si)
+            predict(P, gs, gi, head, hkey, heap, ist, i, te, si, sc)
+            predict(P, gs, gi, head, hkey, heap, ist, j, te, si, sc)
             continue
         if j != NONE:
             collide_wall(P, gs, i, j, te, acc, ist, log)
@@ -1048,7 +1059,7 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
         ist[EVENTS] += 1
         if debug:
             overlap_check(P, gs, i, te, acc, ist, si, sj)
-        predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
+        predict(P, gs, gi, head, hkey, heap, ist, i, te, si, sc)
 
 
 # ----------------------------------------------------------------------------- insertion
