@@ -390,24 +390,23 @@ def side_time(P, s6, t):
 @njit(cache=True, error_model="numpy")
 def pair_time(P, rx, ry, rz, vx, vy, vz, t):
     """Time of the next contact |r + v τ| = d of two grains whose separation r = r_i − r_j and
-    relative velocity v are given at time t; INF if none."""
+    relative velocity v are given at time t; INF if none.  The rejection (receding, b ≥ 0, or
+    passing by, b² ≤ a c: nearly every pair of a scan) is one branch on quantities computed
+    without a branch, which the CPU predicts well, rather than b's sign, which it cannot."""
     if P[GEOM] == 1.0:
         L = P[BOX]
         rx -= L * math.floor(rx / L + 0.5)
         ry -= L * math.floor(ry / L + 0.5)
         rz -= L * math.floor(rz / L + 0.5)
     b = rx * vx + ry * vy + rz * vz
-    if b >= 0.0:
-        return INF
     d = P[DIAM]
     c = rx * rx + ry * ry + rz * rz - d * d
-    if c <= 0.0:
-        return t
-    a = vx * vx + vy * vy + vz * vz
-    disc = b * b - a * c
-    if disc <= 0.0:
-        return INF
-    return t + c / (-b + math.sqrt(disc))
+    disc = b * b - (vx * vx + vy * vy + vz * vz) * c
+    if (b < 0.0) & (disc > 0.0):  # approaching and meeting (disc > 0 whenever c ≤ 0)
+        if c <= 0.0:
+            return t
+        return t + c / (-b + math.sqrt(disc))
+    return INF
 
 
 # ----------------------------------------------------------------------------- cells
@@ -478,21 +477,22 @@ def _axis_cross(P, s6, gi, i, ax, t):
     lo = P[X0 + ax] + ci * w
     q, v = s6[ax], s6[3 + ax]
     hi = lo + w
-    if ax < 2 or g == 0.0:
-        if v > 0.0 and (per or ci < n - 1):
-            return t + max(hi - q, 0.0) / v, 2 * ax + 1
-        if v < 0.0 and (per or ci > 0):
-            return t + max(q - lo, 0.0) / (-v), 2 * ax
-        return INF, -1
-    if ci < n - 1:
-        tau = _rise_to(q, v, g, hi)
-        if tau < INF:  # a rise through the upper face comes before any fall
-            return t + tau, 5
-    if ci > 0:
-        tau = _fall_to(q, v, g, lo)
-        if tau < INF:
-            return t + tau, 4
-    return INF, -1
+    if ax < 2 or g == 0.0:  # straight: the face ahead, selected without a branch on v's sign
+        up = v > 0.0
+        ok = (up & (per | (ci < n - 1))) | ((v < 0.0) & (per | (ci > 0)))
+        tc = t + max(hi - q if up else q - lo, 0.0) / abs(v)
+        return (tc if ok else INF), (2 * ax + up if ok else -1)
+    # vertical (g > 0): a rise through the upper face comes before any fall; both times are
+    # computed (as _rise_to and _fall_to would) and selected without a branch on v's sign
+    rise, fall = hi - q, q - lo
+    disc = v * v - 2.0 * g * rise
+    up = (ci < n - 1) & (v > 0.0) & (disc >= 0.0)
+    t_up = max(2.0 * rise / (v + math.sqrt(max(disc, 0.0))), 0.0)
+    s = math.sqrt(max(v * v + 2.0 * g * fall, 0.0))
+    t_down = max((v + s) / g if v >= 0.0 else 2.0 * fall / (s - v), 0.0)
+    if up:
+        return t + t_up, 5
+    return (t + t_down if ci > 0 else INF), (4 if ci > 0 else -1)
 
 
 @njit(cache=True, error_model="numpy")
