@@ -603,6 +603,26 @@ def schedule(hkey, heap, i, t):
 # remembered cell width / |v| (no division) 0.98x; prefetching every scanned cell's first grain
 # before the scan 0.94x and 0.96x; the neighbour loops over one flat cell counter 0.66x;
 # inlining _axis_cross 1.02x and 0.98x.
+# 2026-12-20 03:20-04:00 UTC, the 1 000-grain bed, load 0.9-1.8 (another engineer's job on the
+# other core); each change alternated in one process with the commit before it, on copies of one
+# warmed state (the median of 20-40 ratios of 75 000-collision chunks per run; the loop against
+# itself gives 0.99 and 1.04, the noise of a run): the root search's jump over a rebound out of
+# the band and its per-flight frontier (root iterations per base collision 18.6 -> 8.0) 1.04x
+# and 1.06x; gathering the occupied cells' heads before the scans 1.02x in
+# predict_after_crossing, then 1.06x more in predict; pair_time's one-branch rejection 1.09x,
+# 1.01x, 1.04x; a straight axis' face by selects 1.04x, 1.02x; the vertical axis' rise and fall
+# both computed and selected 1.03-1.06x (four runs).  Where the time goes now (perf, 03:52 UTC):
+# predict_after_crossing 28 %, predict 17 %, the sift-down 14 %, advance 10 % (half its samples
+# on pushing the exploded array arguments of its calls), _axis_cross 9 %, cross_time 7 %,
+# crossing 6.5 %, the root search with its sincos 4 %.  Tried and dropped: a bottom-up sift-down (Wegener, the
+# same places) 0.96x, 0.99x; unsigned places in the sift-down (no wrap-around code for negative
+# indices) 0.95-1.04x, 1.01x on the mean of four runs; prefetching the gathered cells' first
+# grains before the scan 0.94x; cross_time calling _axis_cross once outside its loop after a
+# crossing 0.95x, also with the earliest axis selected from values loaded beforehand 0.98x;
+# _axis_cross with scalar arguments instead of arrays 1.00x.  Cells taller than wide (1.5 and 2
+# times the width: 4.6 and 4.1 crossings per collision instead of 5.3) gave 0.91x and 0.87x, the
+# grid's top lowered to 20 d or 12 d (all above in the top layer) 0.85x and 0.80x (single runs of
+# tools/edmd_throughput.py --collisions 300, one after another, against the automatic cells).
 
 
 @njit(cache=True, error_model="numpy", inline="always")
