@@ -623,6 +623,9 @@ def schedule(hkey, heap, i, t):
 # times the width: 4.6 and 4.1 crossings per collision instead of 5.3) gave 0.91x and 0.87x, the
 # grid's top lowered to 20 d or 12 d (all above in the top layer) 0.85x and 0.80x (single runs of
 # tools/edmd_throughput.py --collisions 300, one after another, against the automatic cells).
+# With these changes the automatic cell size is still as good as any near it: cubic cells of
+# 2.1, 2.6 (the automatic one), 3.0 and 3.2 d gave 0.67, 0.71, 0.71 and 0.71 M collisions/CPU-s
+# (means of two rounds of 500 collisions per grain, 04:06 UTC, load 0.7-0.8).
 
 
 @njit(cache=True, error_model="numpy", inline="always")
