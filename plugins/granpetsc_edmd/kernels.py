@@ -37,7 +37,10 @@ h(t) = z(t) − d/2 − z_b(t), bracketed by the times the parabola enters the b
 [min z_b, max z_b] + d/2 and leaves it below, then a safeguarded Newton iteration from the left:
 with h'' ≥ −M (M = g + max|z_b''|) the curve h(t) + h'(t)s − M s²/2 bounds h from below, so
 stepping to its first zero never passes a root of h (no early root is missed, grazing included)
-and converges quadratically onto a crossing; the lid likewise with h = z_b + H − d/2 − z.
+and converges quadratically onto a crossing; where the grain is out of the band (a rebound) it
+goes straight to the parabola's return into it.  The time up to which a search proved no
+contact is kept per grain and flight (``gs[i, BLO]``), and the search after a crossing starts
+there.  The lid likewise with h = z_b + H − d/2 − z (``gs[i, LLO]``).
 
 Inelastic collapse: the TC model (Luding & McNamara 1998): a collision whose grain(s) collided
 less than t_c before uses restitution 1; and, optionally, a collision approaching slower than
@@ -76,8 +79,10 @@ FM, RATIO, DUTY, WIDTH = range(30, 34)
 
 # columns of the float grain record ``gs`` after position (0-2) and velocity (3-5): the state's
 # time, the last collision's, the remembered non-crossing event's and the next crossing's per axis
-# (XT + 0..2); 16 columns, two cache lines (state and clock in the first, for the pair tests)
-T_STATE, T_LAST, BT, XT = 6, 7, 8, 9
+# (XT + 0..2) and the base's and lid's search frontiers (BLO, LLO: on the current flight no
+# contact before these times); 16 columns, two cache lines (state and clock in the first, for
+# the pair tests)
+T_STATE, T_LAST, BT, XT, BLO, LLO = 6, 7, 8, 9, 12, 13
 NGS = 16
 # columns of the integer grain record ``gi`` (int32, 16 columns, one cache line): cell
 # coordinates (CX + 0..2), cell-list links, the scheduled crossing's face (−1: the remembered
@@ -273,67 +278,84 @@ def _first_root(P, t0, z0, w, g, sign, offset, tstart, tend, tol, ist):
     """First root in [tstart, tend] (absolute times) of h(t) = sign·(z(t) − z_b(t)) − offset,
     z(t) = z0 + w(t − t0) − g(t − t0)²/2, h(tstart) ≥ 0.  Safeguarded Newton from the left (see
     the module docstring): each step goes to the first zero of the lower bound
-    h + h's − Ms²/2, so no root is passed.  Returns INF when none before ``tend``.
+    h + h's − Ms²/2, so no root is passed; where the grain is out of the band the wall sweeps
+    (h ≥ sign·z − offset − max|z_b| > 0) it goes straight to the parabola's return into it.
+    Returns (root, frontier): the root, or INF when none before ``tend``, and the time up to
+    which there is proven to be none (the last iterate, beyond ``tend``), from which a later
+    search on the same flight may start.
     """
-    _, zb2max = _zb_bound(P)
+    zbmax, zb2max = _zb_bound(P)
     if sign > 0.0:
         M = g + zb2max      # h'' = −g − z_b'' ≥ −(g + max|z_b''|)
     else:
         M = zb2max - g      # h'' = z_b'' + g ≥ −(max|z_b''| − g)
+    edge = offset + zbmax   # the band's edge on the grain's side: sign·z > edge is out of it
     t = tstart
     for _ in range(100000):
         ist[NROOT] += 1
         tau = t - t0
+        z = z0 + w * tau - 0.5 * g * tau * tau
+        if sign * z > edge:
+            wz = w - g * tau
+            t += _descend_to(z, wz, g, edge) if sign > 0.0 else _rise_to(z, wz, g, -edge)
+            if t > tend:
+                return INF, t
+            tau = t - t0
+            z = z0 + w * tau - 0.5 * g * tau * tau
         zb, vb, _ab = base_motion(P, t)
-        h = sign * (z0 + w * tau - 0.5 * g * tau * tau - zb) - offset
+        h = sign * (z - zb) - offset
         hp = sign * (w - g * tau - vb)
         if h <= tol and hp < 0.0:
-            return t
+            return t, t
         hh = h if h > 0.0 else 0.0
         if M > 0.0:
             s = (hp + math.sqrt(hp * hp + 2.0 * M * hh)) / M
         elif hp < 0.0:
             s = hh / (-hp)
         else:
-            return INF
+            return INF, INF
         if s < 1e-15 * (1.0 + abs(t)):
             s = 1e-15 * (1.0 + abs(t))
         t = t + s
         if t > tend:
-            return INF
-    return t  # a grazing approach that never separates within the cap: collide there
+            return INF, t
+    return t, t  # a grazing approach that never separates within the cap: collide there
 
 
 @njit(cache=True, error_model="numpy")
-def base_time(P, s6, t, limit, ist):
-    """Time of the next base collision of a grain with state ``s6`` at t; INF if after ``limit``."""
+def base_time(P, s6, t, limit, ist, start):
+    """(time, frontier) of the next base collision of a grain with state ``s6`` at t: the time
+    (INF if after ``limit``) and the time before which it is proven none (:func:`_first_root`);
+    the search starts at ``start`` if later than t, a frontier of an earlier search on the same
+    flight."""
     g, rad = P[GRAV], 0.5 * P[DIAM]
     zbmax, _ = _zb_bound(P)
     z, w = s6[2], s6[5]
     if zbmax == 0.0:  # static base: the parabola's root
         tau = _fall_to(z, w, g, rad)
-        return t + tau if t + tau <= limit else INF
-    ta = t + _descend_to(z, w, g, zbmax + rad)
+        return (t + tau if t + tau <= limit else INF), start
+    ta = max(t + _descend_to(z, w, g, zbmax + rad), start)
     if ta > limit:
-        return INF
+        return INF, ta
     tb = t + _descend_to(z, w, g, -zbmax + rad)
     tol = 1e-20 * P[DIAM]
     return _first_root(P, t, z, w, g, 1.0, rad, ta, min(tb, limit), tol, ist)
 
 
 @njit(cache=True, error_model="numpy")
-def lid_time(P, s6, t, limit, ist):
-    """Time of the next lid collision (lid at z_b(t) + H) of a grain with state ``s6`` at t."""
+def lid_time(P, s6, t, limit, ist, start):
+    """(time, frontier) of the next lid collision (lid at z_b(t) + H) of a grain with state
+    ``s6`` at t, as :func:`base_time`."""
     g, rad, H = P[GRAV], 0.5 * P[DIAM], P[HLID]
     zbmax, _ = _zb_bound(P)
     z, w = s6[2], s6[5]
     if zbmax == 0.0:
         tau = _rise_to(z, w, g, H - rad)
-        return t + tau if t + tau <= limit else INF
+        return (t + tau if t + tau <= limit else INF), start
     low = H - zbmax - rad  # the lowest lid position, less a radius
-    ta = t if z >= low else t + _rise_to(z, w, g, low)
+    ta = max(t if z >= low else t + _rise_to(z, w, g, low), start)
     if ta > limit:
-        return INF
+        return INF, ta
     # the window closes when the grain falls back below the lowest lid position
     if g > 0.0:
         tapex = t + max(w / g, 0.0)
@@ -368,24 +390,23 @@ def side_time(P, s6, t):
 @njit(cache=True, error_model="numpy")
 def pair_time(P, rx, ry, rz, vx, vy, vz, t):
     """Time of the next contact |r + v τ| = d of two grains whose separation r = r_i − r_j and
-    relative velocity v are given at time t; INF if none."""
+    relative velocity v are given at time t; INF if none.  The rejection (receding, b ≥ 0, or
+    passing by, b² ≤ a c: nearly every pair of a scan) is one branch on quantities computed
+    without a branch, which the CPU predicts well, rather than b's sign, which it cannot."""
     if P[GEOM] == 1.0:
         L = P[BOX]
         rx -= L * math.floor(rx / L + 0.5)
         ry -= L * math.floor(ry / L + 0.5)
         rz -= L * math.floor(rz / L + 0.5)
     b = rx * vx + ry * vy + rz * vz
-    if b >= 0.0:
-        return INF
     d = P[DIAM]
     c = rx * rx + ry * ry + rz * rz - d * d
-    if c <= 0.0:
-        return t
-    a = vx * vx + vy * vy + vz * vz
-    disc = b * b - a * c
-    if disc <= 0.0:
-        return INF
-    return t + c / (-b + math.sqrt(disc))
+    disc = b * b - (vx * vx + vy * vy + vz * vz) * c
+    if (b < 0.0) & (disc > 0.0):  # approaching and meeting (disc > 0 whenever c ≤ 0)
+        if c <= 0.0:
+            return t
+        return t + c / (-b + math.sqrt(disc))
+    return INF
 
 
 # ----------------------------------------------------------------------------- cells
@@ -456,21 +477,22 @@ def _axis_cross(P, s6, gi, i, ax, t):
     lo = P[X0 + ax] + ci * w
     q, v = s6[ax], s6[3 + ax]
     hi = lo + w
-    if ax < 2 or g == 0.0:
-        if v > 0.0 and (per or ci < n - 1):
-            return t + max(hi - q, 0.0) / v, 2 * ax + 1
-        if v < 0.0 and (per or ci > 0):
-            return t + max(q - lo, 0.0) / (-v), 2 * ax
-        return INF, -1
-    if ci < n - 1:
-        tau = _rise_to(q, v, g, hi)
-        if tau < INF:  # a rise through the upper face comes before any fall
-            return t + tau, 5
-    if ci > 0:
-        tau = _fall_to(q, v, g, lo)
-        if tau < INF:
-            return t + tau, 4
-    return INF, -1
+    if ax < 2 or g == 0.0:  # straight: the face ahead, selected without a branch on v's sign
+        up = v > 0.0
+        ok = (up & (per | (ci < n - 1))) | ((v < 0.0) & (per | (ci > 0)))
+        tc = t + max(hi - q if up else q - lo, 0.0) / abs(v)
+        return (tc if ok else INF), (2 * ax + up if ok else -1)
+    # vertical (g > 0): a rise through the upper face comes before any fall; both times are
+    # computed (as _rise_to and _fall_to would) and selected without a branch on v's sign
+    rise, fall = hi - q, q - lo
+    disc = v * v - 2.0 * g * rise
+    up = (ci < n - 1) & (v > 0.0) & (disc >= 0.0)
+    t_up = max(2.0 * rise / (v + math.sqrt(max(disc, 0.0))), 0.0)
+    s = math.sqrt(max(v * v + 2.0 * g * fall, 0.0))
+    t_down = max((v + s) / g if v >= 0.0 else 2.0 * fall / (s - v), 0.0)
+    if up:
+        return t + t_up, 5
+    return (t + t_down if ci > 0 else INF), (4 if ci > 0 else -1)
 
 
 @njit(cache=True, error_model="numpy")
@@ -554,7 +576,7 @@ def schedule(hkey, heap, i, t):
 
 
 # ----------------------------------------------------------------------------- prediction
-# _scan_cell and _schedule_best are inlined (numba IR) into the two prediction kernels: on a quiet
+# _scan_list and _schedule_best are inlined (numba IR) into the two prediction kernels: on a quiet
 # machine 0.41-0.50 M collisions/CPU-s with it against 0.35 without (tools/edmd_throughput.py
 # --grains 1000 --dem-steps 0). Inlining the small helpers (pair_time, cross_time, schedule) as
 # well gave no gain beyond the noise but raised the first (uncached) compile of these kernels
@@ -581,13 +603,39 @@ def schedule(hkey, heap, i, t):
 # remembered cell width / |v| (no division) 0.98x; prefetching every scanned cell's first grain
 # before the scan 0.94x and 0.96x; the neighbour loops over one flat cell counter 0.66x;
 # inlining _axis_cross 1.02x and 0.98x.
+# 2026-12-20 03:20-04:00 UTC, the 1 000-grain bed, load 0.9-1.8 (another engineer's job on the
+# other core); each change alternated in one process with the commit before it, on copies of one
+# warmed state (the median of 20-40 ratios of 75 000-collision chunks per run; the loop against
+# itself gives 0.99 and 1.04, the noise of a run): the root search's jump over a rebound out of
+# the band and its per-flight frontier (root iterations per base collision 18.6 -> 8.0) 1.04x
+# and 1.06x; gathering the occupied cells' heads before the scans 1.02x in
+# predict_after_crossing, then 1.06x more in predict; pair_time's one-branch rejection 1.09x,
+# 1.01x, 1.04x; a straight axis' face by selects 1.04x, 1.02x; the vertical axis' rise and fall
+# both computed and selected 1.03-1.06x (four runs).  Where the time goes now (perf, 03:52 UTC):
+# predict_after_crossing 28 %, predict 17 %, the sift-down 14 %, advance 10 % (half its samples
+# on pushing the exploded array arguments of its calls), _axis_cross 9 %, cross_time 7 %,
+# crossing 6.5 %, the root search with its sincos 4 %.  Tried and dropped: a bottom-up sift-down (Wegener, the
+# same places) 0.96x, 0.99x; unsigned places in the sift-down (no wrap-around code for negative
+# indices) 0.95-1.04x, 1.01x on the mean of four runs; prefetching the gathered cells' first
+# grains before the scan 0.94x; cross_time calling _axis_cross once outside its loop after a
+# crossing 0.95x, also with the earliest axis selected from values loaded beforehand 0.98x;
+# _axis_cross with scalar arguments instead of arrays 1.00x.  Cells taller than wide (1.5 and 2
+# times the width: 4.6 and 4.1 crossings per collision instead of 5.3) gave 0.91x and 0.87x, the
+# grid's top lowered to 20 d or 12 d (all above in the top layer) 0.85x and 0.80x (single runs of
+# tools/edmd_throughput.py --collisions 300, one after another, against the automatic cells).
+# With these changes the automatic cell size is still as good as any near it: cubic cells of
+# 2.1, 2.6 (the automatic one), 3.0 and 3.2 d gave 0.67, 0.71, 0.71 and 0.71 M collisions/CPU-s
+# (means of two rounds of 500 collisions per grain, 04:06 UTC, load 0.7-0.8).
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _scan_cell(P, gs, head, gi, i, t, c, si, best, partner):
-    """Earliest pair event of grain i (state ``si`` at t) with the grains of cell c."""
+def _scan_list(P, gs, gi, i, t, k, si, best, partner):
+    """Earliest pair event of grain i (state ``si`` at t) with grain k and those after it in
+    its cell's list.  The prediction kernels first gather the heads of the occupied cells in
+    reach into a scratch list ``sc`` (the occupancy test a branch-free count, no branch per
+    cell that the CPU cannot predict, most cells being empty in a dilute bed) and then scan
+    those lists."""
     g = P[GRAV]
-    k = head[c]
     while k >= 0:
         if k != i:
             tau = t - gs[k, T_STATE]
@@ -637,12 +685,14 @@ def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, a
     tcross, face = cross_time(P, si, gs, gi, i, t, axis)
     if walls:
         reach_base, reach_lid = _walls_in_reach(P, gi[i, CX + 2])
+        if axis < 0:  # a new flight: no frontier yet
+            gs[i, BLO], gs[i, LLO] = t, t
         if reach_base:
-            tb = base_time(P, si, t, min(best, tcross), ist)
+            tb, gs[i, BLO] = base_time(P, si, t, min(best, tcross), ist, gs[i, BLO])
             if tb < best:
                 best, partner = tb, BASE
         if reach_lid:
-            tlid = lid_time(P, si, t, min(best, tcross), ist)
+            tlid, gs[i, LLO] = lid_time(P, si, t, min(best, tcross), ist, gs[i, LLO])
             if tlid < best:
                 best, partner = tlid, LID
     if axis < 0 or partner != gi[i, BP]:  # a new event; a kept one keeps the counter it had
@@ -658,8 +708,7 @@ def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, a
 
 
 @njit(cache=True, error_model="numpy")
-def predict(P, gs, gi, head, hkey, heap, ist, i, t,
-            si):
+def predict(P, gs, gi, head, hkey, heap, ist, i, t, si, sc):
     """Schedule grain i's earliest event after time t: pairs over the 27 cells around it, the
     walls, its cell crossing."""
     at_time(gs, i, t, P[GRAV], si)
@@ -670,6 +719,7 @@ def predict(P, gs, gi, head, hkey, heap, ist, i, t,
     xs = (_wrap(cx - 1, ncx, per), np.int64(cx), _wrap(cx + 1, ncx, per))
     ys = (_wrap(cy - 1, ncy, per), np.int64(cy), _wrap(cy + 1, ncy, per))
     zs = (_wrap(cz - 1, ncz, per), np.int64(cz), _wrap(cz + 1, ncz, per))
+    n = 0
     for z in zs:
         if z < 0:
             continue
@@ -679,8 +729,11 @@ def predict(P, gs, gi, head, hkey, heap, ist, i, t,
             c0 = ncx * (y + ncy * z)
             for x in xs:
                 if x >= 0:
-                    best, partner = _scan_cell(P, gs, head, gi, i, t, c0 + x, si, best,
-                                               partner)
+                    k = head[c0 + x]
+                    sc[n] = k
+                    n += k >= 0
+    for m in range(n):
+        best, partner = _scan_list(P, gs, gi, i, t, sc[m], si, best, partner)
     if not per:
         ts = side_time(P, si, t)
         if ts < best:
@@ -689,7 +742,7 @@ def predict(P, gs, gi, head, hkey, heap, ist, i, t,
 
 
 @njit(cache=True, error_model="numpy")
-def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si):
+def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si, sc):
     """Re-schedule grain i after it crossed ``face`` into its current cell: its trajectory is
     unchanged, so its remembered non-crossing event still holds, only the 9 cells that have
     just come into range (the slab beyond the new cell) are searched, and the base and lid
@@ -708,6 +761,7 @@ def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si):
     q = _wrap(gi[i, CX + ax] + (1 if face % 2 == 1 else -1), n0, per)
     if q >= 0:
         c0 = q * stride[ax]
+        n = 0
         for d1 in range(-1, 2):
             u = _wrap(gi[i, CX + a1] + d1, n1, per)
             if u < 0:
@@ -716,8 +770,11 @@ def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si):
             for d2 in range(-1, 2):
                 w = _wrap(gi[i, CX + a2] + d2, n2, per)
                 if w >= 0:
-                    best, partner = _scan_cell(P, gs, head, gi, i, t, c1 + w * stride[a2],
-                                               si, best, partner)
+                    k = head[c1 + w * stride[a2]]
+                    sc[n] = k
+                    n += k >= 0
+        for m in range(n):
+            best, partner = _scan_list(P, gs, gi, i, t, sc[m], si, best, partner)
     walls = not per and gi[i, BP] != BASE and gi[i, BP] != LID
     _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, ax)
 
@@ -936,9 +993,9 @@ def initialise(P, gs, gi, head, hkey, heap, ist, fst):
         heap[0, i] = i
         heap[1, i] = i
     si = np.empty(6)
+    sc = np.empty(27, np.int64)
     for i in range(gs.shape[0]):
-        predict(P, gs, gi, head, hkey, heap, ist, i,
-                fst[T_NOW], si)
+        predict(P, gs, gi, head, hkey, heap, ist, i, fst[T_NOW], si, sc)
 
 
 @njit(cache=True, error_model="numpy")
@@ -971,6 +1028,7 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
     """
     si = np.empty(6)
     sj = np.empty(6)
+    sc = np.empty(27, np.int64)
     dts = P[DTS]
     debug = P[DEBUG] != 0.0
     while True:
@@ -1000,13 +1058,13 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
             ist[EVENTS] += 1
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
-            predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, te, face, si)
+            predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, te, face, si, sc)
             continue
         j = gi[i, BP]
         if j >= 0:
             if gi[i, BC] != gi[j, CNT]:
                 ist[REPREDICT] += 1
-                predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
+                predict(P, gs, gi, head, hkey, heap, ist, i, te, si, sc)
                 continue
             collide_pair(P, gs, i, j, te, acc, ist, log)
             gi[i, CNT] += 1
@@ -1015,8 +1073,8 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
                 overlap_check(P, gs, j, te, acc, ist, si, sj)
-            predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
-            predict(P, gs, gi, head, hkey, heap, ist, j, te, si)
+            predict(P, gs, gi, head, hkey, heap, ist, i, te, si, sc)
+            predict(P, gs, gi, head, hkey, heap, ist, j, te, si, sc)
             continue
         if j != NONE:
             collide_wall(P, gs, i, j, te, acc, ist, log)
@@ -1024,7 +1082,7 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
         ist[EVENTS] += 1
         if debug:
             overlap_check(P, gs, i, te, acc, ist, si, sj)
-        predict(P, gs, gi, head, hkey, heap, ist, i, te, si)
+        predict(P, gs, gi, head, hkey, heap, ist, i, te, si, sc)
 
 
 # ----------------------------------------------------------------------------- insertion
