@@ -162,10 +162,11 @@ class EDMDSystem:
     #: d, fewer crossing events for a few more pair tests; capped at 3 d).
     GRAINS_PER_CELL = 0.2
     #: Other grains per cell, as the average grain sees them, that :meth:`fit_cells` aims at.
-    #: On the 11 kHz mustard-seed beds of tools/edmd_throughput.py (1 000 grains, 1, 2 and 4
-    #: times half a monolayer) the fastest fixed cell widths were about 2, 1.3 and 1 d, where
-    #: this target gives 2.2, 1.3 and 1 d (the densities: :meth:`local_density`).
-    NEIGHBOURS_PER_CELL = 0.1
+    #: On the 11 kHz mustard-seed beds of tools/edmd_throughput.py (1 000 grains, 1 and 2 times
+    #: half a monolayer, ``--beds 1 2``) fixed cell widths of 2.2–3.0 d and 1.3–1.8 d were the
+    #: fastest, within the noise of each other (2026-12-20 04:12 UTC); this target gives 2.6 and
+    #: 1.5 d there, and d at 4 times (the densities: :meth:`local_density`).
+    NEIGHBOURS_PER_CELL = 0.15
     #: Side [d] of the cubes :meth:`local_density` counts the grains in.
     DENSITY_CUBE = 2.0
     #: Relative change of the cell width below which :meth:`fit_cells` keeps the cells.
