@@ -33,9 +33,9 @@ EVENT_KINDS = ("events", "pair", "base", "side", "lid", "cell_crossings", "repre
                "root_iterations")
 
 
-def edmd_case(n, warmup, per_grain, v_min, seed=1, bed=1.0):
+def edmd_case(n, warmup, per_grain, v_min, seed=1, bed=1.0, fit=True):
     """Time the EDMD on the n-grain bed (``bed`` times half a monolayer); returns the results and
-    the final state."""
+    the final state; ``fit``: the cells fitted to the bed after the warm-up."""
     from granpetsc_edmd.system import EDMDSystem
     from granpetsc_forcing.sine import SineForcing
 
@@ -45,7 +45,8 @@ def edmd_case(n, warmup, per_grain, v_min, seed=1, bed=1.0):
                    lid_height=40 * D, lid=False)
     s.place_random(seed, 0.3)
     s.run(warmup * n)
-    s.fit_cells()                      # as the edmd model does after its warm-up
+    if fit:
+        s.fit_cells()                  # as the edmd model does in its warm-up
     before, t_sim0 = s.counts(), s.time
     c0, ev0 = before["collisions"], before["events"]
     cpu0, wall0 = time.process_time(), time.perf_counter()
@@ -97,6 +98,8 @@ def main(argv=None):
     ap.add_argument("--grains", nargs="+", type=int, default=[1000, 20000])
     ap.add_argument("--beds", nargs="+", type=float, default=[1.0],
                     help="grains per base area in units of half a close-packed monolayer")
+    ap.add_argument("--no-fit", action="store_true",
+                    help="keep the cells sized by the box's mean density (no fit_cells)")
     ap.add_argument("--warmup", type=int, default=50, help="warm-up collisions per grain")
     ap.add_argument("--collisions", type=int, default=200, help="timed collisions per grain")
     ap.add_argument("--v-min", type=float, default=1e-2,
@@ -109,7 +112,8 @@ def main(argv=None):
     EDMDSystem(n=4, diameter=D, mass=M, cell_radius=10 * D, lid_height=10 * D).place_random(0, 0.1)
     rows = []
     for n, bed in ((n, bed) for bed in args.beds for n in args.grains):
-        row, system = edmd_case(n, args.warmup, args.collisions, args.v_min, bed=bed)
+        row, system = edmd_case(n, args.warmup, args.collisions, args.v_min, bed=bed,
+                                fit=not args.no_fit)
         if args.dem_steps:
             row["dem"] = dem_cost(system, args.dem_steps, row["simulated_s"])
             row["dem_over_edmd_cpu"] = row["dem"]["cpu_s_for_edmd_simulated_time"] / row["cpu_s"]
