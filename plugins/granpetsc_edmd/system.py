@@ -126,8 +126,7 @@ class EDMDSystem:
             nc = int(box // cw)
             if nc < 3:
                 raise ValueError(f"the periodic box ({box:g} m) must be at least 3 diameters wide")
-            lo, ext = (0.0, 0.0, 0.0), (box, box, box)
-            ncs = (nc, nc, nc)
+            lo, ext, ncs = (0.0, 0.0, 0.0), (box, box, box), (nc, nc, nc)
         else:
             if cell_radius <= 0.5 * diameter:
                 raise ValueError("the cell radius must exceed the grain radius")
@@ -194,8 +193,8 @@ class EDMDSystem:
         return float(np.sum(counts * (counts - 1.0)) / (self.n * self.DENSITY_CUBE**3))
 
     def fit_cells(self):
-        """Fit the cell lists to the bed as it is now (call it once the bed is stationary, e.g.
-        after the warm-up): the cell width d·(:data:`NEIGHBOURS_PER_CELL`/n_w)^{1/3} within
+        """Fit the cell lists to the bed as it is now (the edmd model calls it after each tenth
+        of its warm-up): the cell width d·(:data:`NEIGHBOURS_PER_CELL`/n_w)^{1/3} within
         [d, 3d] (n_w of :meth:`local_density`), unless it is within :data:`FIT_TOLERANCE` of
         the present one, the cells were given (``cell_size``) or the box is periodic (a uniform
         gas). Every grain is moved to the current time on its flight and every event predicted
