@@ -177,6 +177,13 @@ def md_figures(summary, e):
             "C_phi": summary["base"].get("C_phi")}
 
 
+def _rms(a):
+    """Root mean square of array ``a`` (NaN when empty)."""
+    import numpy as np
+
+    return float(np.sqrt(np.mean(a * a))) if a.size else math.nan
+
+
 def state_law(summary, e):
     """The MD's reduced pressure against η (thesis Fig. 7.12): the column's momentum balance
     d(ηZ(η)T*)/dz* = −η integrates to ηZ T* = m(z*), the mass above z* (exact for a stationary
@@ -195,9 +202,8 @@ def state_law(summary, e):
     use = (eta >= 1e-3) & (z >= 0.0) & np.isfinite(T) & np.isfinite(Tz)
     law = ColumnClosure().reduced_pressure(eta[use])[0]
     pT, pTz = above[use] / T[use], above[use] / Tz[use]
-    rms = lambda a: float(np.sqrt(np.mean(a * a))) if a.size else math.nan  # noqa: E731
     return {"phi": eta[use].tolist(), "pT": pT.tolist(), "pTz": pTz.tolist(),
-            "rms_pT_over_law": rms(pT / law - 1.0), "rms_pTz_over_law": rms(pTz / law - 1.0)}
+            "rms_pT_over_law": _rms(pT / law - 1.0), "rms_pTz_over_law": _rms(pTz / law - 1.0)}
 
 
 def elastic_fraction(summary):
@@ -217,9 +223,8 @@ def differences(model, summary, e):
     prof = model["profile"]
     Tm = np.interp(z[use], prof["z_star"], prof["T_star"])
     em = np.interp(z[use], prof["z_star"], prof["phi"])
-    rms = lambda a: float(np.sqrt(np.mean(a * a))) if a.size else math.nan  # noqa: E731
-    return {"T_rms_over_T0": rms((T[use] - Tm) / model["T0_star"]),
-            "eta_rms_over_eta_max": rms((eta[use] - em) / model["phi_max"]),
+    return {"T_rms_over_T0": _rms((T[use] - Tm) / model["T0_star"]),
+            "eta_rms_over_eta_max": _rms((eta[use] - em) / model["phi_max"]),
             "bins": int(use.sum())}
 
 
