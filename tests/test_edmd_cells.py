@@ -89,3 +89,18 @@ def test_given_cells_and_periodic_boxes_are_not_fitted():
     box.place_random(1, 1.0)
     box.NEIGHBOURS_PER_CELL = 4.0
     assert box.fit_cells() is None
+
+
+def test_fit_caps_the_number_of_cells():
+    """A dense bed on the base of a tall, wide box: the fitted cells stay within
+    MAX_CELLS_PER_GRAIN cells a grain."""
+    s = EDMDSystem(n=400, diameter=D, mass=M, e=0.8, e_base=0.7, e_side=0.75, tc=2e-5,
+                   forcing=SineForcing(frequency=50.0, acceleration=4.0), cell_radius=8 * D,
+                   lid_height=60 * D, lid=False)
+    s.place_random(5, 0.3)
+    s.run(100_000)
+    s.MAX_CELLS_PER_GRAIN = 2
+    width = s.fit_cells()
+    assert width is not None and s.head.size <= 2 * s.n
+    s.run(s.collisions + 20_000)                      # and it still runs
+    assert s.counts()["collisions"] >= 120_000

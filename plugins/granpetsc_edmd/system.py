@@ -170,6 +170,9 @@ class EDMDSystem:
     DENSITY_CUBE = 2.0
     #: Relative change of the cell width below which :meth:`fit_cells` keeps the cells.
     FIT_TOLERANCE = 0.1
+    #: At most this many cells per grain after :meth:`fit_cells` (a dense bed in a tall, wide
+    #: box would otherwise get d-wide cells by the billion; 4 bytes each).
+    MAX_CELLS_PER_GRAIN = 64
 
     def _cell_width(self, cell_size, diameter, volume):
         """Cell width [m]: ``cell_size`` (at least d) or, if None, the automatic choice."""
@@ -195,23 +198,24 @@ class EDMDSystem:
     def fit_cells(self):
         """Fit the cell lists to the bed as it is now (the edmd model calls it after each tenth
         of its warm-up): the cell width d·(:data:`NEIGHBOURS_PER_CELL`/n_w)^{1/3} within
-        [d, 3d] (n_w of :meth:`local_density`), unless it is within :data:`FIT_TOLERANCE` of
-        the present one, the cells were given (``cell_size``) or the box is periodic (a uniform
+        [d, 3d] (n_w of :meth:`local_density`; no narrower than :data:`MAX_CELLS_PER_GRAIN`
+        allows), unless it is within :data:`FIT_TOLERANCE` of the present one, the cells were given (``cell_size``) or the box is periodic (a uniform
         gas). Every grain is moved to the current time on its flight and every event predicted
         anew: the trajectory goes on exactly (to round-off). Returns the new width [m] or None."""
         P = self.P
         if self.fixed_cells or P[K.GEOM] == 1.0:
             return None
         d, cw_now = P[K.DIAM], self.cell_width
+        ext = tuple(P[K.CWX + a] * P[K.NCX + a] for a in range(3))
         density = max(self.local_density(), 1e-12)
         cw = d * min(3.0, max(1.0, (self.NEIGHBOURS_PER_CELL / density) ** (1.0 / 3.0)))
+        cw = max(cw, (ext[0] * ext[1] * ext[2] / (self.MAX_CELLS_PER_GRAIN * self.n)) ** (1 / 3))
         if abs(cw / cw_now - 1.0) <= self.FIT_TOLERANCE:
             return None
         pos, vel = self.snapshot()
         self.gs[:, 0:3], self.gs[:, 3:6] = pos, vel
         self.gs[:, K.T_STATE] = self.time
         lo = (P[K.X0], P[K.Y0], P[K.Z0])
-        ext = tuple(P[K.CWX + a] * P[K.NCX + a] for a in range(3))
         ncs = tuple(max(1, int(x // cw)) for x in ext)
         _set_grid(P, lo, ext, ncs)
         self.head = np.full(int(np.prod(ncs)), -1, np.int32)
