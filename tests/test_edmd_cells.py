@@ -41,11 +41,16 @@ def test_fit_narrows_the_cells_of_a_dense_bed():
     before = s.cell_width
     s.run(100_000)
     density = s.local_density()
+    assert (s.NEIGHBOURS_PER_CELL / density) ** (1 / 3) < 1.0     # the bed wants cells below d
     width = s.fit_cells()
-    expect = D * min(3.0, max(1.0, (s.NEIGHBOURS_PER_CELL / density) ** (1 / 3)))
-    assert width is not None and width == s.cell_width
-    assert D <= width < 0.8 * before
-    assert abs(width / expect - 1.0) < 1.0 / 16   # whole cells across the cell's diameter
+    assert width == s.cell_width == D                               # and gets d
+    assert width < 0.8 * before
+    s.NEIGHBOURS_PER_CELL = 1.0                                     # a target within [d, 3d]
+    expect = D * (s.NEIGHBOURS_PER_CELL / s.local_density()) ** (1 / 3)
+    assert D < expect < 3 * D
+    width = s.fit_cells()
+    ncx = s.P[K.NCX]
+    assert width == s.cell_width and expect <= width < expect * (1.0 + 1.0 / ncx)
 
 
 def test_fit_keeps_energy_and_no_overlap():

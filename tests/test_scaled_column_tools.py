@@ -179,7 +179,7 @@ def test_ch7_profile_cases_against_tiny_edmd_runs(tmp_path):
         z = np.array(md["profile"]["z_star"])
         np.testing.assert_allclose(z, (np.array(s["profiles"]["z_star"]) - 0.5) * root)
         assert md["T0_star"] > 0 and 0 < md["phi0"] < 0.64 and md["phi_max"] > 0
-        assert md["C_phi"] == s["base"]["C_phi"] > 0
+        assert md["C_phi"] == ch7_cphi_fit.measure_run(c["run"], c["e"])["C_phi"] > 0
         assert c["difference"]["bins"] > 3
         assert math.isfinite(c["difference"]["T_rms_over_T0"])
         # the column whose a makes its C_φ the MD's
@@ -211,27 +211,29 @@ def test_ch7_profile_differences_of_a_known_profile():
     d = prof.differences(model, summary, e)
     assert d["bins"] > 10
     assert d["T_rms_over_T0"] < 1e-12 and d["eta_rms_over_eta_max"] < 1e-3   # linear interp.
-    fig = prof.md_figures(summary, e)
+    fig = prof.md_figures(summary, e, 4.0)
     assert fig["T0_star"] == pytest.approx(2.0, rel=1e-12)    # the quadratic is exact on a line
-    assert fig["z_star_max"] == pytest.approx(0.25 * root)      # the first bin above contact
+    assert fig["z_star_max"] == 0.0              # densest in the first bin above contact
     assert fig["C_phi"] == 4.0
 
 
-def test_ch7_state_law_of_a_bed_that_obeys_it():
-    """A stationary MD bed whose T* is m/(ηZ(η)) per bin (m the midpoint mass above) obeys the
-    equation of state exactly: the tool's p'_T (through its unit conversions) equals ηZ."""
+def test_ch7_state_law_of_an_isothermal_dilute_bed():
+    """An isothermal bed η = η0 exp(−z*/L) has m(z*) = Lη exactly, so with T* = Lη/(ηZ(η)) it
+    obeys the equation of state; the tool's midpoint mass on 0.5 d bins finds it to the midpoint
+    rule's (Δz/L)²/12, and twice the vertical temperature gives p'_T half as large."""
     import edmd_ch7_profiles as prof
     from granpetsc_column.closures import ColumnClosure
 
-    e = 0.85
+    e, L = 0.85, 2.0
     root = math.sqrt(1.0 - e * e)
-    z_d = np.arange(0.75, 30.0, 0.5)                       # bins above contact, in d
-    dz = 0.5 * root
-    eta = 0.2 * np.exp(-0.1 * z_d)
-    m = np.cumsum(eta[::-1])[::-1] * dz - 0.5 * eta * dz
-    T = m / ColumnClosure().reduced_pressure(eta)[0]
+    z_d = np.arange(0.75, 60.0, 0.5)                       # bin centres above contact, in d
+    zs = (z_d - 0.5) * root
+    eta = 0.05 * np.exp(-zs / L)
+    T = L * eta / ColumnClosure().reduced_pressure(eta)[0]
     summary = {"profiles": {"z_star": z_d.tolist(), "phi": eta.tolist(),
                             "T_star": (T / root).tolist(), "Tz_star": (2 * T / root).tolist()}}
     law = prof.state_law(summary, e)
-    assert law["rms_pT_over_law"] < 1e-12
-    assert law["rms_pTz_over_law"] == pytest.approx(0.5, rel=1e-12)
+    dz = 0.5 * root
+    # the midpoint mass of an exponential is Lη(1 + (Δz/L)²/12 + ...)
+    assert law["max_pT_over_law"] == pytest.approx((dz / L) ** 2 / 12, rel=0.02)
+    assert law["rms_pTz_over_law"] == pytest.approx(0.5, rel=3e-3)

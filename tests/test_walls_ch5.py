@@ -190,3 +190,28 @@ def test_weight_needs_the_cell():
     with pytest.raises(ParameterError) as info:
         RichmanWall(None, restitution=0.7, rms_velocity=0.2, base_pressure="weight")
     assert info.value.name == "base_pressure"
+
+
+@pytest.mark.parametrize("mode", ["local", "weight"])
+def test_richman_compiled_flux_is_eq_3_34(mode):
+    """The compiled flux equals Eq. 3.34 written out with numpy and the pressure of
+    ``wall_pressure``, bit for bit, on scalars, broadcast shapes, p = 0 and NaN."""
+    from granpetsc_walls.vibrating import wall_pressure
+
+    d = steady_scene()
+    d["walls"]["base"]["base_pressure"] = mode
+    wall = build_wall(scene_from_dict(d), "base")
+    rng = np.random.default_rng(3)
+    theta = np.concatenate([rng.uniform(1e-4, 0.2, 6), [0.05, np.nan]]).reshape(2, 4)
+    p = np.concatenate([rng.uniform(-1.0, 50.0, 6), [0.0, 3.0]]).reshape(2, 4)
+    for phi, th, pr in ((0.1, theta, p), (np.ones((2, 4)), theta[0], p), (0.2, 0.03, 7.0),
+                        (np.ones(3), np.full(3, 0.02), np.array([0.0, np.nan, 4.0]))):
+        pressure = wall_pressure(wall.base_pressure, wall.weight_pressure, pr)
+        th_b = np.broadcast_to(th, np.broadcast_shapes(np.shape(phi), np.shape(th), np.shape(pr)))
+        v2 = wall.velocity_at(0.0) ** 2
+        s = np.sqrt(th_b + v2)
+        want = (wall.flux_factor * math.sqrt(2.0 / math.pi)) * pressure * (
+            2.0 * v2 / s - (1.0 - wall.restitution) * s)
+        got = wall.heat_flux(phi, th, pr, 0.0)
+        assert np.shape(got) == np.shape(want)
+        np.testing.assert_array_equal(got, want)

@@ -16,17 +16,19 @@ than the bed, as the column's Richman-type base flux assumes; the frequency foll
 profiles are put into the column's variables: z* = (z − d/2)√(1−e²)/d from a grain touching
 the base, T* = θ√(1−e²)/(g d), η = φ; the base values η0, T0* extrapolate the first three
 occupied bins at or above z = d/2 (the thesis's three grid points,
-:func:`ch7_cphi_fit.base_values`), C_φ is the MD's (Eq. 7.16, the edmd summary).
+:func:`ch7_cphi_fit.base_values`), and the MD's C_φ (Eq. 7.16) is taken at them
+(:func:`ch7_cphi_fit.measure_run`).
 
 Per case the table gives both models' T0*, η0, η_max and its height z*_max, the centre of mass
-z*_cm, C_φ, and the root-mean-square differences of T* (relative to the model's T0*) and of η
-(relative to the model's η_max) over the bins between 1 % and 99 % of the MD bed's mass, and the
-share of the MD's collisions made elastic against inelastic collapse; a second table the same for
-the column whose a makes its C_φ the MD's (:func:`model_with_cphi`), which separates the base
-flux closure (Eq. 7.15–7.16) from the bulk equations (Eq. 7.12–7.13); and the MD's equation of
-state, m(z*)/T* against η (Fig. 7.12, :func:`state_law`).  Runs are
-dealt over MPI ranks (each serial).  Writes ``ch7_profiles.json``, ``ch7_profiles.md``,
-``ch7_profiles.png`` and ``ch7_state_law.png`` under ``--out``.
+z*_cm, C_φ, and the root-mean-square differences of η (relative to the model's η_max) over the
+bins between 1 % and 99 % of the MD bed's mass and of T* (relative to the model's T0*) over
+those of them below the column's top (:func:`differences`), and the share of the MD's
+collisions made elastic against inelastic collapse.  A second table gives the same for the
+column whose a makes its C_φ the MD's (:func:`model_with_cphi`), which separates the base flux
+closure (Eq. 7.15–7.16) from the bulk equations (Eq. 7.12–7.13); a third the MD's equation of
+state, m(z*)/T* against η (Fig. 7.12, :func:`state_law`).  Runs are dealt over MPI ranks (each
+serial).  Writes ``ch7_profiles.json``, ``ch7_profiles.md``, ``ch7_profiles.png`` and
+``ch7_state_law.png`` under ``--out``.
 
   tools/edmd_ch7_profiles.py --out out/ch7_md                    # 10⁶ collisions a case
   mpiexec -n 2 .venv/bin/python tools/edmd_ch7_profiles.py --out out/ch7_md
@@ -48,8 +50,9 @@ import _simrun  # noqa: E402
 import ch7_cphi_fit  # noqa: E402
 import ch7_scaling  # noqa: E402
 
+from granpetsc.constants import GRAVITY  # noqa: E402
+
 DIAMETER, MASS = 2.3e-3, 6.47e-6
-GRAVITY = 9.81
 #: mass fractions bounding the bed the profile differences are taken over
 BED_MASS = (0.01, 0.99)
 
@@ -112,7 +115,9 @@ def model_with_cphi(column, target, iterations=30):
         sol = solve(problem_from_column(dataclasses.replace(column, a=a)), tol=column.tolerance)
         return float(sol.state["cphi"]) - target, sol
 
-    a0, a1 = column.a, 2.0 * column.a
+    if target is None or not math.isfinite(target):
+        raise ValueError(f"the MD gave no C_φ ({target}): too few occupied bins at the base")
+    a0, a1 = column.a, column.a + max(1.0, column.a)
     f0, _ = miss(a0)
     f1, sol = miss(a1)
     for _ in range(iterations):
@@ -162,19 +167,24 @@ def md_profile(summary, e):
     return z, T, eta
 
 
-def md_figures(summary, e):
-    """T0*, η0 (the base extrapolation), η_max and z*_max, z*_cm, C_φ of an MD run."""
+def md_figures(summary, e, c_phi):
+    """T0*, η0 (the base extrapolation), η_max and z*_max (0 when the densest bin is the first
+    above contact; the bins are 0.26 z* apart at the default 0.5 d and e = 0.85), z*_cm of an MD
+    run, with its C_φ = ``c_phi`` (:func:`ch7_cphi_fit.measure_run`: at the same extrapolated
+    η0, θ0)."""
     import numpy as np
 
     root = math.sqrt(1.0 - e * e)
     z, T, eta = md_profile(summary, e)
     prof = summary["profiles"]
-    k = int(np.argmax(eta))
+    above = z >= 0.0
+    k = int(np.argmax(np.where(above, eta, -1.0)))
+    first = int(np.argmax(above & (eta > 0.0)))
     return {"T0_star": ch7_cphi_fit.base_values(prof["z_star"], prof["T_star"]) * root,
             "phi0": ch7_cphi_fit.base_values(prof["z_star"], prof["phi"]),
-            "phi_max": float(eta[k]), "z_star_max": float(max(z[k], 0.0)),
+            "phi_max": float(eta[k]), "z_star_max": 0.0 if k == first else float(z[k]),
             "z_star_centre_of_mass": float(np.sum(z * eta) / np.sum(eta)),
-            "C_phi": summary["base"].get("C_phi")}
+            "C_phi": c_phi}
 
 
 def _rms(a):
@@ -202,8 +212,13 @@ def state_law(summary, e):
     use = (eta >= 1e-3) & (z >= 0.0) & np.isfinite(T) & np.isfinite(Tz)
     law = ColumnClosure().reduced_pressure(eta[use])[0]
     pT, pTz = above[use] / T[use], above[use] / Tz[use]
+    dev, dev_z = pT / law - 1.0, pTz / law - 1.0
+    worst = int(np.argmax(np.abs(dev))) if dev.size else 0
     return {"phi": eta[use].tolist(), "pT": pT.tolist(), "pTz": pTz.tolist(),
-            "rms_pT_over_law": _rms(pT / law - 1.0), "rms_pTz_over_law": _rms(pTz / law - 1.0)}
+            "rms_pT_over_law": _rms(dev), "rms_pTz_over_law": _rms(dev_z),
+            "max_pT_over_law": float(np.abs(dev).max()) if dev.size else math.nan,
+            "max_pTz_over_law": float(np.abs(dev_z).max()) if dev.size else math.nan,
+            "worst_z_star": float(z[use][worst]) if dev.size else math.nan}
 
 
 def elastic_fraction(summary):
@@ -213,19 +228,23 @@ def elastic_fraction(summary):
 
 
 def differences(model, summary, e):
-    """RMS differences MD − model of T* (over the model's T0*) and η (over its η_max) on the MD
-    bins between :data:`BED_MASS` of the bed's mass, and how many bins that is."""
+    """RMS differences MD − model of η (over the model's η_max) on the MD bins between
+    :data:`BED_MASS` of the MD bed's mass (the model's η is 0 above its profile's top, where
+    10⁻⁴ of its mass lies above), and of T* (over the model's T0*) on those of them below that
+    top; how many bins, and how many lie above the top."""
     import numpy as np
 
     z, T, eta = md_profile(summary, e)
     mass = np.cumsum(eta) / np.sum(eta)
     use = (mass >= BED_MASS[0]) & (mass <= BED_MASS[1]) & np.isfinite(T) & (z >= 0.0)
     prof = model["profile"]
-    Tm = np.interp(z[use], prof["z_star"], prof["T_star"])
-    em = np.interp(z[use], prof["z_star"], prof["phi"])
-    return {"T_rms_over_T0": _rms((T[use] - Tm) / model["T0_star"]),
+    top = prof["z_star"][-1]
+    low = use & (z <= top)
+    Tm = np.interp(z[low], prof["z_star"], prof["T_star"])
+    em = np.interp(z[use], prof["z_star"], prof["phi"], right=0.0)
+    return {"T_rms_over_T0": _rms((T[low] - Tm) / model["T0_star"]),
             "eta_rms_over_eta_max": _rms((eta[use] - em) / model["phi_max"]),
-            "bins": int(use.sum())}
+            "bins": int(use.sum()), "bins_above_top": int((use & ~low).sum())}
 
 
 def run_cases(cases, args, out):
@@ -251,12 +270,13 @@ def run_cases(cases, args, out):
         (d / "scene.yaml").write_text(scene.to_yaml(), encoding="utf-8")
         _simrun.write_json(d / "summary.json", summary)
         e = column.restitution
+        c_phi = ch7_cphi_fit.measure_run(d, e)["C_phi"]
         z, T, eta = md_profile(summary, e)
         mine[name] = {"scene": path.name, "N_star": column.N_star, "Fr": column.Fr, "e": e,
                       "grains": raw["grains"]["count"], "frequency_hz": raw["forcing"]["frequency"],
                       "run": str(d), "collisions": summary["collisions"],
                       "elastic_fraction": elastic_fraction(summary), "model": model,
-                      "md": {**md_figures(summary, e),
+                      "md": {**md_figures(summary, e, c_phi),
                              "profile": {"z_star": z.tolist(), "T_star": T.tolist(),
                                          "phi": eta.tolist()}},
                       "difference": differences(model, summary, e)}
@@ -283,7 +303,7 @@ def report(results, args):
              "Model / MD per quantity; RMS differences over the bins holding 1–99 % of the "
              "bed's mass.\n"]
     header = ["case", "grains", "f [kHz]", "T0*", "η0", "η_max", "z*_max", "z*_cm", "C_φ",
-              "RMS ΔT*/T0*", "RMS Δη/η_max", "MD elastic"]
+              "RMS ΔT*/T0*", "RMS Δη/η_max", "bins (above top)", "MD elastic"]
     rows = []
     for name, r in results.items():
         m, md, diff = r["model"], r["md"], r["difference"]
@@ -293,13 +313,14 @@ def report(results, args):
                      pair("phi_max"), pair("z_star_max"), pair("z_star_centre_of_mass"),
                      pair("C_phi"), fmt(diff["T_rms_over_T0"], ".2f"),
                      fmt(diff["eta_rms_over_eta_max"], ".2f"),
+                     f"{diff['bins']} ({diff['bins_above_top']})",
                      f"{100 * r['elastic_fraction']:.1f} %"])
     lines += [_simrun.markdown_table(header, rows), "",
               "## The column with the MD's C_φ\n",
               "The same columns with a chosen so that their C_φ = 1 + aη0χ(η0) is the MD's: "
               "column / MD per quantity.\n"]
     header = ["case", "a", "T0*", "η0", "η_max", "z*_max", "z*_cm", "RMS ΔT*/T0*",
-              "RMS Δη/η_max"]
+              "RMS Δη/η_max", "bins (above top)"]
     rows = []
     for r in results.values():
         m, md, diff = r["model_md_cphi"], r["md"], r["difference_md_cphi"]
@@ -307,16 +328,20 @@ def report(results, args):
         rows.append([f"N* {r['N_star']:g}, Fr {r['Fr']:g}", fmt(m["a"]), pair("T0_star"),
                      pair("phi0"), pair("phi_max"), pair("z_star_max"),
                      pair("z_star_centre_of_mass"), fmt(diff["T_rms_over_T0"], ".2f"),
-                     fmt(diff["eta_rms_over_eta_max"], ".2f")])
+                     fmt(diff["eta_rms_over_eta_max"], ".2f"),
+                     f"{diff['bins']} ({diff['bins_above_top']})"])
     lines += [_simrun.markdown_table(header, rows), "",
               "## The MD's equation of state (Fig. 7.12)\n",
               "p'_T = m(z*)/T* per bin (m the mass above, the column's momentum balance) against "
               "ηZ(η) = η(1 + 4ηχ): RMS relative deviations, with T* and with the vertical T_z*.\n"]
-    header = ["case", "η range", "RMS p'_T/ηZ − 1 (T*)", "RMS (T_z*)"]
+    header = ["case", "η range", "RMS p'_T/ηZ − 1 (T*)", "max (T*)", "at z*", "RMS (T_z*)",
+              "max (T_z*)"]
     rows = [[f"N* {r['N_star']:g}, Fr {r['Fr']:g}",
              f"{fmt(min(r['state_law']['phi']))}–{fmt(max(r['state_law']['phi']))}",
              fmt(r["state_law"]["rms_pT_over_law"], ".3f"),
-             fmt(r["state_law"]["rms_pTz_over_law"], ".3f")] for r in results.values()]
+             fmt(r["state_law"]["max_pT_over_law"], ".2f"), fmt(r["state_law"]["worst_z_star"]),
+             fmt(r["state_law"]["rms_pTz_over_law"], ".3f"),
+             fmt(r["state_law"]["max_pTz_over_law"], ".2f")] for r in results.values()]
     lines += [_simrun.markdown_table(header, rows), ""]
     return "\n".join(lines)
 

@@ -46,7 +46,7 @@ def edmd_case(n, warmup, per_grain, v_min, seed=1, bed=1.0, fit=True):
     s.place_random(seed, 0.3)
     s.run(warmup * n)
     if fit:
-        s.fit_cells()                  # as the edmd model does in its warm-up
+        s.fit_cells()                  # once after the warm-up (the model: after each tenth)
     before, t_sim0 = s.counts(), s.time
     c0, ev0 = before["collisions"], before["events"]
     cpu0, wall0 = time.process_time(), time.perf_counter()
@@ -97,7 +97,8 @@ def main(argv=None):
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--grains", nargs="+", type=int, default=[1000, 20000])
     ap.add_argument("--beds", nargs="+", type=float, default=[1.0],
-                    help="grains per base area in units of half a close-packed monolayer")
+                    help="grains per base area in units of the default bed's (πR² = N πd²/2, a "
+                         "projected area fraction of one half)")
     ap.add_argument("--no-fit", action="store_true",
                     help="keep the cells sized by the box's mean density (no fit_cells)")
     ap.add_argument("--warmup", type=int, default=50, help="warm-up collisions per grain")

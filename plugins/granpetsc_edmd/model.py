@@ -5,10 +5,10 @@
 warmup_collisions`` collisions to reach the stationary state (the cell lists fitted to the bed
 after each tenth of them, :meth:`~granpetsc_edmd.system.EDMDSystem.fit_cells`), then
 ``edmd.collisions`` sampled collisions, binned on the continuum model's r–z grid
-(``numerics.grid``) every ``edmd.sample_interval`` s, phase-resolved over ``numerics.output_phases`` phases of the drive
-(:mod:`granpetsc_dem.measure` conventions).  Restitutions: ``grains.restitution`` (Eq. 2.10) and
-``walls.{base,side,lid}.restitution`` (Eq. 2.9; a wall without one, e.g. ``adiabatic``, is
-elastic).  Drives: the forcing plugins whose z_b(t) the event loop has compiled (``none``,
+(``numerics.grid``) every ``edmd.sample_interval`` s, phase-resolved over
+``numerics.output_phases`` phases of the drive (:mod:`granpetsc_dem.measure` conventions).
+Restitutions: ``grains.restitution`` (Eq. 2.10) and ``walls.{base,side,lid}.restitution``
+(Eq. 2.9; a wall without one, e.g. ``adiabatic``, is elastic).  Drives: the forcing plugins whose z_b(t) the event loop has compiled (``none``,
 ``sine``, ``sine_am``, ``square_am``; checked against the plugin at start-up), others are an input
 error naming ``forcing.model``.  ``result.h5`` (+ XDMF) and ``summary.json`` as the DEM writes
 them, plus collision counts and rates, the energy over the sampled part, the collisional virial

@@ -199,8 +199,9 @@ class EDMDSystem:
         """Fit the cell lists to the bed as it is now (the edmd model calls it after each tenth
         of its warm-up): the cell width d·(:data:`NEIGHBOURS_PER_CELL`/n_w)^{1/3} within
         [d, 3d] (n_w of :meth:`local_density`; no narrower than :data:`MAX_CELLS_PER_GRAIN`
-        allows), unless it is within :data:`FIT_TOLERANCE` of the present one, the cells were given (``cell_size``) or the box is periodic (a uniform
-        gas). Every grain is moved to the current time on its flight and every event predicted
+        allows), unless it is within :data:`FIT_TOLERANCE` of the present one or gives the same
+        number of cells on every axis, the cells were given (``cell_size``) or the box is
+        periodic (a uniform gas). Every grain is moved to the current time on its flight and every event predicted
         anew: the trajectory goes on exactly (to round-off). Returns the new width [m] or None."""
         P = self.P
         if self.fixed_cells or P[K.GEOM] == 1.0:
@@ -210,13 +211,14 @@ class EDMDSystem:
         density = max(self.local_density(), 1e-12)
         cw = d * min(3.0, max(1.0, (self.NEIGHBOURS_PER_CELL / density) ** (1.0 / 3.0)))
         cw = max(cw, (ext[0] * ext[1] * ext[2] / (self.MAX_CELLS_PER_GRAIN * self.n)) ** (1 / 3))
-        if abs(cw / cw_now - 1.0) <= self.FIT_TOLERANCE:
+        ncs = tuple(max(1, int(x // cw)) for x in ext)
+        if (abs(cw / cw_now - 1.0) <= self.FIT_TOLERANCE
+                or ncs == tuple(int(P[K.NCX + a]) for a in range(3))):
             return None
         pos, vel = self.snapshot()
         self.gs[:, 0:3], self.gs[:, 3:6] = pos, vel
         self.gs[:, K.T_STATE] = self.time
         lo = (P[K.X0], P[K.Y0], P[K.Z0])
-        ncs = tuple(max(1, int(x // cw)) for x in ext)
         _set_grid(P, lo, ext, ncs)
         self.head = np.full(int(np.prod(ncs)), -1, np.int32)
         K.initialise(P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist, self.fst)
@@ -304,9 +306,10 @@ class EDMDSystem:
 
     def from_state(self, data):
         """Restore :meth:`state` exactly (ValueError if the parameters differ; the cell grid may,
-        :meth:`fit_cells` changes it)."""
+        as :meth:`fit_cells` changes it, unless the cells were given)."""
         settings = np.ones(self.P.size, bool)
-        settings[list(GRID_PARAMS)] = False
+        if not self.fixed_cells:      # given cells (``cell_size``) must be the checkpoint's
+            settings[list(GRID_PARAMS)] = False
         differ = settings & (np.asarray(data["P"]) != self.P)
         if differ.any():
             diff = [K.PARAM_NAMES[q] for q in np.nonzero(differ)[0]]

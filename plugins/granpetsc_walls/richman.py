@@ -13,8 +13,9 @@ _SQRT_2_OVER_PI = math.sqrt(2.0 / math.pi)
 @njit(cache=True, error_model="numpy")
 def _flux(theta, p, weight, v2, dissipation, factor, out):
     """Eq. 3.34 per point of flat θ [m²/s²], p [Pa]: J = factor P [2V²/s − (1 − e_w)s],
-    s = (θ + V²)^{1/2}, P = ``weight`` where p > 0 if ``weight`` ≥ 0 (Eq. 3.35), else p
-    (:func:`~granpetsc_walls.vibrating.wall_pressure`); ``dissipation`` = 1 − e_w."""
+    s = (θ + V²)^{1/2}, P = ``weight`` where p > 0 if ``weight`` ≥ 0 (Eq. 3.35), else p;
+    ``dissipation`` = 1 − e_w.  The choice of P must stay that of
+    :func:`~granpetsc_walls.vibrating.wall_pressure` (tests/test_walls_ch5.py compares them)."""
     for k in range(theta.size):
         pressure = weight if weight >= 0.0 and p[k] > 0.0 else p[k]
         s = np.sqrt(theta[k] + v2)
@@ -62,11 +63,10 @@ class RichmanWall(VibratingBaseWall):
         the local wall pressure (with ``base_pressure: weight`` the flux takes Eq. 3.35's weight
         instead, where p > 0); V = V(t) of a carrier-averaged forcing, else ``rms_velocity``."""
         theta, p = np.asarray(theta, dtype=float), np.asarray(p, dtype=float)
-        if not np.shape(phi) == theta.shape == p.shape:
-            phi, theta, p = np.broadcast_arrays(np.asarray(phi, dtype=float), theta, p)
-        out = np.empty(theta.shape)
-        weight = self.weight_pressure if self.base_pressure == "weight" else -1.0
-        _flux(np.ascontiguousarray(theta).reshape(-1), np.ascontiguousarray(p).reshape(-1), weight,
-              self.velocity_at(t) ** 2, 1.0 - self.restitution,
+        shape = np.broadcast_shapes(np.shape(phi), theta.shape, p.shape)
+        theta, p = (np.ascontiguousarray(np.broadcast_to(a, shape)).reshape(-1) for a in (theta, p))
+        out = np.empty(shape)
+        weight = self.weight_pressure if self.base_pressure == "weight" else -1.0   # −1: local p
+        _flux(theta, p, weight, self.velocity_at(t) ** 2, 1.0 - self.restitution,
               self.flux_factor * _SQRT_2_OVER_PI, out.reshape(-1))
         return out
