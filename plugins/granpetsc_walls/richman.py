@@ -11,15 +11,12 @@ _SQRT_2_OVER_PI = math.sqrt(2.0 / math.pi)
 
 
 @njit(cache=True, error_model="numpy")
-def _flux(theta, p, weight, v2, dissipation, factor, out):
-    """Eq. 3.34 per point of flat θ [m²/s²], p [Pa]: J = factor P [2V²/s − (1 − e_w)s],
-    s = (θ + V²)^{1/2}, P = ``weight`` where p > 0 if ``weight`` ≥ 0 (Eq. 3.35), else p;
-    ``dissipation`` = 1 − e_w.  The choice of P must stay that of
-    :func:`~granpetsc_walls.vibrating.wall_pressure` (tests/test_walls_ch5.py compares them)."""
+def _flux(theta, pressure, v2, dissipation, factor, out):
+    """Eq. 3.34 per point of flat θ [m²/s²] and wall pressure P [Pa]:
+    J = factor P [2V²/s − (1 − e_w)s], s = (θ + V²)^{1/2}; ``dissipation`` = 1 − e_w."""
     for k in range(theta.size):
-        pressure = weight if weight >= 0.0 and p[k] > 0.0 else p[k]
         s = np.sqrt(theta[k] + v2)
-        out[k] = factor * pressure * (2.0 * v2 / s - dissipation * s)
+        out[k] = factor * pressure[k] * (2.0 * v2 / s - dissipation * s)
 
 
 class RichmanWall(VibratingBaseWall):
@@ -62,11 +59,9 @@ class RichmanWall(VibratingBaseWall):
         """Energy flux into the gas [W/m²] (Eq. 3.34) times the flux factor F; θ [m²/s²], p [Pa]
         the local wall pressure (with ``base_pressure: weight`` the flux takes Eq. 3.35's weight
         instead, where p > 0); V = V(t) of a carrier-averaged forcing, else ``rms_velocity``."""
-        theta, p = np.asarray(theta, dtype=float), np.asarray(p, dtype=float)
-        shape = np.broadcast_shapes(np.shape(phi), theta.shape, p.shape)
-        theta, p = (np.ascontiguousarray(np.broadcast_to(a, shape)).reshape(-1) for a in (theta, p))
-        out = np.empty(shape)
-        weight = self.weight_pressure if self.base_pressure == "weight" else -1.0   # −1: local p
-        _flux(theta, p, weight, self.velocity_at(t) ** 2, 1.0 - self.restitution,
+        theta, pressure = self._inputs(phi, theta, p)
+        out = np.empty(theta.shape)
+        _flux(np.ascontiguousarray(theta).reshape(-1), np.ascontiguousarray(pressure).reshape(-1),
+              self.velocity_at(t) ** 2, 1.0 - self.restitution,
               self.flux_factor * _SQRT_2_OVER_PI, out.reshape(-1))
         return out

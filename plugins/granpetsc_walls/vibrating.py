@@ -135,10 +135,12 @@ class VibratingBaseWall:
                 f"rms_velocity={self.rms_velocity!r}, base_pressure={self.base_pressure!r})")
 
     def _inputs(self, phi, theta, p):
-        """(θ, P) broadcast: P the pressure the flux is taken with (``base_pressure``)."""
+        """(θ, P) broadcast against φ (read-only views where a shape differs): P the pressure the
+        flux is taken with (``base_pressure``)."""
         theta, p = np.asarray(theta, dtype=float), np.asarray(p, dtype=float)
         if not np.shape(phi) == theta.shape == p.shape:
-            phi, theta, p = np.broadcast_arrays(np.asarray(phi, dtype=float), theta, p)
+            shape = np.broadcast_shapes(np.shape(phi), theta.shape, p.shape)
+            theta, p = np.broadcast_to(theta, shape), np.broadcast_to(p, shape)
         return theta, wall_pressure(self.base_pressure, self.weight_pressure, p)
 
     def velocity_at(self, t):
