@@ -211,7 +211,7 @@ def test_ch7_profile_differences_of_a_known_profile():
     d = prof.differences(model, summary, e)
     assert d["bins"] > 10
     assert d["T_rms_over_T0"] < 1e-12 and d["eta_rms_over_eta_max"] < 1e-3   # linear interp.
-    fig = prof.md_figures(summary, e, 4.0)
+    fig = prof.md_figures(summary, e, {"eta0": 0.3, "C_phi": 4.0})
     assert fig["T0_star"] == pytest.approx(2.0, rel=1e-12)    # the quadratic is exact on a line
     assert fig["z_star_max"] == 0.0              # densest in the first bin above contact
     assert fig["C_phi"] == 4.0

@@ -167,24 +167,24 @@ def md_profile(summary, e):
     return z, T, eta
 
 
-def md_figures(summary, e, c_phi):
-    """T0*, η0 (the base extrapolation), η_max and z*_max (0 when the densest bin is the first
-    above contact; the bins are 0.26 z* apart at the default 0.5 d and e = 0.85), z*_cm of an MD
-    run, with its C_φ = ``c_phi`` (:func:`ch7_cphi_fit.measure_run`: at the same extrapolated
-    η0, θ0)."""
+def md_figures(summary, e, measured):
+    """T0*, η0, η_max and z*_max (0 when the densest bin is the first above contact; the bins
+    are 0.26 z* apart at the default 0.5 d and e = 0.85), z*_cm and C_φ of an MD run; η0 and C_φ
+    are ``measured``'s (:func:`ch7_cphi_fit.measure_run`: both at the base values extrapolated
+    to z = d/2), T0* extrapolated alike (:func:`ch7_cphi_fit.base_values`)."""
     import numpy as np
 
     root = math.sqrt(1.0 - e * e)
     z, T, eta = md_profile(summary, e)
-    prof = summary["profiles"]
     above = z >= 0.0
     k = int(np.argmax(np.where(above, eta, -1.0)))
     first = int(np.argmax(above & (eta > 0.0)))
+    prof = summary["profiles"]
     return {"T0_star": ch7_cphi_fit.base_values(prof["z_star"], prof["T_star"]) * root,
-            "phi0": ch7_cphi_fit.base_values(prof["z_star"], prof["phi"]),
-            "phi_max": float(eta[k]), "z_star_max": 0.0 if k == first else float(z[k]),
+            "phi0": measured["eta0"], "phi_max": float(eta[k]),
+            "z_star_max": 0.0 if k == first else float(z[k]),
             "z_star_centre_of_mass": float(np.sum(z * eta) / np.sum(eta)),
-            "C_phi": c_phi}
+            "C_phi": measured["C_phi"]}
 
 
 def _rms(a):
@@ -270,13 +270,13 @@ def run_cases(cases, args, out):
         (d / "scene.yaml").write_text(scene.to_yaml(), encoding="utf-8")
         _simrun.write_json(d / "summary.json", summary)
         e = column.restitution
-        c_phi = ch7_cphi_fit.measure_run(d, e)["C_phi"]
+        measured = ch7_cphi_fit.measure_run(d, e)
         z, T, eta = md_profile(summary, e)
         mine[name] = {"scene": path.name, "N_star": column.N_star, "Fr": column.Fr, "e": e,
                       "grains": raw["grains"]["count"], "frequency_hz": raw["forcing"]["frequency"],
                       "run": str(d), "collisions": summary["collisions"],
                       "elastic_fraction": elastic_fraction(summary), "model": model,
-                      "md": {**md_figures(summary, e, c_phi),
+                      "md": {**md_figures(summary, e, measured),
                              "profile": {"z_star": z.tolist(), "T_star": T.tolist(),
                                          "phi": eta.tolist()}},
                       "difference": differences(model, summary, e)}
