@@ -280,3 +280,24 @@ def test_xdmf_well_formed_and_references_exist(tmp_path, temporal):
             for item in geom.findall("DataItem"):
                 fname, dset = item.text.strip().split(":", 1)
                 assert f[dset].shape == (int(item.get("Dimensions")),)
+
+
+@pytest.mark.parametrize("temporal", [False, True])
+def test_xdmf_text_is_elementtrees_indented_document(tmp_path, temporal):
+    """write_xdmf builds its text by hand: it is exactly what ElementTree writes (2-space
+    indent) for the tree parsed back from it, with names that need escaping."""
+    index = {"final": ["phi", 'a&b<c>"d'], "phase_00": ["theta"], "g\tx": []}
+    times = {"final": 0.0, "phase_00": 0.25, "g\tx": 1e-3} if temporal else None
+    xdmf = tmp_path / "r&s.xdmf"
+    write_xdmf(xdmf, 'r&s "1".h5', 3, 5, np.zeros(4), np.zeros(6), index, times=times)
+    text = xdmf.read_text(encoding="utf-8")
+    root = ET.fromstring(text.split("\n", 2)[2])
+    grids = root.findall("Domain/Grid/Grid")
+    assert [g.get("Name") for g in grids] == (["final", "g\tx", "phase_00"] if temporal
+                                              else list(index))
+    assert grids[0].findall("Attribute")[1].get("Name") == 'a&b<c>"d'
+    assert grids[0].find("Attribute/DataItem").text == 'r&s "1".h5:/final/phi'
+    ET.indent(root)
+    expected = ('<?xml version="1.0" ?>\n<!DOCTYPE Xdmf SYSTEM "Xdmf.dtd" []>\n'
+                + ET.tostring(root, encoding="unicode") + "\n")
+    assert text == expected

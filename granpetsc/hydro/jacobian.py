@@ -133,11 +133,12 @@ def _corner_stress(W, WK, row, weight, a, b, S, axis, J, I, idr, idz):
 
 # ------------------------------------------------------------------ term groups
 @njit(cache=True)
-def mass(W, P, re, irc, idr, idz, J, I):
-    """Row φ: d[(1/r)∂(rφu)/∂r + ∂(φv)/∂z] (Eq. 3.1)."""
-    c_r = irc[I] * idr
-    _radial_mass_flux(W, PHI, c_r, 0, 0, P, re, J, I)
-    _radial_mass_flux(W, PHI, -c_r, 0, -1, P, re, J, I)
+def mass(W, P, re, irc, idr, idz, lateral, J, I):
+    """Row φ: d[(1/r)∂(rφu)/∂r + ∂(φv)/∂z] (Eq. 3.1); the radial flux only if ``lateral``."""
+    if lateral:
+        c_r = irc[I] * idr
+        _radial_mass_flux(W, PHI, c_r, 0, 0, P, re, J, I)
+        _radial_mass_flux(W, PHI, -c_r, 0, -1, P, re, J, I)
     _axial_mass_flux(W, PHI, idz, 0, 0, P, J, I)
     _axial_mass_flux(W, PHI, -idz, -1, 0, P, J, I)
 
@@ -179,9 +180,9 @@ def radial_momentum(W, WK, P, K, S, xdot_u, rc, irc, ire, idr, idz, axis, phi_fl
 
 @njit(cache=True)
 def axial_momentum(W, WK, P, K, S, xdot_v, re, irc, idr, idz, axis, phi_floor,
-                   frame_acceleration, J, I):
+                   frame_acceleration, lateral, J, I):
     """Row v: d[φ_n(∂v/∂t + u·∇v) + ∂p/∂z − (1/r)∂(rτ_rz)/∂r − ∂τ_zz/∂z + φ_n(1 + z_b''/g)]
-    (Eq. 3.2)."""
+    (Eq. 3.2); the radial advection and τ_rz only if ``lateral``."""
     phi_n = 0.5 * (P[J, I, PHI] + P[J + 1, I, PHI])
     inertia = max(phi_n, phi_floor)
     v0 = P[J, I, V]
@@ -194,20 +195,21 @@ def axial_momentum(W, WK, P, K, S, xdot_v, re, irc, idr, idz, axis, phi_floor,
         g += 0.5 * (xdot_v + advection)
     W[V, _C, _C, PHI] += g
     W[V, _C + 1, _C, PHI] += g
-    W[V, _C, _C + 1, V] += inertia * ubar * (0.5 * idr)
-    W[V, _C, _C - 1, V] -= inertia * ubar * (0.5 * idr)
     W[V, _C, _C, V] += inertia * dv_z * (0.5 * idz)
     W[V, _C + 1, _C, V] += inertia * v0 * (0.5 * idz)
     W[V, _C - 1, _C, V] -= inertia * v0 * (0.5 * idz)
-    g_u = inertia * 0.25 * dv_r * (0.5 * idr)
-    W[V, _C, _C, U] += g_u
-    W[V, _C + 1, _C, U] += g_u
-    W[V, _C, _C - 1, U] += g_u
-    W[V, _C + 1, _C - 1, U] += g_u
     WK[V, _C + 1, _C, K_P] += idz
     WK[V, _C, _C, K_P] -= idz
-    _corner_stress(W, WK, V, -re[I] * irc[I] * idr, 0, 0, S, axis, J, I, idr, idz)
-    _corner_stress(W, WK, V, re[I - 1] * irc[I] * idr, 0, -1, S, axis, J, I, idr, idz)
+    if lateral:
+        W[V, _C, _C + 1, V] += inertia * ubar * (0.5 * idr)
+        W[V, _C, _C - 1, V] -= inertia * ubar * (0.5 * idr)
+        g_u = inertia * 0.25 * dv_r * (0.5 * idr)
+        W[V, _C, _C, U] += g_u
+        W[V, _C + 1, _C, U] += g_u
+        W[V, _C, _C - 1, U] += g_u
+        W[V, _C + 1, _C - 1, U] += g_u
+        _corner_stress(W, WK, V, -re[I] * irc[I] * idr, 0, 0, S, axis, J, I, idr, idz)
+        _corner_stress(W, WK, V, re[I - 1] * irc[I] * idr, 0, -1, S, axis, J, I, idr, idz)
     _normal_stresses(W, WK, V, 1, 0, 0.0, 0.0, -idz, S, K, J, I, irc, idr, idz)
     _normal_stresses(W, WK, V, 0, 0, 0.0, 0.0, idz, S, K, J, I, irc, idr, idz)
     return inertia
@@ -267,16 +269,18 @@ def _wall_flux(W, WK, weight, lin, k, a2, b2, P, K, J, I):
 
 
 @njit(cache=True)
-def heat_conduction(W, WK, P, K, walls, wall_owns, re, irc, idr, idz, dufour, j, i, ny, nx, J, I):
+def heat_conduction(W, WK, P, K, walls, wall_owns, re, irc, idr, idz, dufour, lateral, j, i, ny,
+                    nx, J, I):
     """Row θ: d∇·q on the annulus volume, q from :func:`_gradient_face` or, on a wall face the
     block owns (``wall_owns`` = base, lid, side), the wall plugin's flux (Eq. 3.3, 4.1–4.2,
-    3.34)."""
-    east = re[I] * irc[I] * idr
-    if wall_owns[2] and i == nx - 1:
-        _wall_flux(W, WK, -east, walls[2], j, 0, -1, P, K, J, I)
-    else:
-        _gradient_face(W, WK, east, 0, 0, 0, 1, idr, P, K, dufour, J, I)
-    _gradient_face(W, WK, -re[I - 1] * irc[I] * idr, 0, -1, 0, 0, idr, P, K, dufour, J, I)
+    3.34); the radial faces only if ``lateral``."""
+    if lateral:
+        east = re[I] * irc[I] * idr
+        if wall_owns[2] and i == nx - 1:
+            _wall_flux(W, WK, -east, walls[2], j, 0, -1, P, K, J, I)
+        else:
+            _gradient_face(W, WK, east, 0, 0, 0, 1, idr, P, K, dufour, J, I)
+        _gradient_face(W, WK, -re[I - 1] * irc[I] * idr, 0, -1, 0, 0, idr, P, K, dufour, J, I)
     if wall_owns[1] and j == ny - 1:
         _wall_flux(W, WK, -idz, walls[1], i, -1, 0, P, K, J, I)
     else:
@@ -288,30 +292,32 @@ def heat_conduction(W, WK, P, K, walls, wall_owns, re, irc, idr, idz, dufour, j,
 
 
 @njit(cache=True)
-def energy_advection(W, P, rflux, zflux, re, irc, idr, idz, J, I):
+def energy_advection(W, P, rflux, zflux, re, irc, idr, idz, lateral, J, I):
     """Row θ: d of (3/2)φu·∇θ in the flux form of
-    :func:`granpetsc.hydro.stencil.energy_advection`."""
+    :func:`granpetsc.hydro.stencil.energy_advection`; the radial part only if ``lateral``."""
     c_r = 0.75 * irc[I] * idr
     c_z = 0.75 * idz
     th = P[J, I, THETA]
-    east, west = P[J, I + 1, THETA] - th, th - P[J, I - 1, THETA]
     north, south = P[J + 1, I, THETA] - th, th - P[J - 1, I, THETA]
-    _radial_mass_flux(W, THETA, c_r * east, 0, 0, P, re, J, I)
-    _radial_mass_flux(W, THETA, c_r * west, 0, -1, P, re, J, I)
+    fe, fw, fn, fs = rflux[J, I], rflux[J, I - 1], zflux[J, I], zflux[J - 1, I]
+    if lateral:
+        east, west = P[J, I + 1, THETA] - th, th - P[J, I - 1, THETA]
+        _radial_mass_flux(W, THETA, c_r * east, 0, 0, P, re, J, I)
+        _radial_mass_flux(W, THETA, c_r * west, 0, -1, P, re, J, I)
     _axial_mass_flux(W, THETA, c_z * north, 0, 0, P, J, I)
     _axial_mass_flux(W, THETA, c_z * south, -1, 0, P, J, I)
-    fe, fw, fn, fs = rflux[J, I], rflux[J, I - 1], zflux[J, I], zflux[J - 1, I]
-    W[THETA, _C, _C + 1, THETA] += c_r * fe
-    W[THETA, _C, _C - 1, THETA] -= c_r * fw
+    if lateral:
+        W[THETA, _C, _C + 1, THETA] += c_r * fe
+        W[THETA, _C, _C - 1, THETA] -= c_r * fw
     W[THETA, _C + 1, _C, THETA] += c_z * fn
     W[THETA, _C - 1, _C, THETA] -= c_z * fs
-    W[THETA, _C, _C, THETA] += c_r * (fw - fe) + c_z * (fs - fn)
+    W[THETA, _C, _C, THETA] += (c_r * (fw - fe) if lateral else 0.0) + c_z * (fs - fn)
 
 
 @njit(cache=True)
-def energy_sources(W, WK, K, S, re, irc, idr, idz, axis, first_order, J, I):
+def energy_sources(W, WK, K, S, re, irc, idr, idz, axis, first_order, lateral, J, I):
     """Row θ: d of the pressure work p∇·u, minus the viscous heating Φ_v (centre part and the
-    annulus-weighted corner shear heating), plus the collisional cooling
+    annulus-weighted corner shear heating, only if ``lateral``), plus the collisional cooling
     (3/2)φθ(ζ0 + ζ_U∇·u) (Eq. 3.3, 3.9)."""
     eta, lam, p = K[J, I, K_ETA], K[J, I, K_LAMBDA], K[J, I, K_P]
     dudr, uor, dvdz, div = S[S_DUDR, J, I], S[S_UOR, J, I], S[S_DVDZ, J, I], S[S_DIV, J, I]
@@ -330,6 +336,8 @@ def energy_sources(W, WK, K, S, re, irc, idr, idz, axis, first_order, J, I):
     WK[THETA, _C, _C, K_PHI] += 1.5 * K[J, I, K_THETA] * rate
     WK[THETA, _C, _C, K_THETA] += 1.5 * K[J, I, K_PHI] * rate
     WK[THETA, _C, _C, K_ZETA0] += phi_theta
+    if not lateral:
+        return
     for dj in range(2):
         for di in range(2):
             JJ, II = J - dj, I - di
@@ -473,12 +481,18 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
     linearisations (:meth:`~granpetsc.hydro.boundaries.Wall.linearisation`); ``owns`` = (axis,
     side, base, lid). Neighbour nb = 3(dj + 1) + (di + 1). Without ``radial`` (a 1-D column,
     whose u is no unknown) the u rows are the identity and the radial momentum equation is not
-    differentiated (the other rows do not read it).
+    differentiated (the other rows do not read it). On a column (no ``radial``, one radial cell
+    between the axis and the side wall) the radial parts of the other rows are left out too: u
+    is zero and φ, θ, v are the same in the ghost columns as in the cell (the axis and slip side
+    rules), so their values vanish and their derivatives sum to zero through the ghost rules
+    (the ∂/∂u entries are dropped with the u column).
     """
     NY, NX = P0.shape[0], P0.shape[1]
     ny, nx = NY - 2, NX - 2
     axis = owns[0]
     column = not radial and nx == 1 and owns[0] and owns[1]
+    lateral = not column
+    b_first, b_last = (_C, _C + 1) if column else (0, 2 * _C + 1)   # window columns with WK
     wall_owns = np.array([owns[2], owns[3], owns[1]])
     P = P0.copy()
     fill_ghosts(P, owns, reflections)
@@ -497,21 +511,21 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
             J, I = j + 1, i + 1
             W[:] = 0.0
             WK[:] = 0.0
-            mass(W, P, re, irc, idr, idz, J, I)
+            mass(W, P, re, irc, idr, idz, lateral, J, I)
             u_inertia = 0.0
             if radial:
                 u_inertia = radial_momentum(W, WK, P, K, S, xdot[j, i, U], rc, irc, ire, idr,
                                             idz, axis, phi_floor, J, I)
             v_inertia = axial_momentum(W, WK, P, K, S, xdot[j, i, V], re, irc, idr, idz, axis,
-                                       phi_floor, frame_acceleration, J, I)
+                                       phi_floor, frame_acceleration, lateral, J, I)
             if P[J, I, PHI] > phi_floor:
                 W[THETA, _C, _C, PHI] += 1.5 * xdot[j, i, THETA]
-            heat_conduction(W, WK, P, K, walls, wall_owns, re, irc, idr, idz, dufour, j, i, ny,
-                            nx, J, I)
-            energy_advection(W, P, rflux, zflux, re, irc, idr, idz, J, I)
-            energy_sources(W, WK, K, S, re, irc, idr, idz, axis, first_order, J, I)
+            heat_conduction(W, WK, P, K, walls, wall_owns, re, irc, idr, idz, dufour, lateral, j,
+                            i, ny, nx, J, I)
+            energy_advection(W, P, rflux, zflux, re, irc, idr, idz, lateral, J, I)
+            energy_sources(W, WK, K, S, re, irc, idr, idz, axis, first_order, lateral, J, I)
             for a in range(size):
-                for b in range(size):
+                for b in range(b_first, b_last):
                     JJ, II = J - _C + a, I - _C + b
                     if JJ < 0 or JJ >= NY or II < 0 or II >= NX:
                         continue
