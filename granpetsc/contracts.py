@@ -5,7 +5,8 @@ attributes and the defaults the core assumes when a plugin leaves one out. They 
 (``typing.Protocol``): a plugin does not inherit from them, it only has to look like them, and the
 kits in :mod:`granpetsc.testing` (``check_closure``, ``check_wall``, ``check_forcing``,
 ``check_model``) check a plugin against them. Code that reads an optional attribute goes through
-the helpers here (:func:`forcing_traits`, :func:`closure_zero_terms`), never a scattered
+the helpers here (:func:`forcing_traits`, :func:`closure_zero_terms`,
+:func:`wall_zero_heat_flux`), never a scattered
 ``getattr``.
 
 A wall plugin's ``velocity_condition`` is one of :class:`VelocityCondition`'s values; anything
@@ -84,11 +85,18 @@ class WallPlugin(Protocol):
     Optional constructor arguments, passed only to a constructor that names them
     (:data:`granpetsc.config.build.OPTIONAL_SUPPLIED`): ``cell`` (the scene's cell: ``radius``,
     ``height`` [m]) and ``boundary`` (``"base"``, ``"side"`` or ``"lid"``).
+    Optional: ``zero_heat_flux`` (True: the flux is identically 0 and the core calls no
+    ``heat_flux``; default False, :func:`wall_zero_heat_flux`).
     """
 
     velocity_condition: str
 
     def heat_flux(self, phi: np.ndarray, theta: np.ndarray, p: np.ndarray, t: float) -> np.ndarray: ...
+
+
+def wall_zero_heat_flux(wall) -> bool:
+    """Whether wall plugin ``wall`` declares its heat flux identically 0 (default: no)."""
+    return bool(getattr(wall, "zero_heat_flux", False))
 
 
 # ---------------------------------------------------------------------------- forcing

@@ -86,8 +86,13 @@ class InPlaceWall(JenkinsLougeWall):
         return super().heat_flux(phi, theta, p, t)
 
 
+class FalselyAdiabaticWall(JenkinsLougeWall):
+    zero_heat_flux = True
+
+
 @pytest.mark.parametrize("cls,check", [(ScalarOnlyWall, "shapes"), (SidewaysWall, "velocity_condition"),
-                                       (HeatsWithoutGasWall, "empty"), (InPlaceWall, "read_only")])
+                                       (HeatsWithoutGasWall, "empty"), (InPlaceWall, "read_only"),
+                                       (FalselyAdiabaticWall, "zero_heat_flux")])
 def test_wall_kit_catches(cls, check):
     with pytest.raises(AssertionError, match=f"'{check}'"):
         check_wall(cls, restitution=0.9)

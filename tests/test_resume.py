@@ -150,6 +150,36 @@ def test_checkpoint_refuses_another_scene(tmp_path):
         checkpoint.check(str(tmp_path / "none.h5"), a)
 
 
+def test_checkpoint_before_version_4_is_checked_by_its_yaml_hash(tmp_path):
+    """A version-3 checkpoint carries the hash of the scene's YAML text: --resume still accepts
+    it for its own scene and refuses it for another; a version-4 one needs the JSON hash."""
+    from granpetsc.config import scene_from_dict
+    from granpetsc.errors import InputError
+    from granpetsc.hydro import checkpoint
+
+    scene = scene_from_dict(copy.deepcopy(SCENE_38HZ))
+    d = copy.deepcopy(SCENE_38HZ)
+    d["grains"]["restitution"] = 0.7
+    other = scene_from_dict(d)
+    assert checkpoint.yaml_scene_hash(scene) != checkpoint.scene_hash(scene)
+    path = tmp_path / "checkpoint.h5"
+    for version, digest in ((3, checkpoint.yaml_scene_hash(scene)),
+                            (4, checkpoint.scene_hash(scene))):
+        with h5py.File(path, "w") as f:
+            f.create_dataset("state", data=np.zeros((2, 2, 4)))
+            for key in checkpoint.ATTRS:
+                f.attrs[key] = 0
+            f.attrs.update({"format": checkpoint.FORMAT, "version": version,
+                            "scene_sha256": digest, "status": "ok"})
+        assert checkpoint.check(str(path), scene)["version"] == version
+        with pytest.raises(InputError, match="another scene"):
+            checkpoint.check(str(path), other)
+    with h5py.File(path, "a") as f:
+        f.attrs["version"] = 3              # a JSON hash under the old version: refused
+    with pytest.raises(InputError, match="another scene"):
+        checkpoint.check(str(path), scene)
+
+
 # ----------------------------------------------------------------------------- command line
 
 

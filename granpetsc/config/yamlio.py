@@ -125,8 +125,7 @@ def parse_value(text: str, key: str):
 
 
 #: libyaml's safe dumper where PyYAML has it: the same text as yaml.SafeDumper (every scene of
-#: configs/ and tools/scenes/), 5× faster (0.23 ms against 1.17 ms for a scene; the run's scene
-#: hash, :func:`granpetsc.hydro.checkpoint.scene_hash`, dumps one)
+#: configs/ and tools/scenes/), 5× faster (0.23 ms against 1.17 ms for a scene)
 _DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)
 
 

@@ -21,7 +21,7 @@ from going negative.
 import numpy as np
 from numba import njit
 
-from granpetsc.contracts import velocity_condition
+from granpetsc.contracts import velocity_condition, wall_zero_heat_flux
 from granpetsc.hydro.stencil import K_P, PHI, THETA, U, V
 
 
@@ -179,6 +179,8 @@ class Wall:
 
     ``heat_flux(values, t)`` is the plugin's energy flux into the gas in scaled units from scaled
     wall values (φ, θ, p); the plugin is evaluated on floored values (φ, θ ≥ floors, p ≥ 0).
+    With ``zero_flux`` (a plugin that declares ``zero_heat_flux``) the flux and its
+    linearisation are zero without a plugin call.
     """
 
     CODES = {"base": WALL_BASE, "lid": WALL_LID, "side": WALL_SIDE}
@@ -190,6 +192,7 @@ class Wall:
         self.owned = bool(owned)
         self.condition = velocity_condition(plugin, name)
         self.reflection = self.condition.reflection
+        self.zero_flux = wall_zero_heat_flux(plugin)
         self.scales = scales
         self.phi_floor, self.phi_ceiling, self.theta_floor = phi_floor, phi_ceiling, theta_floor
 
@@ -206,6 +209,8 @@ class Wall:
 
     def heat_flux(self, values, t):
         """Scaled energy flux into the gas at scaled time ``t`` from scaled wall values (3, ...)."""
+        if self.zero_flux:
+            return np.zeros(values.shape[1:])
         s = self.scales
         si = np.empty(values.shape)
         wall_inputs(np.ascontiguousarray(values), self.phi_floor, self.phi_ceiling,
@@ -219,6 +224,10 @@ class Wall:
         Forward differences of :meth:`heat_flux` in one plugin call on the stacked base and
         perturbed values (the flux is pointwise in the wall values).
         """
+        if self.zero_flux:   # what the forward differences give
+            out = np.zeros((7, values.shape[1]))
+            out[4:] = values
+            return out
         s = self.scales
         values = np.ascontiguousarray(values)
         h = np.empty(values.shape)

@@ -28,6 +28,7 @@ integration that differs from the uninterrupted one at the level of the time-ste
 from __future__ import annotations
 
 import hashlib
+import json
 import math
 import os
 
@@ -39,24 +40,39 @@ from granpetsc.petsc_options import PETSc
 #: File name of the checkpoint in the output directory (the same as the DEM model's).
 CHECKPOINT = "checkpoint.h5"
 FORMAT = "granpetsc.kinetic_rz.checkpoint"
-VERSION = 3   # 2: the tracker's series hold kinetic_energy; 3: the stop criteria's state apart
+#: 2: the tracker's series hold kinetic_energy; 3: the stop criteria's state apart; 4: the scene
+#: hash of the scene's canonical JSON (:func:`scene_hash`; before, of its YAML text)
+VERSION = 4
 #: Versions this granpetsc resumes from (a version-2 tracker's extra attributes are ignored).
-READABLE_VERSIONS = (2, 3)
+READABLE_VERSIONS = (2, 3, 4)
 #: Scene keys a resumed run may change: they do not enter the hash.
 UNHASHED = (("output", "checkpoint_interval_s"), ("numerics", "wall_time_limit_s"))
 ATTRS = ("format", "version", "scene_sha256", "t", "dt", "step", "newton_iterations",
          "function_evaluations", "jacobian_evaluations", "segment", "status")
 
 
-def scene_hash(scene) -> str:
-    """SHA-256 of the resolved scene (``scene.to_dict()``, without :data:`UNHASHED` keys)."""
-    from granpetsc.config.yamlio import dump_yaml
-
+def _hashed_scene(scene):
+    """``scene.to_dict()`` without the :data:`UNHASHED` keys."""
     d = scene.to_dict()
     for section, key in UNHASHED:
         if isinstance(d.get(section), dict):
             d[section] = {k: v for k, v in d[section].items() if k != key}
-    return hashlib.sha256(dump_yaml(d).encode("utf-8")).hexdigest()
+    return d
+
+
+def scene_hash(scene) -> str:
+    """SHA-256 of the resolved scene (``scene.to_dict()``, without :data:`UNHASHED` keys) as
+    canonical JSON (sorted keys): 7 µs against 0.14 ms for its YAML text (a steady column scene,
+    fastest of 300), a cost every run pays."""
+    text = json.dumps(_hashed_scene(scene), sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
+
+def yaml_scene_hash(scene) -> str:
+    """The scene hash of checkpoints before version 4: SHA-256 of the scene's YAML text."""
+    from granpetsc.config.yamlio import dump_yaml
+
+    return hashlib.sha256(dump_yaml(_hashed_scene(scene)).encode("utf-8")).hexdigest()
 
 
 # ------------------------------------------------------------------ owned <-> natural arrays
@@ -205,7 +221,7 @@ def read_attrs(path):
 def check(path, scene):
     """InputError unless ``path`` is a readable checkpoint of ``scene`` (same resolved scene)."""
     attrs = read_attrs(path)
-    want = scene_hash(scene)
+    want = scene_hash(scene) if int(attrs["version"]) >= 4 else yaml_scene_hash(scene)
     if attrs["scene_sha256"] != want:
         raise InputError(
             f"--resume: the checkpoint {str(path)!r} was written by a run of another scene (its "

@@ -139,8 +139,7 @@ class ColumnDiscretisation(RZDiscretisation):
         super().__init__(*args, **kwargs)
         side = self.boundaries.side
         side.reflection = self.boundaries.reflections[0] = 1.0
-        side.heat_flux = _no_side_flux
-        side.linearisation = _no_side_linearisation
+        side.zero_flux = True
 
     def residual_arrays(self, t, X, Xdot_owned, out=None):
         if Xdot_owned.shape[-1] == len(COLUMN_COMPONENTS):
@@ -170,19 +169,6 @@ class ColumnDiscretisation(RZDiscretisation):
         Pmat.assemble()
         if J != Pmat:
             J.assemble()
-
-
-def _no_side_flux(values, t):
-    """The heat flux through a column's side: none."""
-    return np.zeros(values.shape[1:])
-
-
-def _no_side_linearisation(values, t):
-    """:meth:`~granpetsc.hydro.boundaries.Wall.linearisation` of :func:`_no_side_flux`: zero
-    flux and derivatives (what its forward differences give, without the plugin call)."""
-    out = np.zeros((7, values.shape[1]))
-    out[4:] = values
-    return out
 
 
 class KineticZModel(KineticRZModel):

@@ -18,7 +18,7 @@ import numpy as np
 
 from granpetsc.config.scene import Grains
 from granpetsc.contracts import (ForcingPlugin, ModelPlugin, VelocityCondition, WallPlugin,
-                                 base_rms_velocity, forcing_traits)
+                                 base_rms_velocity, forcing_traits, wall_zero_heat_flux)
 
 #: Grains the wall kit builds walls with (the thesis's glass beads, 5 mm).
 KIT_GRAINS = Grains(count=700, diameter=5e-3, mass=2500.0 * math.pi * 5e-3 ** 3 / 6.0,
@@ -63,7 +63,8 @@ def check_wall(wall_cls, *, grains=None, forcing=None, **params) -> PluginReport
     Checks: ``construct``; ``protocol`` (:class:`~granpetsc.contracts.WallPlugin`);
     ``velocity_condition`` (a :class:`~granpetsc.contracts.VelocityCondition` value);
     ``shapes`` (the flux has the broadcast shape of φ, θ, p for 0-d to 3-d inputs, float);
-    ``finite`` (finite over a φ, θ grid with the pressure of a dense gas); ``vectorisation``
+    ``finite`` (finite over a φ, θ grid with the pressure of a dense gas); ``zero_heat_flux``
+    (a wall that declares it gives 0 there, since the core then never calls it); ``vectorisation``
     (an array call equals elementwise calls); ``empty`` (no gas, p = 0: no flux);
     ``read_only`` (read-only inputs are accepted and left unchanged); ``nan`` (a NaN wall value
     gives NaN or a finite value, never an exception).
@@ -99,6 +100,11 @@ def check_wall(wall_cls, *, grains=None, forcing=None, **params) -> PluginReport
         _fail(wall_cls, "finite", f"flux {flux[tuple(bad)]} at φ = {phi[tuple(bad)]}, "
               f"θ = {theta[tuple(bad)]} m²/s², p = {p[tuple(bad)]:.4g} Pa")
     passed.append("finite")
+    if wall_zero_heat_flux(wall):
+        if np.any(flux != 0.0):
+            _fail(wall_cls, "zero_heat_flux", f"it declares zero_heat_flux but gives a flux up to "
+                  f"{np.abs(flux).max():.4g} W/m²: remove the attribute or return 0")
+        passed.append("zero_heat_flux")
     single = np.array([float(np.asarray(wall.heat_flux(a, b, c, t)))
                        for a, b, c in zip(phi.ravel(), theta.ravel(), p.ravel())])
     if not np.allclose(single, flux.ravel(), rtol=1e-12, atol=0.0):

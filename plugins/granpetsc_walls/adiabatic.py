@@ -12,6 +12,8 @@ class AdiabaticWall:
     """
 
     name = "adiabatic"
+    #: the core calls no heat_flux (granpetsc.contracts.WallPlugin)
+    zero_heat_flux = True
 
     def __init__(self, grains, forcing=None, *, slip=False):
         self.velocity_condition = velocity_condition(slip)
