@@ -89,9 +89,42 @@ def assert_results_equal(path_a, path_b):
 # ----------------------------------------------------------------------------- in-process
 
 
-def test_resume_from_cycle_end_repeats_the_run(tmp_path):
+def _as_version_3(path, scene):
+    """Rewrite checkpoint ``path`` in place in the layout of version 3: one attribute per value
+    (None as NaN), a table's columns as datasets ``<table>/<column>``, the YAML scene hash."""
+    from granpetsc.hydro import checkpoint
+
+    with h5py.File(path, "a") as f:
+        groups = [f] + [obj for obj in _h5_objects(f) if isinstance(obj, h5py.Group)]
+        for g in groups:
+            if checkpoint.GROUP_ATTRS not in g.attrs:
+                continue
+            values = json.loads(g.attrs[checkpoint.GROUP_ATTRS])
+            del g.attrs[checkpoint.GROUP_ATTRS]
+            for key, value in values.items():
+                if key.endswith("_columns"):
+                    table = g[key[:-len("_columns")]]
+                    rows, name = table[()], table.name
+                    del f[name]
+                    for column, row in zip(value, rows):
+                        f[f"{name}/{column}"] = row
+                    continue
+                g.attrs[key] = np.nan if value is None else value
+        f.attrs["version"] = 3
+        f.attrs["scene_sha256"] = checkpoint.yaml_scene_hash(scene)
+
+
+def _h5_objects(f):
+    found = []
+    f.visititems(lambda name, obj: found.append(obj))
+    return found
+
+
+@pytest.mark.parametrize("layout", ["current", "version_3"])
+def test_resume_from_cycle_end_repeats_the_run(tmp_path, layout):
     """A checkpoint written at the end of cycle 2 of a 4-cycle run, resumed by a fresh model,
-    gives the uninterrupted run's summary and result.h5 (serially and on every rank count)."""
+    gives the uninterrupted run's summary and result.h5 (serially and on every rank count),
+    also from the same checkpoint in the layout of version 3 (what earlier releases wrote)."""
     from mpi4py import MPI
 
     from granpetsc.config import scene_from_dict
@@ -118,6 +151,8 @@ def test_resume_from_cycle_end_repeats_the_run(tmp_path):
             if reason == "cycle_end" and self.tracker.cycles_run == 2 and not kept:
                 if comm.rank == 0:
                     shutil.copy(path, resumed_dir / checkpoint.CHECKPOINT)
+                    if layout == "version_3":
+                        _as_version_3(resumed_dir / checkpoint.CHECKPOINT, self.scene)
                 kept.append(step)
                 comm.barrier()
             return path
@@ -206,9 +241,11 @@ def _start(args, ranks=1):
 
 def _checkpoint_cycles(path):
     """cycles_run of the checkpoint at ``path`` (-1 if there is none yet)."""
+    from granpetsc.hydro import checkpoint
+
     try:
         with h5py.File(path, "r") as f:
-            return int(f["tracker"].attrs["cycles_run"])
+            return int(checkpoint.group_attrs(f["tracker"])["cycles_run"])
     except (OSError, KeyError):
         return -1
 

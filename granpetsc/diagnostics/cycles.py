@@ -181,8 +181,7 @@ class CycleTracker:
         """Put the whole bookkeeping into ``fields`` (a :class:`granpetsc.hydro.checkpoint.Fields`;
         collective: owned arrays are gathered)."""
         g = "tracker"
-        for k, v in self.series.items():
-            fields.plain(f"{g}/series/{k}", v)
+        fields.table(f"{g}/series", self.series)
         fields.plain(f"{g}/changes", self.changes)
         for name, value in (("cycles_run", self.cycles_run),
                             ("cycle_change", self.cycle_change), ("next_event", self._next_event),
@@ -219,7 +218,7 @@ class CycleTracker:
         collective). Replaces :meth:`start`."""
         g = "tracker"
         a = loaded.group(g)
-        self.series = {k: loaded.plain(f"{g}/series/{k}").tolist() for k in self.series}
+        self.series = {k: v.tolist() for k, v in loaded.table(f"{g}/series", self.series).items()}
         self.changes = loaded.plain(f"{g}/changes").tolist()
         self.cycles_run = int(a["cycles_run"])
         self.cycle_change = a["cycle_change"]

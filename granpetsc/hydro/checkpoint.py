@@ -41,12 +41,16 @@ from granpetsc.petsc_options import PETSc
 CHECKPOINT = "checkpoint.h5"
 FORMAT = "granpetsc.kinetic_rz.checkpoint"
 #: 2: the tracker's series hold kinetic_energy; 3: the stop criteria's state apart; 4: the scene
-#: hash of the scene's canonical JSON (:func:`scene_hash`; before, of its YAML text)
+#: hash of the scene's canonical JSON (:func:`scene_hash`; before, of its YAML text), a group's
+#: attributes in one JSON attribute (:data:`GROUP_ATTRS`), tables (:meth:`Fields.table`) in one
+#: dataset: a steady column's checkpoint has 9 objects and 22 attributes instead of 21 and 43
 VERSION = 4
 #: Versions this granpetsc resumes from (a version-2 tracker's extra attributes are ignored).
 READABLE_VERSIONS = (2, 3, 4)
 #: Scene keys a resumed run may change: they do not enter the hash.
 UNHASHED = (("output", "checkpoint_interval_s"), ("numerics", "wall_time_limit_s"))
+#: The attribute that holds all attributes of a group but the root, as JSON (version ≥ 4).
+GROUP_ATTRS = "attributes_json"
 ATTRS = ("format", "version", "scene_sha256", "t", "dt", "step", "newton_iterations",
          "function_evaluations", "jacobian_evaluations", "segment", "status")
 
@@ -119,6 +123,14 @@ class Fields:
         """A replicated array (identical on every rank): stored from rank 0 as it is."""
         self.arrays[name] = np.asarray(value, dtype=float)
 
+    def table(self, name, columns):
+        """Replicated 1-D arrays of one length ({column: values}) as one (columns, length)
+        dataset ``name``; the column names go to its parent group's attribute
+        ``<leaf>_columns`` (:meth:`Loaded.table` reads it back)."""
+        parent, _, leaf = name.rpartition("/")
+        self.arrays[name] = np.array([np.asarray(v, dtype=float) for v in columns.values()])
+        self.attr(parent or "/", f"{leaf}_columns", list(columns))
+
     def attr(self, group, name, value):
         """A scalar (or short list) attribute of ``group`` (None is stored as NaN)."""
         self.attrs.setdefault(group, {})[name] = value
@@ -144,6 +156,16 @@ class Loaded:
         """A replicated dataset (every rank)."""
         return np.array(self._arrays[name], dtype=float)
 
+    def table(self, name, columns):
+        """{column: array} of the :meth:`Fields.table` ``name`` (every rank), for the names in
+        ``columns``; from a version-3 checkpoint, the datasets ``name/<column>``."""
+        if name not in self._arrays:
+            return {c: self.plain(f"{name}/{c}") for c in columns}
+        parent, _, leaf = name.rpartition("/")
+        stored = list(self.group(parent or "/")[f"{leaf}_columns"])
+        table = self.plain(name)
+        return {c: table[stored.index(c)] for c in columns}
+
 
 # ------------------------------------------------------------------ write / read
 
@@ -160,7 +182,7 @@ def write(path, simulation, X, t, step, dt, newton_iterations, segment, reason):
         return
     import h5py
 
-    from granpetsc.io.atomic import atomic_output
+    from granpetsc.io.atomic import atomic_output, to_builtin
     from granpetsc.io.hdf5 import put_attr, put_dataset
 
     s = model.scales
@@ -179,13 +201,20 @@ def write(path, simulation, X, t, step, dt, newton_iterations, segment, reason):
             for name, a in fields.arrays.items():
                 put_dataset(f, name, a)
             for group, values in fields.attrs.items():
-                g = f.require_group(group)
-                for k, v in values.items():
-                    put_attr(g, k, _nan_none(v))
+                put_attr(f.require_group(group), GROUP_ATTRS,
+                         json.dumps(to_builtin(values, nan="keep")))
 
 
-def _nan_none(v):
-    return float("nan") if v is None else v
+def group_attrs(obj):
+    """The attributes of an h5py group of a checkpoint as plain values (NaN as None), those of
+    its :data:`GROUP_ATTRS` JSON included."""
+    attrs = {}
+    for k, v in obj.attrs.items():
+        if k == GROUP_ATTRS:
+            attrs.update((key, _plain(value)) for key, value in json.loads(v).items())
+        else:
+            attrs[k] = _plain(v)
+    return attrs
 
 
 def read_attrs(path):
@@ -243,13 +272,13 @@ def read(path, model):
         try:
             check(path, model.scene)
             with h5py.File(path, "r") as f:
-                attrs = {"/": {k: _plain(v) for k, v in f.attrs.items()}}
+                attrs = {"/": group_attrs(f)}
 
                 def visit(name, obj):
                     if isinstance(obj, h5py.Dataset):
                         arrays[name] = obj[()]
                     elif obj.attrs:
-                        attrs[name] = {k: _plain(v) for k, v in obj.attrs.items()}
+                        attrs[name] = group_attrs(obj)
 
                 f.visititems(visit)
             state = arrays["state"]
@@ -264,7 +293,7 @@ def read(path, model):
     problem, attrs = comm.bcast((problem, attrs), root=0)
     if problem is not None:
         raise problem
-    replicated = {k: v for k, v in arrays.items() if k.startswith("tracker/series/")
+    replicated = {k: v for k, v in arrays.items() if k.startswith("tracker/series")
                   or k in ("tracker/changes", "anderson/w")}
     replicated = comm.bcast(replicated, root=0)
     if comm.rank != 0:

@@ -36,6 +36,8 @@ def _coefficients(phi, theta, chi, e, d, rho_p, out):
         out[4, k] = c_zeta * G * sqrt_theta      # ζ0 = Γ/((3/2)ρθ) = 8(1 − e²) G √θ/(d√π)
 
 
+#: rows of :func:`_coefficients`' output and χ after them (:meth:`JenkinsRichman.coefficients`)
+_COEFFICIENT_KEYS = ("p", "eta", "lambda_b", "kappa", "zeta0", "chi")
 #: rows of :func:`_derivatives`
 _DERIVATIVE_KEYS = ("dp_dphi", "dp_dtheta", "dlambda_b_dphi", "dlambda_b_dtheta", "deta_dphi",
                     "deta_dtheta", "dkappa_dphi", "dkappa_dtheta", "dzeta0_dphi", "dzeta0_dtheta")
@@ -102,13 +104,12 @@ class JenkinsRichman(KineticClosure):
         phi, theta = np.asarray(phi, dtype=float), np.asarray(theta, dtype=float)
         if phi.shape != theta.shape:
             phi, theta = np.broadcast_arrays(phi, theta)
-        chi = self.chi_shaped(phi)[0]
-        flat = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (phi, theta, chi)]
-        values = np.empty((5, flat[0].size))
-        _coefficients(*flat, self.restitution, self.diameter, self.particle_density, values)
-        p, eta, lambda_b, kappa, zeta0 = (v.reshape(phi.shape) for v in values)
-        out = {"p": p, "eta": eta, "lambda_b": lambda_b, "kappa": kappa, "zeta0": zeta0,
-               "chi": np.array(chi, dtype=float)}
+        values = np.empty((len(_COEFFICIENT_KEYS),) + phi.shape)
+        flat = values.reshape(len(_COEFFICIENT_KEYS), -1)
+        flat[-1] = np.reshape(self.chi_shaped(phi)[0], -1)
+        _coefficients(np.ascontiguousarray(phi).reshape(-1), np.ascontiguousarray(theta).reshape(-1),
+                      flat[-1], self.restitution, self.diameter, self.particle_density, flat)
+        out = dict(zip(_COEFFICIENT_KEYS, values))
         if phi.ndim == 0:  # 0-d arrays, never numpy scalars
             out = {k: np.array(v, dtype=float) for k, v in out.items()}
         zeros = np.zeros(phi.shape)
@@ -125,9 +126,10 @@ class JenkinsRichman(KineticClosure):
             phi, theta = np.broadcast_arrays(phi, theta)
         chi, dchi = self.chi_shaped(phi)
         flat = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (phi, theta, chi, dchi)]
-        values = np.empty((len(_DERIVATIVE_KEYS), flat[0].size))
-        _derivatives(*flat, self.restitution, self.diameter, self.particle_density, values)
-        out = {key: v.reshape(phi.shape) for key, v in zip(_DERIVATIVE_KEYS, values)}
+        values = np.empty((len(_DERIVATIVE_KEYS),) + phi.shape)
+        _derivatives(*flat, self.restitution, self.diameter, self.particle_density,
+                     values.reshape(len(_DERIVATIVE_KEYS), -1))
+        out = dict(zip(_DERIVATIVE_KEYS, values))
         if phi.ndim == 0:
             out = {key: np.array(value, dtype=float) for key, value in out.items()}
         return out
