@@ -203,8 +203,9 @@ def result_fields(model, outcome, final, average, phases, grad_u_sq=None):
     last = outcome.last_cycle
     groups = {"final": si_fields(model, final)}
     groups["final"]["_attrs"] = {"t_s": float(outcome.series["t"][-1] * s.time)}
-    if average is not None:
-        groups["cycle_average"] = si_fields(model, average)
+    if average is not None:   # a steady solve's average is its final state: the same fields
+        same = np.array_equal(average, final)
+        groups["cycle_average"] = dict(groups["final"]) if same else si_fields(model, average)
         if grad_u_sq is not None:
             groups["cycle_average"]["velocity_gradient_sq_star"] = grad_u_sq
         groups["cycle_average"]["_attrs"] = {"t_start_s": last["t_start"] * s.time,
