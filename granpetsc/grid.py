@@ -77,6 +77,9 @@ class Grid:
         self.z_north = (jp + 1.0) * self.dz
         self._local = self.da.createLocalVec()
         self._padded = np.zeros((self.ny + 2, self.nx + 2, 4))
+        #: what :meth:`padded_patch` hands out: a read-only view of the buffer it fills
+        self._padded_view = self._padded.view()
+        self._padded_view.flags.writeable = False
         self._off_y = self.gys - (self.ys - 1)
         self._off_x = self.gxs - (self.xs - 1)
         self._to_zero = None
@@ -92,11 +95,8 @@ class Grid:
         self.da.globalToLocal(X, self._local)
         gny, gnx = self.gye - self.gys, self.gxe - self.gxs
         local = self._local.getArray(readonly=True).reshape(gny, gnx, 4)
-        padded = self._padded
-        padded.flags.writeable = True
-        padded[self._off_y:self._off_y + gny, self._off_x:self._off_x + gnx] = local
-        padded.flags.writeable = False
-        return padded
+        self._padded[self._off_y:self._off_y + gny, self._off_x:self._off_x + gnx] = local
+        return self._padded_view
 
     def jacobian_matrix(self):
         """The DMDA's (block) matrix for the model's Jacobian. Every rank sets its own rows

@@ -21,6 +21,7 @@ validation (exit 2), since it would be silently ignored.
 """
 
 import numpy as np
+from numba import njit
 
 from granpetsc.config.validate import check_column_z_side_wall
 from granpetsc.errors import InputError
@@ -31,6 +32,8 @@ from granpetsc.petsc_options import PETSc
 
 #: the components of the 2-D layout (φ, θ, u, v) that the column stores, in its order
 COLUMN_COMPONENTS = [PHI, THETA, V]
+#: the same as a tuple, for the compiled copies
+_COMPONENTS = tuple(COLUMN_COMPONENTS)
 #: the 3×3 neighbours of the 2-D Jacobian blocks in the same radial column: south, self, north
 AXIAL_NEIGHBOURS = [1, 4, 7]
 #: flat positions in a 2-D block row (row comp, neighbour, col comp) = (4, 9, 4) of the column's
@@ -82,12 +85,8 @@ class ColumnGrid(Grid):
         it."""
         self.da.globalToLocal(X, self._local)
         local = self._local.getArray(readonly=True).reshape(-1, len(COLUMN_COMPONENTS))
-        self._padded.flags.writeable = True
-        rows = self._padded[self._off_y:self._off_y + local.shape[0], 1]
-        for k, component in enumerate(COLUMN_COMPONENTS):
-            rows[:, component] = local[:, k]
-        self._padded.flags.writeable = False
-        return self._padded
+        _embed_rows(local, self._padded[self._off_y:self._off_y + local.shape[0], 1])
+        return self._padded_view
 
     def owned(self, X, readonly=True):
         """Owned block of ``X`` as an (ny, 1, 3) view (φ, θ, v)."""
@@ -97,7 +96,7 @@ class ColumnGrid(Grid):
     def embed(column):
         """(..., 3) column array → (..., 4) array of the 2-D layout with u = 0."""
         out = np.zeros(column.shape[:-1] + (4,))
-        out[..., COLUMN_COMPONENTS] = column
+        _embed_rows(column.reshape(-1, len(COLUMN_COMPONENTS)), out.reshape(-1, 4))
         return out
 
     def rest_state(self, phi_column, theta):
@@ -151,7 +150,7 @@ class ColumnDiscretisation(RZDiscretisation):
         self.function_evaluations += 1
         full = self.residual_arrays(t, X, self.grid.owned(Xdot))
         with F as f:
-            f.reshape(full.shape[0], len(COLUMN_COMPONENTS))[...] = full[:, 0, COLUMN_COMPONENTS]
+            _column_rows(full.reshape(-1, 4), f.reshape(-1, len(COLUMN_COMPONENTS)))
 
     def ijacobian(self, ts, t, X, Xdot, shift, J, Pmat):
         """PETSc TS IJacobian of the column: the 2-D analytic blocks of the embedded column,
@@ -169,6 +168,22 @@ class ColumnDiscretisation(RZDiscretisation):
         Pmat.assemble()
         if J != Pmat:
             J.assemble()
+
+
+@njit(cache=True)
+def _embed_rows(column, out):
+    """Rows (n, 3) of the column's components into rows (n, 4) of the 2-D layout (u left)."""
+    for j in range(column.shape[0]):
+        for k in range(len(_COMPONENTS)):
+            out[j, _COMPONENTS[k]] = column[j, k]
+
+
+@njit(cache=True)
+def _column_rows(full, out):
+    """The column's components of rows (n, 4) of the 2-D layout into rows (n, 3)."""
+    for j in range(out.shape[0]):
+        for k in range(len(_COMPONENTS)):
+            out[j, k] = full[j, _COMPONENTS[k]]
 
 
 class KineticZModel(KineticRZModel):
