@@ -128,3 +128,22 @@ def test_mass_and_repr():
     c = JenkinsRichman(0.7, D, RHO_P)
     assert c.mass == pytest.approx(RHO_P * math.pi * D**3 / 6)
     assert "jenkins" in repr(c).lower()
+
+
+@pytest.mark.parametrize("name", ["carnahan_starling", "carnahan_starling_torquato"])
+def test_user_g0_callable_gives_the_builtin_coefficients(name):
+    """A g0 given as a callable (the closure's generic path) gives bitwise the coefficients and
+    derivatives of the same built-in g0 (its compiled path), on arrays and on scalars."""
+    from granpetsc_closures.radial_distribution import RADIAL_DISTRIBUTIONS
+
+    g0 = RADIAL_DISTRIBUTIONS[name]
+    builtin = JenkinsRichman(0.8, 2e-3, 2500.0, g0=name)
+    user = JenkinsRichman(0.8, 2e-3, 2500.0, g0=lambda phi: g0(phi))
+    phi = np.linspace(0.0, 0.62, 24).reshape(4, 6)
+    theta = np.linspace(1e-4, 0.3, 24).reshape(4, 6)
+    for args in ((phi, theta), (0.3, 0.05), (phi[:, :1], 0.2)):
+        for method in ("coefficients", "derivatives"):
+            a, b = getattr(builtin, method)(*args), getattr(user, method)(*args)
+            assert a.keys() == b.keys()
+            for key in a:
+                assert a[key].shape == b[key].shape and np.array_equal(a[key], b[key]), key

@@ -8,7 +8,7 @@ from granpetsc.errors import ParameterError
 from granpetsc.parameters import positive_finite
 from granpetsc.parameters import restitution as check_restitution
 
-from .radial_distribution import RADIAL_DISTRIBUTIONS
+from .radial_distribution import RADIAL_DISTRIBUTIONS, TORQUATO_BRANCH, fill_g0
 
 
 class KineticClosure:
@@ -48,6 +48,14 @@ class KineticClosure:
     def chi(self, phi):
         """Radial distribution at contact and its derivative, ``(chi, dchi_dphi)`` (thesis Eq. 3.5)."""
         return self._g0(np.asarray(phi, dtype=float))
+
+    def chi_into(self, phi, chi, dchi):
+        """:meth:`chi` of the flat float array ``phi`` written into the flat arrays ``chi`` and
+        ``dchi`` (a built-in g0 in one compiled call)."""
+        if self._g0_builtin:
+            fill_g0(phi, TORQUATO_BRANCH[self.g0_name], chi, dchi)
+        else:
+            chi[...], dchi[...] = self.chi_shaped(phi)
 
     def chi_shaped(self, phi):
         """:meth:`chi` of a float array ``phi`` as two arrays of its shape; a user's numpy g0 is

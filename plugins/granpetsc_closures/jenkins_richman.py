@@ -104,11 +104,12 @@ class JenkinsRichman(KineticClosure):
         phi, theta = np.asarray(phi, dtype=float), np.asarray(theta, dtype=float)
         if phi.shape != theta.shape:
             phi, theta = np.broadcast_arrays(phi, theta)
-        values = np.empty((len(_COEFFICIENT_KEYS),) + phi.shape)
-        flat = values.reshape(len(_COEFFICIENT_KEYS), -1)
-        flat[-1] = np.reshape(self.chi_shaped(phi)[0], -1)
-        _coefficients(np.ascontiguousarray(phi).reshape(-1), np.ascontiguousarray(theta).reshape(-1),
-                      flat[-1], self.restitution, self.diameter, self.particle_density, flat)
+        values = np.empty((len(_COEFFICIENT_KEYS) + 1,) + phi.shape)   # and dχ/dφ, not returned
+        flat = values.reshape(len(values), -1)
+        phi_flat = np.ascontiguousarray(phi).reshape(-1)
+        self.chi_into(phi_flat, flat[-2], flat[-1])
+        _coefficients(phi_flat, np.ascontiguousarray(theta).reshape(-1), flat[-2],
+                      self.restitution, self.diameter, self.particle_density, flat)
         out = dict(zip(_COEFFICIENT_KEYS, values))
         if phi.ndim == 0:  # 0-d arrays, never numpy scalars
             out = {k: np.array(v, dtype=float) for k, v in out.items()}
@@ -124,10 +125,12 @@ class JenkinsRichman(KineticClosure):
         phi, theta = np.asarray(phi, dtype=float), np.asarray(theta, dtype=float)
         if phi.shape != theta.shape:
             phi, theta = np.broadcast_arrays(phi, theta)
-        chi, dchi = self.chi_shaped(phi)
-        flat = [np.ascontiguousarray(a, dtype=float).reshape(-1) for a in (phi, theta, chi, dchi)]
+        phi_flat = np.ascontiguousarray(phi).reshape(-1)
+        chi = np.empty((2, phi_flat.size))
+        self.chi_into(phi_flat, chi[0], chi[1])
         values = np.empty((len(_DERIVATIVE_KEYS),) + phi.shape)
-        _derivatives(*flat, self.restitution, self.diameter, self.particle_density,
+        _derivatives(phi_flat, np.ascontiguousarray(theta).reshape(-1), chi[0], chi[1],
+                     self.restitution, self.diameter, self.particle_density,
                      values.reshape(len(_DERIVATIVE_KEYS), -1))
         out = dict(zip(_DERIVATIVE_KEYS, values))
         if phi.ndim == 0:

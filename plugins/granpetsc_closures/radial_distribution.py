@@ -83,3 +83,11 @@ RADIAL_DISTRIBUTIONS = {
     "carnahan_starling": carnahan_starling,
     "carnahan_starling_torquato": carnahan_starling_torquato,
 }
+#: Name → whether the built-in g0 has the Torquato branch (:func:`fill_g0`'s ``torquato``).
+TORQUATO_BRANCH = {"carnahan_starling": False, "carnahan_starling_torquato": True}
+
+
+def fill_g0(phi, torquato, chi, dchi):
+    """χ and dχ/dφ of the flat float array ``phi`` into the flat arrays ``chi``, ``dchi`` (one
+    compiled call, no allocation: the closures' hot path)."""
+    _fill_g0(phi, torquato, chi, dchi)
