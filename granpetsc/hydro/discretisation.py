@@ -117,15 +117,17 @@ class RZDiscretisation:
         """Scaled pressure p/(ρ_p g d) of scaled φ, θ."""
         return self.coefficient_array(phi, theta)[..., K_P]
 
-    def linearised_coefficients(self, phi, theta, K=None):
+    def linearised_coefficients(self, phi, theta, K=None, floored=None):
         """K = :meth:`coefficient_array` (φ, θ) with its pointwise ∂K/∂φ and ∂K/∂θ.
 
         The closure is pointwise, so no colouring is needed: the derivatives it declares
         (``derivatives()``, keys ``d<key>_dphi``/``d<key>_dtheta``, DESIGN §3) are used as
         they are, the others come from one closure call on the stacked points (φ, θ),
-        (φ + h, θ), (φ, θ + h). ``K`` of (φ, θ), when the caller has it, saves a closure call.
+        (φ + h, θ), (φ, θ + h). ``K`` of (φ, θ), when the caller has it, saves a closure call,
+        and so does ``floored``, the closure's arguments (:meth:`_floored` of φ, θ), a
+        recomputation.
         """
-        declared = self._declared_derivatives(phi, theta, K)
+        declared = self._declared_derivatives(phi, theta, K, floored)
         if declared is not None and len(set(declared[2])) == NCOEF:
             return declared[0], declared[1][0], declared[1][1]
         h_phi = jacobian.RELATIVE_STEP * np.maximum(np.abs(phi), 1e-2)
@@ -141,14 +143,15 @@ class RZDiscretisation:
                 d_theta[..., column] = declared[1][1][..., column]
         return K, d_phi, d_theta
 
-    def _declared_derivatives(self, phi, theta, K=None):
+    def _declared_derivatives(self, phi, theta, K=None, floored=None):
         """(K, (∂K/∂φ, ∂K/∂θ), K columns they cover) from the closure's ``derivatives()``, in
         scaled units with the floors' chain rule, or None if the closure declares none. ``K``
-        of (φ, θ), when the caller has it, saves a closure call."""
+        and ``floored`` (:meth:`linearised_coefficients`) of (φ, θ), when the caller has them,
+        save their computation."""
         derivatives = getattr(self.closure, "derivatives", None)
         if not callable(derivatives):
             return None
-        phic, theta_si = self._floored(phi, theta)
+        phic, theta_si = self._floored(phi, theta) if floored is None else floored
         K = self._pack(phic, theta_si) if K is None else K
         d = derivatives(phic, theta_si)
         plan = self._derivative_plan
@@ -337,9 +340,15 @@ class RZDiscretisation:
         phi, theta = P[..., PHI], P[..., THETA]
         cached = self._last_terms   # SNES evaluates F at the state it then wants J of
         K = cached[2][1] if cached is not None and np.array_equal(cached[1], P0) else None
-        K, dK_dphi, dK_dtheta = self.linearised_coefficients(phi, theta, K)
+        w = self._work
+        stencil.closure_inputs(P, self.phi_floor, PHI_CEILING, self.theta_floor,
+                               self.scales.theta, w["phi"], w["theta"])
+        K, dK_dphi, dK_dtheta = self.linearised_coefficients(phi, theta, K,
+                                                             floored=(w["phi"], w["theta"]))
         walls = np.zeros((3, 7, max(self.grid.nx, self.grid.ny)))
         for wall in b.owned_walls:
+            if wall.zero_flux:   # zero flux derivatives: the kernel reads nothing else
+                continue
             lin = wall.linearisation(wall.values(P, K), t)
             walls[wall.code, :, :lin.shape[1]] = lin
         blocks = self._work.get("blocks")
