@@ -18,7 +18,13 @@ from numba import njit
 from granpetsc.errors import InputError
 
 PHI_CEILING = 0.6399
-TABLE_POINTS = 4097
+#: φ nodes of the march's table (the Newton iteration on the column then takes it to round-off)
+#: and base values tried to bracket the one that holds the grains. 1025 and 17 against 4097
+#: and 65: at most 7 marches after the bracket instead of 6, the same columns to 1.1e-16 on
+#: the 16 hydrodynamic scenes of configs/, an initial state in 0.23-0.31 ms instead of
+#: 0.33-0.51 (0.78 against 0.97 with Garzó-Dufty; fastest of 30)
+TABLE_POINTS = 1025
+BRACKET_CANDIDATES = 17
 #: relative step of the pressure's forward difference in the column's Newton iteration
 SLOPE_STEP = 1e-7
 EPS = np.finfo(float).eps
@@ -186,12 +192,12 @@ def _newton_column(balance, column, dz, solid_height, iterations=40):
 
 
 def _table_base(table_mass, solid_height, rounds=1):
-    """Base φ_0 whose tabulated column holds ``solid_height``: a bracket from 65 candidates per
-    round, then Illinois regula falsi (mass increases with φ_0; from the first round's bracket it
-    took at most 6 marches on the hydrodynamic scenes of configs/)."""
+    """Base φ_0 whose tabulated column holds ``solid_height``: a bracket from
+    :data:`BRACKET_CANDIDATES` candidates per round, then Illinois regula falsi (mass increases
+    with φ_0)."""
     lo, hi = 0.0, PHI_CEILING
     for _ in range(rounds):
-        candidates = np.linspace(lo, hi, 65)
+        candidates = np.linspace(lo, hi, BRACKET_CANDIDATES)
         mass = table_mass(candidates)
         k = int(np.clip(np.searchsorted(mass, solid_height), 1, len(candidates) - 1))
         lo, hi = candidates[k - 1], candidates[k]
