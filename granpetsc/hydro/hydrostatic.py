@@ -21,8 +21,9 @@ PHI_CEILING = 0.6399
 #: φ nodes of the march's table (the Newton iteration on the column then takes it to round-off)
 #: and base values tried to bracket the one that holds the grains. 1025 and 17 against 4097
 #: and 65: at most 7 marches after the bracket instead of 6, the same columns to 1.1e-16 on
-#: the 16 hydrodynamic scenes of configs/, an initial state in 0.23-0.31 ms instead of
-#: 0.33-0.51 (0.78 against 0.97 with Garzó-Dufty; fastest of 30)
+#: the 16 hydrodynamic scenes of configs/, an initial state in 0.23-0.36 ms instead of
+#: 0.28-0.51, 0.31 against 0.51 for the steady column (0.78 against 0.97 with Garzó-Dufty;
+#: fastest of 30)
 TABLE_POINTS = 1025
 BRACKET_CANDIDATES = 17
 #: relative step of the pressure's forward difference in the column's Newton iteration
