@@ -172,17 +172,21 @@ def test_jacobian_matches_finite_differences():
 
 
 # -------------------------------------------------------------------------- whole runs
-def test_steady_pept_column_equals_2d(tmp_path):
-    """The steady PEPT column: profiles, base values and flux of [120] = those of [2, 120] to the
-    steady solver's tolerance; grain count to round-off."""
-    one, s1 = run(KineticZModel, PEPT_COLUMN, tmp_path, "z")
-    two, s2 = run(KineticRZModel, as_2d(PEPT_COLUMN), tmp_path, "rz")
+@pytest.mark.parametrize("height,nz", [("60d", 120), ("16d", 32)])
+def test_steady_pept_column_equals_2d(tmp_path, height, nz):
+    """The steady PEPT column under a lid at 60 d and at 16 d (the same Δz): profiles, base
+    values and flux of [nz] = those of [2, nz] to the steady solver's tolerance; grain count to
+    round-off."""
+    d = copy.deepcopy(PEPT_COLUMN)
+    d["cell"]["height"], d["numerics"]["grid"] = height, [nz]
+    one, s1 = run(KineticZModel, d, tmp_path, "z")
+    two, s2 = run(KineticRZModel, as_2d(d), tmp_path, "rz")
     assert s1["status"] == s2["status"] == "steady"
-    assert s1["model"] == "kinetic_z" and s1["grid"] == [120] and s2["grid"] == [2, 120]
+    assert s1["model"] == "kinetic_z" and s1["grid"] == [nz] and s2["grid"] == [2, nz]
     for key in ("T_star", "phi"):
         a, b = np.array(s1["profiles"][key]), np.array(s2["profiles"][key])
         diff = np.max(np.abs(a - b)) / np.max(np.abs(b))
-        print(f"steady PEPT column, {key}: max rel. difference {diff:.2e}")
+        print(f"steady PEPT column, lid {height}, {key}: max rel. difference {diff:.2e}")
         assert diff <= 1e-7, key
     for key in ("T_star", "phi", "heat_flux"):
         assert s1["base"][key] == pytest.approx(s2["base"][key], rel=1e-7), key
