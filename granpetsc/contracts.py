@@ -95,8 +95,9 @@ class WallPlugin(Protocol):
 
 
 def wall_zero_heat_flux(wall) -> bool:
-    """Whether wall plugin ``wall`` declares its heat flux identically 0 (default: no)."""
-    return bool(getattr(wall, "zero_heat_flux", False))
+    """Whether wall plugin ``wall`` declares its heat flux identically 0 (``zero_heat_flux =
+    True``; anything else, a method of that name included, is no)."""
+    return getattr(wall, "zero_heat_flux", False) is True
 
 
 # ---------------------------------------------------------------------------- forcing

@@ -270,3 +270,33 @@ def test_column_refuses_what_no_column_holds():
         hydrostatic_column(1.0, 0.5, 10, 1.0, lambda phi, theta: -10.0 * phi * theta)
     with pytest.raises(InputError, match="numerics.initial_temperature"):   # base past φ = 0.6399
         hydrostatic_column(0.05, 16.0 / 120, 120, 1.49, cs_pressure(1e-14))
+
+
+@pytest.mark.parametrize("count, theta", [(22000, 1.5e-4), (40000, 3e-4), (8000, 5e-5)])
+def test_cold_dense_column_balances(count, theta):
+    """A cold, dense PEPT column (configs/column_1d_steady.yaml with many more grains and a low
+    numerics.initial_temperature [m²/s²], Jenkins–Richman with the Torquato branch): the initial
+    state holds the grains and balances every face to round-off (a 1025-node table refused
+    these beds)."""
+    from pathlib import Path
+
+    import yaml
+
+    from granpetsc.config import scene_from_dict
+    from granpetsc.hydro.column import KineticZModel
+
+    root = Path(__file__).resolve().parents[1]
+    with open(root / "configs" / "column_1d_steady.yaml", encoding="utf-8") as fh:
+        d = yaml.safe_load(fh)
+    d["grains"]["count"] = count
+    d["numerics"]["initial_temperature"] = theta
+    model = KineticZModel(scene_from_dict(d))
+    X = model.hydrostatic_state()
+    phi = gathered(model.grid, X)[:, 0, PHI]
+    g = model.grid
+    assert abs(phi.sum() * g.dz / model.solid_height() - 1.0) <= 1e-12
+    top = np.count_nonzero(phi)
+    p = model.disc.pressure(phi[:top], np.full(top, model.initial_theta()))
+    half = 0.5 * g.dz
+    lhs, rhs = p[1:] + half * phi[1:top], p[:-1] - half * phi[:top - 1]
+    assert np.max(np.abs(lhs - rhs) / (lhs + np.abs(rhs))) <= 1e-12

@@ -6,7 +6,7 @@ The column solves the axial terms of the r–z discretisation on an embedded one
 - its residual equals the 2-D residual of the laterally uniform column ([2, nz], side wall
   adiabatic and slip) on the same state to round-off, every term (Dufour, ζ_U, a shaking frame);
   its Jacobian matches finite differences of its residual;
-- the steady PEPT column (lid at 60 d) and a vibrating 38.2 Hz column agree with the 2-D model
+- the steady PEPT column (lid at 60 d and at 16 d) and a vibrating 38.2 Hz column agree with the 2-D model
   to solver tolerance, with the same grain count to round-off;
 - the hydrostatic rest state stays at rest to round-off; 1 and all ranks agree to 1e-10 with a
   fixed step; scene validation of the column's grid and side wall.
@@ -169,6 +169,37 @@ def test_jacobian_matches_finite_differences():
     Fp.scale(0.5 / eps)
     Fp.axpy(-1.0, JW)
     assert Fp.norm() <= 1e-5 * JW.norm()
+
+
+@pytest.mark.parametrize("nz", [6, 24])
+def test_block_matrix_equals_the_dmdas(nz):
+    """The column's 3×3-block (BAIJ) Jacobian (``ColumnGrid.jacobian_matrix``, what the runs
+    use) holds the entries the DMDA's AIJ matrix gets from the same ijacobian, exactly, without
+    a new allocation (its preallocation suffices on any rank layout: 6 cells on 2 ranks give
+    3 a rank), and again after a second assembly."""
+    from petsc4py import PETSc
+
+    d = vibrating_column()
+    d["numerics"]["grid"] = [nz]
+    model = KineticZModel(scene_from_dict(d))
+    g, disc = model.grid, model.disc
+    X, Xdot = g.da.createGlobalVec(), g.da.createGlobalVec()
+    state, rate = column_state(g.z_centre[1:-1, None], g.z_north[1:-1, None], g.height)
+    if g.bounds.lid:
+        state[-1, :, V] = 0.0
+    set_state(model, X, state)
+    set_state(model, Xdot, rate)
+    aij, baij = g.da.createMatrix(), g.jacobian_matrix()
+    assert baij.getType().endswith("baij") and baij.getBlockSize() == 3
+    baij.setOption(PETSc.Mat.Option.NEW_NONZERO_ALLOCATION_ERR, True)
+    for shift in (150.0, 3.0):
+        for J in (aij, baij):
+            disc.ijacobian(None, 0.37, X, Xdot, shift, J, J)
+        dense = [J.copy() for J in (aij, baij)]
+        for J in dense:
+            J.convert("dense")
+        assert np.array_equal(dense[0].getDenseArray(), dense[1].getDenseArray())
+        assert baij.getInfo()["nz_used"] == aij.getInfo()["nz_used"]
 
 
 # -------------------------------------------------------------------------- whole runs

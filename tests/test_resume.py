@@ -185,6 +185,25 @@ def test_checkpoint_refuses_another_scene(tmp_path):
         checkpoint.check(str(tmp_path / "none.h5"), a)
 
 
+def test_scene_hash_of_what_yaml_allows():
+    """The scene hash takes what a YAML scene may hold (sets, integer and string keys side by
+    side, tuples, numpy numbers) and does not depend on the order of keys or of a set's items."""
+    from types import SimpleNamespace
+
+    from granpetsc.hydro import checkpoint
+
+    def scene(d):
+        return SimpleNamespace(to_dict=lambda: d)
+
+    a = {"walls": {"base": {"tags": {"b", "a", "c"}, 1: "x", "k": (1, 2)}},
+         "grains": {"count": np.int64(3), "e": np.float64(0.5)}}
+    b = {"grains": {"e": 0.5, "count": 3},
+         "walls": {"base": {"k": [1, 2], 1: "x", "tags": {"c", "a", "b"}}}}
+    assert checkpoint.scene_hash(scene(a)) == checkpoint.scene_hash(scene(b))
+    b["grains"]["e"] = 0.6
+    assert checkpoint.scene_hash(scene(a)) != checkpoint.scene_hash(scene(b))
+
+
 def test_checkpoint_before_version_4_is_checked_by_its_yaml_hash(tmp_path):
     """A version-3 checkpoint carries the hash of the scene's YAML text: --resume still accepts
     it for its own scene and refuses it for another; a version-4 one needs the JSON hash."""

@@ -191,3 +191,30 @@ def test_jenkins_louge_slip_flag():
     with pytest.raises(ParameterError) as info:
         JenkinsLougeWall(GRAINS, restitution=0.74, slip="yes")
     assert info.value.name == "slip"
+
+
+def test_core_never_calls_a_zero_flux_walls_heat_flux():
+    """Walls whose plugin declares ``zero_heat_flux`` (the closed cell's adiabatic ones) are
+    never asked for a flux: the residual and the Jacobian still evaluate with a plugin whose
+    heat_flux raises, and give the same values as with the plugin's own zero flux."""
+    from verification_helpers import build_model, still_cell_scene
+
+    model = build_model(still_cell_scene(count=200, radius_d=4, height_d=12, theta_star=1.0,
+                                         grid=(4, 12)))
+    disc, g = model.disc, model.grid
+    X = model.hydrostatic_state()
+    Xdot = X.duplicate()
+    Xdot.set(0.0)
+    walls = disc.boundaries.owned_walls
+    assert walls and all(w.zero_flux for w in walls)
+    before = disc.residual_arrays(0.0, X, g.owned(Xdot)).copy()
+    J = g.jacobian_matrix()
+
+    def refuse(*args):
+        raise AssertionError("the core called a zero-flux wall's heat_flux")
+
+    for wall in walls:
+        wall.plugin.heat_flux = refuse
+    np.testing.assert_array_equal(disc.residual_arrays(0.0, X, g.owned(Xdot)), before)
+    disc.ijacobian(None, 0.0, X, Xdot, 1.0, J, J)
+    assert all(np.all(flux == 0.0) for flux in disc.terms(0.0, X)["wall_flux"].values())

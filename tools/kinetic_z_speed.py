@@ -7,7 +7,8 @@ with the radial resolution of the thesis scene:
 
 - ``steady``: the PEPT bed (configs/column_1d_steady.yaml, lid at 60 d, 120 cells; 2-D nr = 14 as
   in configs/pept_steady.yaml), the Newton/pseudo-transient steady solve;
-- ``steady_16d``: the same bed under a lid at 16 d, 32 cells (the same Δz);
+- ``steady_16d``: the same bed under a lid at 16 d, 32 cells (the same Δz), and
+  ``steady_16d_fine`` on 120 cells;
 - ``vibrating``: the 38.2 Hz cell (configs/column_1d_38hz.yaml, 32 cells, 8d; 2-D nr = 8 as in
   configs/nmr_38hz.yaml), BDF2 over ``--cycles`` drive cycles.
 
@@ -47,7 +48,8 @@ from pathlib import Path
 import yaml
 
 ROOT = Path(__file__).resolve().parents[1]
-#: case: (column scene, the 2-D scene's radial cells, cell height and grid replaced or None)
+#: case: (column scene, the 2-D scene's radial cells, (cell height, grid) replacing the scene's,
+#: or None)
 CASES = {
     "steady": ("configs/column_1d_steady.yaml", 14, None),
     "steady_16d": ("configs/column_1d_steady.yaml", 14, ("16d", [32])),
@@ -222,10 +224,10 @@ def main(argv=None):
         return 0
     with tempfile.TemporaryDirectory() as tmp:
         for case in args.cases:
-            path, nr_scene, lid = CASES[case]
+            path, nr_scene, height_and_grid = CASES[case]
             column = load(path)
-            if lid is not None:
-                column["cell"]["height"], column["numerics"]["grid"] = lid
+            if height_and_grid is not None:
+                column["cell"]["height"], column["numerics"]["grid"] = height_and_grid
             if case == "vibrating":
                 column["numerics"].update(cycles=args.cycles, min_cycles=args.cycles)
             nz = column["numerics"]["grid"][0]

@@ -179,8 +179,8 @@ class Wall:
 
     ``heat_flux(values, t)`` is the plugin's energy flux into the gas in scaled units from scaled
     wall values (φ, θ, p); the plugin is evaluated on floored values (φ, θ ≥ floors, p ≥ 0).
-    With ``zero_flux`` (a plugin that declares ``zero_heat_flux``) the flux and its
-    linearisation are zero without a plugin call.
+    With ``zero_flux`` (a plugin that declares ``zero_heat_flux``) the flux is zero without a
+    plugin call, and the Jacobian takes no linearisation of it.
     """
 
     CODES = {"base": WALL_BASE, "lid": WALL_LID, "side": WALL_SIDE}
@@ -224,10 +224,6 @@ class Wall:
         Forward differences of :meth:`heat_flux` in one plugin call on the stacked base and
         perturbed values (the flux is pointwise in the wall values).
         """
-        if self.zero_flux:   # what the forward differences give
-            out = np.zeros((7, values.shape[1]))
-            out[4:] = values
-            return out
         s = self.scales
         values = np.ascontiguousarray(values)
         h = np.empty(values.shape)

@@ -64,11 +64,26 @@ def _hashed_scene(scene):
     return d
 
 
+def _canonical(value):
+    """``value`` as JSON can hold it, the same for equal scenes: mapping keys as strings, sets
+    sorted, tuples as lists, numpy values as Python ones."""
+    if isinstance(value, dict):
+        return {str(k): _canonical(v) for k, v in value.items()}
+    if isinstance(value, (set, frozenset)):
+        return sorted((_canonical(v) for v in value), key=repr)
+    if isinstance(value, (list, tuple)):
+        return [_canonical(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
 def scene_hash(scene) -> str:
     """SHA-256 of the resolved scene (``scene.to_dict()``, without :data:`UNHASHED` keys) as
-    canonical JSON (sorted keys): 7 µs against 0.14 ms for its YAML text (a steady column scene,
-    fastest of 300), a cost every run pays."""
-    text = json.dumps(_hashed_scene(scene), sort_keys=True, separators=(",", ":"))
+    canonical JSON (:func:`_canonical`, sorted keys): 7 µs against 0.14 ms for its YAML text (a
+    steady column scene, fastest of 300), a cost every run pays."""
+    text = json.dumps(_canonical(_hashed_scene(scene)), sort_keys=True, separators=(",", ":"),
+                      default=repr)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
@@ -162,9 +177,8 @@ class Loaded:
         if name not in self._arrays:
             return {c: self.plain(f"{name}/{c}") for c in columns}
         parent, _, leaf = name.rpartition("/")
-        stored = list(self.group(parent or "/")[f"{leaf}_columns"])
-        table = self.plain(name)
-        return {c: table[stored.index(c)] for c in columns}
+        stored = dict(zip(self.group(parent or "/")[f"{leaf}_columns"], self.plain(name)))
+        return {c: stored[c] for c in columns}
 
 
 # ------------------------------------------------------------------ write / read

@@ -90,9 +90,9 @@ class ColumnGrid(Grid):
 
     def jacobian_matrix(self):
         """The column's Jacobian: a 3×3-block (BAIJ) matrix of three blocks a row on the DMDA's
-        numbering (PETSc's 1-D DMDA makes only AIJ matrices). Its assembly and LU are faster
-        than the AIJ one's: 4.5 against 14 µs to set the 120-cell column, 16 against 26 µs to
-        set, factor and solve (fastest of 2000)."""
+        numbering (PETSc's 1-D DMDA makes only AIJ matrices; ``-dm_mat_type`` does not apply).
+        Its assembly and LU are faster than the AIJ one's: 4.5 against 14 µs to set the
+        120-cell column, 16 against 26 µs to set, factor and solve (fastest of 2000)."""
         rows = len(COLUMN_COMPONENTS) * self.ny
         J = PETSc.Mat().createBAIJ(size=((rows, None), (rows, None)),
                                    bsize=len(COLUMN_COMPONENTS), nnz=(3, 2), comm=self.comm)
@@ -108,6 +108,9 @@ class ColumnGrid(Grid):
     @staticmethod
     def embed(column):
         """(..., 3) column array → (..., 4) array of the 2-D layout with u = 0."""
+        if column.shape[-1] != len(COLUMN_COMPONENTS):
+            raise ValueError(f"embed takes (..., {len(COLUMN_COMPONENTS)}) column arrays, "
+                             f"not {column.shape}")
         out = np.zeros(column.shape[:-1] + (4,))
         _embed_rows(column.reshape(-1, len(COLUMN_COMPONENTS)), out.reshape(-1, 4))
         return out

@@ -18,13 +18,13 @@ from numba import njit
 from granpetsc.errors import InputError
 
 PHI_CEILING = 0.6399
-#: φ nodes of the march's table (the Newton iteration on the column then takes it to round-off)
-#: and base values tried to bracket the one that holds the grains. 1025 and 17 against 4097
-#: and 65: at most 7 marches after the bracket instead of 6, the same columns to 1.1e-16 on
-#: the 16 hydrodynamic scenes of configs/, an initial state in 0.23-0.36 ms instead of
-#: 0.28-0.51, 0.31 against 0.51 for the steady column (0.78 against 0.97 with Garzó-Dufty;
-#: fastest of 30)
-TABLE_POINTS = 1025
+#: φ nodes of the march's table (exact at the nodes; 1025 nodes were too coarse for cold, dense
+#: beds, tests/test_hydrostatic.py::test_cold_dense_column_balances)
+TABLE_POINTS = 4097
+#: base values tried to bracket the one that holds the grains (see :func:`_table_base`): 17
+#: against 65, at most 7 marches after the bracket instead of 6 on the hydrodynamic scenes of
+#: configs/, the same columns to 1.4e-16 (12 of the 16 bitwise), an initial state in 0.26-0.36
+#: ms instead of 0.27-0.55 ms (0.84 against 0.93 with Garzó-Dufty; fastest of 30)
 BRACKET_CANDIDATES = 17
 #: relative step of the pressure's forward difference in the column's Newton iteration
 SLOPE_STEP = 1e-7

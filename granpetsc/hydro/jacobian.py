@@ -483,9 +483,10 @@ def analytic_blocks(P0, unknown, K, dK_dphi, dK_dtheta, walls, owns, reflections
     whose u is no unknown) the u rows are the identity and the radial momentum equation is not
     differentiated (the other rows do not read it). On a column (no ``radial``, one radial cell
     between the axis and the side wall) the radial parts of the other rows are left out too: u
-    is zero and φ, θ, v are the same in the ghost columns as in the cell (the axis and slip side
-    rules), so their values vanish and their derivatives sum to zero through the ghost rules
-    (the ∂/∂u entries are dropped with the u column).
+    is zero and, by the axis and slip side rules, v and φ, θ ≥ 0 are the same in the ghost
+    columns as in the cell (a side ghost of φ or θ < 0 is 0), so each of them is multiplied by
+    u = 0, a zero radial difference or the zero side-wall flux, and their derivatives sum to
+    zero through the ghost rules (the ∂/∂u entries are dropped with the u column).
     """
     NY, NX = P0.shape[0], P0.shape[1]
     ny, nx = NY - 2, NX - 2

@@ -33,7 +33,7 @@ _cs_compiled = njit(cache=True, error_model="numpy")(_cs)
 
 
 @njit(cache=True, error_model="numpy")
-def _fill_g0(phi, torquato, chi, dchi):
+def fill_g0(phi, torquato, chi, dchi):
     """χ and dχ/dφ of the flat array ``phi`` into ``chi``, ``dchi``: Carnahan–Starling (``inf``
     for φ ≥ 1), with ``torquato`` the Torquato branch from 0.49 (``inf`` for φ ≥ 0.64). NaN stays
     NaN."""
@@ -56,7 +56,7 @@ def _g0(phi, torquato):
     phi = np.asarray(phi, dtype=float)
     flat = np.ascontiguousarray(phi).reshape(-1)
     chi, dchi = np.empty(flat.shape), np.empty(flat.shape)
-    _fill_g0(flat, torquato, chi, dchi)
+    fill_g0(flat, torquato, chi, dchi)
     return chi.reshape(phi.shape), dchi.reshape(phi.shape)
 
 
@@ -78,16 +78,11 @@ def carnahan_starling_torquato(phi):
     return _g0(phi, True)
 
 
+#: The built-in g0: name (the closures' ``g0=`` parameter), function, whether it has the
+#: Torquato branch (:func:`fill_g0`'s ``torquato``).
+_BUILT_IN = (("carnahan_starling", carnahan_starling, False),
+             ("carnahan_starling_torquato", carnahan_starling_torquato, True))
 #: Name → g0 function, the names accepted by the closures' ``g0=`` parameter.
-RADIAL_DISTRIBUTIONS = {
-    "carnahan_starling": carnahan_starling,
-    "carnahan_starling_torquato": carnahan_starling_torquato,
-}
-#: Name → whether the built-in g0 has the Torquato branch (:func:`fill_g0`'s ``torquato``).
-TORQUATO_BRANCH = {"carnahan_starling": False, "carnahan_starling_torquato": True}
-
-
-def fill_g0(phi, torquato, chi, dchi):
-    """χ and dχ/dφ of the flat float array ``phi`` into the flat arrays ``chi``, ``dchi`` (one
-    compiled call, no allocation: the closures' hot path)."""
-    _fill_g0(phi, torquato, chi, dchi)
+RADIAL_DISTRIBUTIONS = {name: function for name, function, _ in _BUILT_IN}
+#: Name → whether the built-in g0 has the Torquato branch.
+TORQUATO_BRANCH = {name: torquato for name, _, torquato in _BUILT_IN}
