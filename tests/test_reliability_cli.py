@@ -298,8 +298,8 @@ def test_continuum_interrupt_exit_code_and_log(granpetsc_exe, tmp_path):
     """kinetic_rz saves its state on SIGTERM: exit 143, one line naming checkpoint.h5 (the state
     after the last completed step), recorded in run.log; the checkpoint is a valid --resume."""
     out = tmp_path / "o"
-    proc = _start(granpetsc_exe, "run", SMOKE, "-o", out, "--set", "numerics.cycles=50",
-                  "--set", "numerics.min_cycles=50", cwd=tmp_path)   # ~8 s: still running at 3 s
+    proc = _start(granpetsc_exe, "run", SMOKE, "-o", out, "--set", "numerics.cycles=500",
+                  "--set", "numerics.min_cycles=500", cwd=tmp_path)   # ~30 s (50 cycles 3.4 s)
     _wait_for(out / "run.log", proc)
     time.sleep(3)
     os.kill(proc.pid, signal.SIGTERM)
@@ -315,5 +315,5 @@ def test_continuum_interrupt_exit_code_and_log(granpetsc_exe, tmp_path):
     from granpetsc.hydro import checkpoint
 
     attrs = checkpoint.check(out / "checkpoint.h5",
-                             load_scene(SMOKE, ["numerics.cycles=50", "numerics.min_cycles=50"]))
+                             load_scene(SMOKE, ["numerics.cycles=500", "numerics.min_cycles=500"]))
     assert attrs["reason"] == "signal" and attrs["step"] > 0

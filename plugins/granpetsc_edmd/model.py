@@ -241,7 +241,8 @@ class EDMDModel:
         vms = drive.rms_velocity ** 2
         richman = (measure.richman_flux(g.count * g.mass * grav / area, theta0, vms, e_b)
                    if vms > 0 else None)
-        c_star = np.sqrt(5.0 * np.asarray(prof["T_star"]) / 3.0)
+        with np.errstate(invalid="ignore"):   # a bin's variance can round below 0 (one visit)
+            c_star = np.sqrt(5.0 * np.asarray(prof["T_star"]) / 3.0)
         good = np.isfinite(c_star) & (prof["phi"] > 0)
         sampled = np.array([r["counts"]["collisions"] - r["c0"] for r in res])
         run_coll = sum(r["collisions_run"] for r in res)
