@@ -64,26 +64,15 @@ def _hashed_scene(scene):
     return d
 
 
-def _canonical(value):
-    """``value`` as JSON can hold it, the same for equal scenes: mapping keys as strings, sets
-    sorted, tuples as lists, numpy values as Python ones."""
-    if isinstance(value, dict):
-        return {str(k): _canonical(v) for k, v in value.items()}
-    if isinstance(value, (set, frozenset)):
-        return sorted((_canonical(v) for v in value), key=repr)
-    if isinstance(value, (list, tuple)):
-        return [_canonical(v) for v in value]
-    if isinstance(value, np.generic):
-        return value.item()
-    return value
-
-
 def scene_hash(scene) -> str:
     """SHA-256 of the resolved scene (``scene.to_dict()``, without :data:`UNHASHED` keys) as
-    canonical JSON (:func:`_canonical`, sorted keys): 7 µs against 0.14 ms for its YAML text (a
-    steady column scene, fastest of 300), a cost every run pays."""
-    text = json.dumps(_canonical(_hashed_scene(scene)), sort_keys=True, separators=(",", ":"),
-                      default=repr)
+    canonical JSON (:func:`~granpetsc.io.atomic.to_builtin`: string keys, sorted sets; sorted
+    keys): 7 µs against 0.14 ms for its YAML text (a steady column scene, fastest of 300), a
+    cost every run pays."""
+    from granpetsc.io.atomic import to_builtin
+
+    text = json.dumps(to_builtin(_hashed_scene(scene), nan="keep"), sort_keys=True,
+                      separators=(",", ":"), default=repr)
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 

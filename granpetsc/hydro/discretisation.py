@@ -340,11 +340,9 @@ class RZDiscretisation:
         phi, theta = P[..., PHI], P[..., THETA]
         cached = self._last_terms   # SNES evaluates F at the state it then wants J of
         K = cached[2][1] if cached is not None and np.array_equal(cached[1], P0) else None
-        floored = None
-        if callable(getattr(self.closure, "derivatives", None)):
-            floored = self._work["phi"], self._work["theta"]
-            stencil.closure_inputs(P, self.phi_floor, PHI_CEILING, self.theta_floor,
-                                   self.scales.theta, *floored)
+        floored = self._work["phi"], self._work["theta"]
+        stencil.closure_inputs(P, self.phi_floor, PHI_CEILING, self.theta_floor, self.scales.theta,
+                               *floored)
         K, dK_dphi, dK_dtheta = self.linearised_coefficients(phi, theta, K, floored)
         walls = np.zeros((3, 7, max(self.grid.nx, self.grid.ny)))
         for wall in b.owned_walls:

@@ -124,13 +124,16 @@ def atomic_write_text(path, text, encoding="utf-8"):
 def to_builtin(obj, nan=None):
     """Convert numpy scalars/arrays, tuples, sets and paths to plain Python for JSON/YAML.
 
+    Mapping keys become strings, a set a list sorted by ``repr`` (the same for equal sets).
     Non-finite floats are replaced by ``nan`` (default None → JSON null) unless ``nan`` is ``"keep"``.
     """
 
     def conv(o):
         if isinstance(o, dict):
             return {str(k): conv(v) for k, v in o.items()}
-        if isinstance(o, (list, tuple, set, frozenset)):
+        if isinstance(o, (set, frozenset)):
+            return sorted((conv(v) for v in o), key=repr)
+        if isinstance(o, (list, tuple)):
             return [conv(v) for v in o]
         if isinstance(o, np.ndarray):
             return conv(o.tolist())

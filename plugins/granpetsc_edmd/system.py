@@ -174,12 +174,17 @@ class EDMDSystem:
     #: box would otherwise get d-wide cells by the billion; 4 bytes each).
     MAX_CELLS_PER_GRAIN = 64
 
+    @staticmethod
+    def _width_for(diameter, per_cell, per_d3):
+        """Cell width [m] holding ``per_cell`` grains at ``per_d3`` grains per d³, within
+        [d, 3d]."""
+        return diameter * min(3.0, max(1.0, (per_cell / max(per_d3, 1e-12)) ** (1 / 3)))
+
     def _cell_width(self, cell_size, diameter, volume):
         """Cell width [m]: ``cell_size`` (at least d) or, if None, the automatic choice."""
         if cell_size is not None:
             return max(float(cell_size), diameter)
-        per_d3 = self.n * diameter**3 / volume
-        return diameter * min(3.0, max(1.0, (self.GRAINS_PER_CELL / max(per_d3, 1e-12)) ** (1 / 3)))
+        return self._width_for(diameter, self.GRAINS_PER_CELL, self.n * diameter**3 / volume)
 
     def local_density(self):
         """Grain-weighted number density n_w [grains per d³] around the grains now: the other
@@ -208,8 +213,7 @@ class EDMDSystem:
             return None
         d, cw_now = P[K.DIAM], self.cell_width
         ext = tuple(P[K.CWX + a] * P[K.NCX + a] for a in range(3))
-        density = max(self.local_density(), 1e-12)
-        cw = d * min(3.0, max(1.0, (self.NEIGHBOURS_PER_CELL / density) ** (1.0 / 3.0)))
+        cw = self._width_for(d, self.NEIGHBOURS_PER_CELL, self.local_density())
         cw = max(cw, (ext[0] * ext[1] * ext[2] / (self.MAX_CELLS_PER_GRAIN * self.n)) ** (1 / 3))
         ncs = tuple(max(1, int(x // cw)) for x in ext)
         if (abs(cw / cw_now - 1.0) <= self.FIT_TOLERANCE
