@@ -300,3 +300,29 @@ def test_cold_dense_column_balances(count, theta):
     half = 0.5 * g.dz
     lhs, rhs = p[1:] + half * phi[1:top], p[:-1] - half * phi[:top - 1]
     assert np.max(np.abs(lhs - rhs) / (lhs + np.abs(rhs))) <= 1e-12
+
+
+def test_unconverged_column_is_reported(monkeypatch, caplog):
+    """A column whose Newton iteration is cut short still holds the grains and is returned, with
+    a warning that names its face imbalance and numerics.initial_temperature; a converged one
+    (and an unconverged one with ``report=False``) warns of nothing."""
+    import logging
+
+    from granpetsc.hydro import hydrostatic
+
+    args = (0.05, 16.0 / 120, 120, 1.0, cs_pressure(1e-14))
+    with caplog.at_level(logging.WARNING, logger="granpetsc.hydro"):
+        converged = hydrostatic.hydrostatic_column(*args)
+    assert not caplog.records
+    assert hydrostatic.face_imbalance(converged, *args[:2], args[4]) <= 1e-15
+    monkeypatch.setattr(hydrostatic, "NEWTON_ITERATIONS", 1)
+    with caplog.at_level(logging.WARNING, logger="granpetsc.hydro"):
+        hydrostatic.hydrostatic_column(*args, report=False)
+        assert not caplog.records
+        column = hydrostatic.hydrostatic_column(*args)
+    (record,) = caplog.records
+    imbalance = hydrostatic.face_imbalance(column, *args[:2], args[4])
+    assert imbalance > 1e-15
+    assert f"{imbalance:.2g}" in record.getMessage()
+    assert "numerics.initial_temperature" in record.getMessage()
+    assert abs(column.sum() * args[1] / args[3] - 1.0) <= 1e-8

@@ -12,10 +12,14 @@ balances and the grain count together (a lower-bidiagonal system bordered by the
 closure call per iteration, until the balance holds to round-off and the grain count to ~1e-14.
 """
 
+import logging
+
 import numpy as np
 from numba import njit
 
 from granpetsc.errors import InputError
+
+log = logging.getLogger("granpetsc.hydro")
 
 PHI_CEILING = 0.6399
 #: φ nodes of the march's table (exact at the nodes; 1025 nodes were too coarse for cold, dense
@@ -28,6 +32,8 @@ TABLE_POINTS = 4097
 BRACKET_CANDIDATES = 17
 #: relative step of the pressure's forward difference in the column's Newton iteration
 SLOPE_STEP = 1e-7
+#: Newton iterations of the whole column before :func:`hydrostatic_column` reports it unconverged
+NEWTON_ITERATIONS = 40
 EPS = np.finfo(float).eps
 
 
@@ -130,8 +136,25 @@ def _top(balance, column, p):
     return int(np.argmax(dead)) + 1 if dead.any() else column.size + 1
 
 
-def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0):
-    """The discrete hydrostatic φ_j (length nz) holding ``solid_height`` = Σ φ_j Δz (scaled)."""
+def face_imbalance(column, theta, dz, pressure, gravity=1.0):
+    """Largest relative residual of the face balances p_{j+1} + hφ_{j+1} = p_j − hφ_j,
+    h = ½Δz·gravity, over the faces below the top of ``column`` (0 for fewer than two rows)."""
+    top = int(np.count_nonzero(column))
+    if top < 2:
+        return 0.0
+    phi = column[:top]
+    p = pressure(phi, np.full(top, theta))
+    half = 0.5 * dz * gravity
+    lhs, rhs = p[1:] + half * phi[1:], p[:-1] - half * phi[:-1]
+    return float(np.max(np.abs(lhs - rhs) / (lhs + p[:-1] + half * phi[:-1])))
+
+
+def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0, report=True):
+    """The discrete hydrostatic φ_j (length nz) holding ``solid_height`` = Σ φ_j Δz (scaled).
+
+    A column whose Newton iteration did not reach round-off in :data:`NEWTON_ITERATIONS` is
+    still returned (it holds the grains; the solver balances it), with a warning giving its
+    face imbalance (:func:`face_imbalance`) if ``report`` (False on all ranks but one)."""
     capacity = PHI_CEILING * dz * nz
     if not 0.0 < solid_height < capacity:
         raise InputError(
@@ -144,25 +167,33 @@ def hydrostatic_column(theta, dz, nz, solid_height, pressure, gravity=1.0):
         return balance.table_march(base, nz).sum(axis=0) * dz
 
     column = balance.table_march(_table_base(table_mass, solid_height), nz)[:, 0]
-    _newton_column(balance, column, dz, solid_height)
+    converged = _newton_column(balance, column, dz, solid_height)
     held = column.sum() * dz
     if abs(held - solid_height) > 1e-8 * solid_height:
         raise InputError(
             f"no hydrostatic column at T* = {theta:.4g} holds the grains (it holds a solid height "
             f"of {held:.6g} d instead of {solid_height:.6g} d); set numerics.initial_temperature "
             f"higher or raise cell.height", key="numerics.initial_temperature")
+    if not converged and report:
+        log.warning(
+            "the hydrostatic initial column at T* = %.4g did not converge in %d Newton "
+            "iterations: its face balances hold to %.2g (relative) instead of round-off, so it "
+            "is not exactly at rest; the run starts from it (a steady solve or the first steps "
+            "balance it). A higher numerics.initial_temperature gives a less stiff column.",
+            theta, NEWTON_ITERATIONS, face_imbalance(column, theta, dz, pressure, gravity))
     return column
 
 
-def _newton_column(balance, column, dz, solid_height, iterations=40):
+def _newton_column(balance, column, dz, solid_height):
     """Newton on the whole ``column`` (in place, from the tabulated one): the face balances of
     its rows 0..m−1 and the mass row Δz Σ φ_j = ``solid_height``, one closure call per iteration;
     the top (rows above it 0) moved as the march would put it. The base stays in
     [0, :data:`PHI_CEILING`]: where no base there holds the grains, the column is the one at
-    that end (the caller's mass check refuses it)."""
+    that end (the caller's mass check refuses it). Returns False when
+    :data:`NEWTON_ITERATIONS` iterations end without a step below round-off."""
     nz = column.size
     m = int(np.count_nonzero(column)) or 1        # rows 0..m−1 hold grains
-    for _ in range(iterations):
+    for _ in range(NEWTON_ITERATIONS):
         phi = column[:m]
         p, slope = balance.pressure_and_slope(phi)
         top = min(_top(balance, phi, p), nz)
@@ -179,7 +210,7 @@ def _newton_column(balance, column, dz, solid_height, iterations=40):
         lhs, rhs, lhs_slope = p + weight, p - weight, slope + balance.half
         a, b = _bordered_step(lhs[1:] - rhs[:-1], lhs_slope, slope - balance.half)
         if not b.sum() > 0.0:         # the grain count does not grow with the base value
-            return
+            return True                # (the caller's mass check refuses the column)
         base_step = (solid_height / dz - phi.sum() - a.sum()) / b.sum()   # Δz Σ(φ + δ) = H
         base_step = min(max(phi[0] + base_step, 0.0), PHI_CEILING) - phi[0]
         step = a + base_step * b
@@ -189,7 +220,8 @@ def _newton_column(balance, column, dz, solid_height, iterations=40):
         noise = 1e-15 * phi
         noise[1:] += 4.0 * EPS * (lhs[1:] + p[:-1] + weight[:-1]) / lhs_slope[1:]
         if np.all(np.abs(step) <= noise):
-            return
+            return True
+    return False
 
 
 def _table_base(table_mass, solid_height, rounds=1):

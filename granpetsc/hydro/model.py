@@ -113,7 +113,7 @@ class KineticRZModel:
         g = self.grid
         gravity = 1.0 if self.period else 1.0 + self.frame_acceleration(0.0)
         column = hydrostatic_column(theta, g.dz, g.nz, self.solid_height(),
-                                    self.disc.pressure, gravity=gravity)
+                                    self.disc.pressure, gravity=gravity, report=self.rank == 0)
         return g.rest_state(column, theta)
 
     # ------------------------------------------------------------------- solver
