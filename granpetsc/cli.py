@@ -472,7 +472,7 @@ def _check_resume(args, scene, model_cls, outdir: Path):
     check = getattr(model_cls, "check_resume", None)
     if check is None:
         own = {"dem": " (it continues from its checkpoint with --set dem.restart=FILE into "
-                      "another OUTDIR)", "edmd": " (it continues with --set edmd.restart=RUN_DIR)"}
+                      "another OUTDIR)"}
         raise InputError(f"--resume: model {scene.model_name} cannot continue from a checkpoint "
                          f"with --resume{own.get(scene.model_name, '')}. Run it without --resume "
                          "(with --overwrite to replace OUTDIR's files).")
@@ -628,6 +628,9 @@ def cmd_run(args, petsc_args) -> int:
             if "truncated_at_pseudo_step" in summary:
                 where = (f"the steady solve stopped after pseudo-step "
                          f"{summary['truncated_at_pseudo_step']}, before its steady state")
+            elif "truncated_at_collisions" in summary:
+                where = (f"the run stopped after {summary['truncated_at_collisions']} "
+                         f"collisions, before its goal of {summary['goal_collisions']}")
             else:
                 where = (f"the run stopped at t = {summary.get('truncated_at_s', float('nan')):.6g} "
                          f"s, before its goal t = {summary.get('goal_s', float('nan')):.6g} s")

@@ -174,10 +174,11 @@ def test_wall_time_limit_is_validated(tmp_path):
     assert info.value.key == "numerics.wall_time_limit_s"
 
 
-@pytest.mark.parametrize("scene", ["dem_smoke.yaml", "edmd_smoke.yaml", "ch7_column_N1_Fr4.yaml"])
+@pytest.mark.parametrize("scene", ["dem_smoke.yaml", "ch7_column_N1_Fr4.yaml"])
 def test_a_model_without_the_limit_refuses_it(scene):
-    """The particle models and the ch. 7 column have no wall-clock stop: the key is refused
-    before anything runs instead of being ignored."""
+    """The soft-sphere DEM and the ch. 7 column have no wall-clock stop: the key is refused
+    before anything runs instead of being ignored (the edmd model has one:
+    tests/test_edmd_run_control.py)."""
     from granpetsc.config import load_scene
     from granpetsc.config.preflight import check_run_control, model_class
     from granpetsc.errors import InputError

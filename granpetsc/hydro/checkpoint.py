@@ -27,13 +27,13 @@ integration that differs from the uninterrupted one at the level of the time-ste
 
 from __future__ import annotations
 
-import hashlib
 import json
 import math
 import os
 
 import numpy as np
 
+from granpetsc.config.hashing import UNHASHED, scene_hash, yaml_scene_hash  # noqa: F401
 from granpetsc.errors import InputError
 from granpetsc.petsc_options import PETSc
 
@@ -47,40 +47,10 @@ FORMAT = "granpetsc.kinetic_rz.checkpoint"
 VERSION = 4
 #: Versions this granpetsc resumes from (a version-2 tracker's extra attributes are ignored).
 READABLE_VERSIONS = (2, 3, 4)
-#: Scene keys a resumed run may change: they do not enter the hash.
-UNHASHED = (("output", "checkpoint_interval_s"), ("numerics", "wall_time_limit_s"))
 #: The attribute that holds all attributes of a group but the root, as JSON (version ≥ 4).
 GROUP_ATTRS = "attributes_json"
 ATTRS = ("format", "version", "scene_sha256", "t", "dt", "step", "newton_iterations",
          "function_evaluations", "jacobian_evaluations", "segment", "status")
-
-
-def _hashed_scene(scene):
-    """``scene.to_dict()`` without the :data:`UNHASHED` keys."""
-    d = scene.to_dict()
-    for section, key in UNHASHED:
-        if isinstance(d.get(section), dict):
-            d[section] = {k: v for k, v in d[section].items() if k != key}
-    return d
-
-
-def scene_hash(scene) -> str:
-    """SHA-256 of the resolved scene (``scene.to_dict()``, without :data:`UNHASHED` keys) as
-    canonical JSON (:func:`~granpetsc.io.atomic.to_builtin`: string keys, sorted sets; sorted
-    keys): 7 µs against 0.14 ms for its YAML text (a steady column scene, fastest of 300), a
-    cost every run pays."""
-    from granpetsc.io.atomic import to_builtin
-
-    text = json.dumps(to_builtin(_hashed_scene(scene), nan="keep"), sort_keys=True,
-                      separators=(",", ":"), default=repr)
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
-
-
-def yaml_scene_hash(scene) -> str:
-    """The scene hash of checkpoints before version 4: SHA-256 of the scene's YAML text."""
-    from granpetsc.config.yamlio import dump_yaml
-
-    return hashlib.sha256(dump_yaml(_hashed_scene(scene)).encode("utf-8")).hexdigest()
 
 
 # ------------------------------------------------------------------ owned <-> natural arrays

@@ -41,10 +41,11 @@ log = logging.getLogger("granpetsc")
 
 
 def exact_checkpoint(path) -> bool:
-    """Whether ``path`` is a checkpoint that resumes the same integration: a continuum one taken
-    at a cycle end (attribute ``exact_resume``, :mod:`granpetsc.hydro.checkpoint`). One taken
-    within a cycle (the SIGTERM of a killed sweep) resumes as a valid but different integration,
-    so its point is rerun instead and the sweep's table equals an uninterrupted one."""
+    """Whether ``path`` is a checkpoint that resumes the same integration (attribute
+    ``exact_resume``): a continuum one taken at a cycle end (:mod:`granpetsc.hydro.checkpoint`),
+    an edmd realisation's at any event. A continuum one taken within a cycle (the SIGTERM of a
+    killed sweep) resumes as a valid but different integration, so its point is rerun instead
+    and the sweep's table equals an uninterrupted one."""
     if not os.path.isfile(path):
         return False
     try:
@@ -56,15 +57,21 @@ def exact_checkpoint(path) -> bool:
         return False
 
 
+def checkpoints(outdir) -> list:
+    """The checkpoints a run left in OUTDIR: ``checkpoint.h5``, or the realisations'
+    ``checkpoint_rKKK.h5`` of an ensemble (edmd)."""
+    return sorted(Path(outdir).glob("checkpoint*.h5"))
+
+
 def continues(outdir) -> bool:
-    """Whether a point's OUTDIR is continued with ``--resume`` rather than rerun: it holds an
-    exact (cycle-end) checkpoint, or the checkpoint of a run its wall-time limit stopped (a
-    valid restart, as ``granpetsc run --resume`` makes it; the BDF history restarts there)."""
-    outdir = Path(outdir)
-    if exact_checkpoint(outdir / "checkpoint.h5"):
-        return True
-    return ((outdir / "checkpoint.h5").is_file()
-            and state.stopped_at_wall_limit(state.summary_complete(outdir)))
+    """Whether a point's OUTDIR is continued with ``--resume`` rather than rerun: its
+    checkpoints are all exact, or they are those of a run its wall-time limit stopped (a valid
+    restart, as ``granpetsc run --resume`` makes it; a continuum BDF history restarts there)."""
+    found = checkpoints(outdir)
+    if not found:
+        return False
+    return (all(exact_checkpoint(p) for p in found)
+            or state.stopped_at_wall_limit(state.summary_complete(Path(outdir))))
 
 
 def resume_supported() -> bool:

@@ -17,8 +17,12 @@ sums, the base heat flux, J_b* and C_φ (Eq. 7.16).
 Ensembles: realisations k = 0 … K−1 (K = ``edmd.realisations``, default one per MPI rank), seed
 ``edmd.seed`` + k, dealt round-robin to the ranks; each is serial, and rank 0 combines them in
 order of k, so the average is the same for any rank count.  Each realisation rewrites
-``checkpoint_rKKK.h5`` (every array of its state) after every tenth of each stage; ``edmd.restart``
-names a run directory to continue bit for bit.
+``checkpoint_rKKK.h5`` (every array of its state and the scene hash) after every tenth of each
+stage, on SIGINT/SIGTERM and when ``numerics.wall_time_limit_s`` has passed; the loop looks for
+both every :data:`CHECK_SECONDS` of wall time.  ``granpetsc run --resume`` continues the run in
+its own OUTDIR (the same scene; a realisation without a checkpoint starts afresh) and
+``edmd.restart`` continues the run of another directory into a new one; both bit for bit.  A run
+the wall-time limit stopped has status ``truncated`` and its outputs over what was sampled.
 """
 
 from __future__ import annotations
@@ -31,10 +35,13 @@ import time
 import numpy as np
 
 from granpetsc.config import build_forcing
+from granpetsc.config.hashing import scene_hash
 from granpetsc.contracts import forcing_traits
-from granpetsc.errors import InputError
+from granpetsc.errors import InputError, Interrupted
+from granpetsc.io import interrupt
 from granpetsc.ranks import world_if_none
 from granpetsc.simulation.record import ResultFields, RunRecord, finish
+from granpetsc.simulation.stop import WallClockLimit
 from granpetsc_dem import measure
 
 from . import kernels as K
@@ -43,10 +50,21 @@ from .system import GRAVITY, EDMDSystem
 
 log = logging.getLogger("granpetsc.edmd")
 
+#: Wall seconds the event loop runs between two looks at a pending signal and at the wall-time
+#: limit: the loop runs in pieces whose collision counts follow the measured rate (the
+#: trajectory does not depend on them)
+CHECK_SECONDS = 0.5
+#: Collisions of the first piece, and the fewest of any
+FIRST_PIECE, SMALLEST_PIECE = 10_000, 1_000
+
 
 def checkpoint_name(k):
     """File name of realisation k's checkpoint."""
     return f"checkpoint_r{k:03d}.h5"
+
+
+class _WallLimitReached(Exception):
+    """``numerics.wall_time_limit_s`` has passed (the realisation's state is consistent)."""
 
 
 def wall_restitution(scene, name):
@@ -61,6 +79,8 @@ class EDMDModel:
     """Event-driven hard-sphere MD of ``scene`` (section ``edmd``)."""
 
     name = "edmd"
+    #: honours numerics.wall_time_limit_s (granpetsc.config.preflight.check_run_control)
+    wall_time_limit = True
 
     def __init__(self, scene, comm=None):
         comm = world_if_none(comm)
@@ -76,6 +96,12 @@ class EDMDModel:
                 "inelastic collapse (infinitely many collisions in a finite time, e.g. a grain "
                 "settling on the base); give a TC threshold tc [s] or a speed v_min [m/s] below "
                 "which collisions are elastic.", key="edmd.tc")
+        from mpi4py import MPI
+
+        # each rank's realisations are its own: its own clock decides for them
+        self.wall_limit = WallClockLimit(scene.numerics.wall_time_limit_s, MPI.COMM_SELF)
+        self._piece = FIRST_PIECE
+        self._running = None          # (system, checkpoint path, meta) of the realisation running
         try:
             self.make_system()
         except ValueError as exc:
@@ -109,6 +135,7 @@ class EDMDModel:
                 for name, a in system.state().items():
                     f.create_dataset(name, data=a)
                 f.attrs.update(meta)
+                f.attrs["exact_resume"] = True   # the run continues bit for bit from any event
 
     def read_checkpoint(self, path, system):
         """Restore ``system`` from ``path``; returns the bookkeeping attributes."""
@@ -124,7 +151,55 @@ class EDMDModel:
                              key="edmd.restart") from exc
         return meta
 
+    @staticmethod
+    def check_resume(scene, path):
+        """InputError unless the directory of ``path`` (``run --resume`` passes
+        OUTDIR/checkpoint.h5) holds realisation checkpoints written by a run of ``scene``."""
+        import glob
+
+        import h5py
+
+        outdir = os.path.dirname(os.fspath(path))
+        found = sorted(glob.glob(os.path.join(glob.escape(outdir), "checkpoint_r[0-9][0-9][0-9].h5")))
+        if not found:
+            raise InputError(
+                f"--resume: {outdir!r} holds no checkpoint of an edmd run (checkpoint_rKKK.h5); "
+                f"run the scene without --resume (with --overwrite to replace OUTDIR's files).")
+        want = scene_hash(scene)
+        for name in found:
+            try:
+                with h5py.File(name, "r") as f:
+                    got = f.attrs.get("scene_sha256")
+            except OSError as exc:
+                raise InputError(f"--resume: cannot read the checkpoint {name!r}: {exc}; run "
+                                 f"the scene afresh (with --overwrite).") from exc
+            if got != want:
+                what = ("has no scene hash (an older granpetsc wrote it: continue it with "
+                        "--set edmd.restart=OUTDIR into another OUTDIR)" if got is None else
+                        f"was written by a run of another scene (scene hash {str(got)[:12]}… "
+                        f"against this scene's {want[:12]}…; every key counts except "
+                        f"numerics.wall_time_limit_s and output.checkpoint_interval_s)")
+                raise InputError(
+                    f"--resume: the checkpoint {name!r} {what}. Resume with the scene and --set "
+                    f"options of the run that wrote it (OUTDIR/scene.yaml is its resolved "
+                    f"scene), or start this scene afresh in another directory.")
+
     # ------------------------------------------------------------------ one realisation
+
+    def _advance(self, s, goal, sampling):
+        """Run ``s`` to ``goal`` collisions in pieces of about :data:`CHECK_SECONDS` of wall
+        time, looking after each for a signal (:func:`granpetsc.io.interrupt.check` raises
+        Interrupted) and for the wall-time limit (raises :class:`_WallLimitReached`)."""
+        while s.collisions < goal:
+            before, clock = s.collisions, time.perf_counter()
+            s.run(min(goal, before + self._piece), sampling=sampling)
+            spent = time.perf_counter() - clock
+            if spent > 0.0 and s.collisions > before:
+                self._piece = max(SMALLEST_PIECE,
+                                  int((s.collisions - before) * CHECK_SECONDS / spent))
+            interrupt.check()
+            if self.wall_limit.reached():
+                raise _WallLimitReached
 
     def _stage(self, s, first, target, sampling, ck, meta, label):
         """Run the stage from ``first`` to ``target`` collisions in tenths (counted from
@@ -134,22 +209,28 @@ class EDMDModel:
         chunk = max(1, (target - first) // 10)
         while s.collisions < target:
             done = (s.collisions - first) // chunk + 1
-            s.run(min(target, first + done * chunk), sampling=sampling)
+            self._advance(s, min(target, first + done * chunk), sampling)
             width = None if sampling else s.fit_cells()
             self.write_checkpoint(ck, s, meta)
             log.info("realisation %d %s: %d collisions, t = %.4g s%s", meta["realisation"], label,
                      s.collisions, s.time, "" if width is None else
                      f"; cells fitted to the bed, {width / s.P[K.DIAM]:.3g} d wide")
 
-    def run_realisation(self, k, outdir):
-        """Warm-up and sampled run of realisation k; returns its raw results (a dict)."""
+    def run_realisation(self, k, outdir, source=None, fresh_if_missing=False):
+        """Warm-up and sampled run of realisation k, continued from its checkpoint in directory
+        ``source`` if given (absent: an error, or a fresh start with ``fresh_if_missing``);
+        returns its raw results (a dict; ``complete`` False when the wall-time limit stopped
+        it, its checkpoint written)."""
         ed = self.ed
         s = self.make_system()
         ck = os.path.join(outdir, checkpoint_name(k))
         meta = {"realisation": k, "seed": ed.seed + k, "stage": "warmup", "energy_initial": 0.0,
-                "t_sample_start": 0.0, "collisions_sample_start": 0, "events_sample_start": 0}
-        if ed.restart:
-            meta.update(self.read_checkpoint(os.path.join(ed.restart, checkpoint_name(k)), s))
+                "t_sample_start": 0.0, "collisions_sample_start": 0, "events_sample_start": 0,
+                "scene_sha256": scene_hash(self.scene)}
+        previous = None if source is None else os.path.join(source, checkpoint_name(k))
+        if previous is not None and (os.path.exists(previous) or not fresh_if_missing):
+            meta.update({key: value for key, value in self.read_checkpoint(previous, s).items()
+                         if key != "scene_sha256"})
             if int(meta["seed"]) != ed.seed + k:
                 raise InputError(f"the checkpoint of realisation {k} was made with seed "
                                  f"{meta['seed']}, the scene gives {ed.seed + k}", key="edmd.seed")
@@ -158,31 +239,64 @@ class EDMDModel:
         c0, ev0 = s.collisions, int(s.ist[K.EVENTS])
         clock, cpu = time.perf_counter(), time.process_time()
         warm, total = ed.warmup_collisions, ed.warmup_collisions + ed.collisions
-        if meta["stage"] == "warmup":
-            self._stage(s, 0, warm, False, ck, meta, "warm-up")
-            s.start_sampling()
-            meta.update(stage="sampling", energy_initial=s.energy(), t_sample_start=s.time,
-                        collisions_sample_start=s.collisions,
-                        events_sample_start=int(s.ist[K.EVENTS]))
-        self._stage(s, warm, total, True, ck, meta, "sampling")
+        self._running = (s, ck, meta)
+        complete = True
+        try:
+            if meta["stage"] == "warmup":
+                self._stage(s, 0, warm, False, ck, meta, "warm-up")
+                s.start_sampling()
+                meta.update(stage="sampling", energy_initial=s.energy(), t_sample_start=s.time,
+                            collisions_sample_start=s.collisions,
+                            events_sample_start=int(s.ist[K.EVENTS]))
+            self._stage(s, warm, total, True, ck, meta, "sampling")
+        except _WallLimitReached:
+            complete = False
+            log.info("realisation %d: numerics.wall_time_limit_s = %g s reached after %d "
+                     "collisions (%s); state written to %s", k, self.wall_limit.seconds,
+                     s.collisions, meta["stage"], ck)
         wall, cpu = time.perf_counter() - clock, time.process_time() - cpu
         self.write_checkpoint(ck, s, meta)
-        nsamp = int(s.ist[K.NSAMP])
+        self._running = None
+        nsamp = int(s.ist[K.NSAMP]) if meta["stage"] == "sampling" else 0
         return {"k": k, "seed": ed.seed + k, "bins": s.bins.copy(), "ke": s.ke[:nsamp].copy(),
                 "sample_k0": int(s.ist[K.SAMPLE_K0]), "acc": s.acc.copy(), "counts": s.counts(),
-                "t0": float(meta["t_sample_start"]), "t1": s.time,
-                "c0": int(meta["collisions_sample_start"]),
-                "e0": float(meta["energy_initial"]), "e1": s.energy(),
+                "t0": float(meta["t_sample_start"]) if nsamp else s.time, "t1": s.time,
+                "c0": int(meta["collisions_sample_start"]) if nsamp else s.collisions,
+                "e0": float(meta["energy_initial"]) if nsamp else s.energy(), "e1": s.energy(),
                 "collisions_run": s.collisions - c0, "events_run": int(s.ist[K.EVENTS]) - ev0,
-                "wall": wall, "cpu": cpu,
-                "events_sampled": int(s.ist[K.EVENTS]) - int(meta["events_sample_start"])}
+                "wall": wall, "cpu": cpu, "complete": complete, "collisions_total": s.collisions,
+                "events_sampled": (int(s.ist[K.EVENTS]) - int(meta["events_sample_start"])
+                                   if nsamp else 0)}
 
     # ------------------------------------------------------------------ run
 
-    def run(self, outdir):
+    def run(self, outdir, resume=None):
+        """Every realisation of this rank, then (rank 0) the outputs; returns the summary on
+        every rank. ``resume``: OUTDIR/checkpoint.h5 of ``run --resume``, whose directory's
+        realisation checkpoints are continued. On SIGINT/SIGTERM the running realisation's
+        checkpoint is written and Interrupted raised with its path."""
+        with interrupt.deferred():
+            try:
+                return self._run(outdir, resume)
+            except Interrupted as exc:
+                if self._running is not None:
+                    s, ck, meta = self._running
+                    self.write_checkpoint(ck, s, meta)
+                    exc.state_path, exc.time_s = ck, s.time
+                    log.info("realisation %d interrupted after %d collisions (%s): state "
+                             "written to %s", meta["realisation"], s.collisions, meta["stage"], ck)
+                raise
+
+    def _run(self, outdir, resume):
+        source = self.ed.restart if resume is None else os.path.dirname(os.fspath(resume))
         mine = [k for k in range(self.nreal) if k % self.comm.size == self.comm.rank]
         start = time.perf_counter()
-        results = [self.run_realisation(k, outdir) for k in mine]
+        results = []
+        for k in mine:
+            if results and not results[-1]["complete"]:
+                break            # the wall-time limit passed: the rest start on --resume
+            results.append(self.run_realisation(k, outdir, source,
+                                                fresh_if_missing=resume is not None))
         gathered = self.comm.gather(results, root=0)
         summary = None
         if self.comm.rank == 0:
@@ -202,7 +316,40 @@ class EDMDModel:
         """The drive's period [s] (0 for a static base)."""
         return forcing_traits(self.forcing).period or 0.0
 
-    def _outputs(self, outdir, res, wall):
+    def _truncation(self, run):
+        """The summary keys of a run the wall-time limit stopped (results ``run`` of the
+        realisations started), or {} for a complete run."""
+        if len(run) == self.nreal and all(r["complete"] for r in run):
+            return {}
+        total = self.ed.warmup_collisions + self.ed.collisions
+        return {"truncated_by": "wall_time_limit",
+                "truncated_at_collisions": int(sum(r["collisions_total"] for r in run)),
+                "goal_collisions": int(self.nreal * total),
+                "realisations_complete": int(sum(r["complete"] for r in run))}
+
+    def _unsampled_record(self, run, truncation):
+        """The run record of a run stopped before any realisation sampled twice: no profiles, no
+        result files; the checkpoints hold the state."""
+        sc = self.scene
+        nr, nz = sc.numerics.grid
+        return RunRecord(
+            model=self.name, ranks=self.comm.size, status="truncated",
+            t_end_s=float(max((r["t1"] for r in run), default=0.0)),
+            grains={"initial": sc.grains.count, "final": sc.grains.count},
+            profiles={"source": "none (nothing sampled yet)", "z_star": [], "T_star": [],
+                      "phi": []},
+            base={"T_star": None, "phi": None, "heat_flux": None}, grid=[nr, nz],
+            extra={**truncation, "collisions": 0,
+                   "edmd": {**self.ed.to_dict(), "realisations": self.nreal}})
+
+    def _outputs(self, outdir, run, wall):
+        """Outputs and summary of the realisations' results ``run`` (in order of k): over those
+        that sampled at least twice when the wall-time limit stopped the run."""
+        truncation = self._truncation(run)
+        res = [r for r in run if r["ke"].size >= 2] if truncation else run
+        if not res:
+            return finish(self._unsampled_record(run, truncation), outdir,
+                          self.scene.output.path)
         sc, ed = self.scene, self.ed
         g, c = sc.grains, sc.cell
         nr, nz = sc.numerics.grid
@@ -276,7 +423,8 @@ class EDMDModel:
                               attrs={"diameter_m": d, "realisations": len(res)},
                               r_edges=r_edges, z_edges=z_edges)
         record = RunRecord(
-            model=self.name, ranks=self.comm.size, status="end_time",
+            model=self.name, ranks=self.comm.size,
+            status="truncated" if truncation else "end_time",
             warnings=measure.phase_window_warnings(self.forcing, bins.shape[0] - 1, theta0),
             t_end_s=float(max(r["t1"] for r in res)),
             grains={"initial": g.count, "final": g.count},
@@ -310,6 +458,7 @@ class EDMDModel:
                    "peak_velocity_m_s": drive.peak_velocity,
                    "rms_velocity_m_s": math.sqrt(vms)},
             extra={
+                **truncation,
                 "energy": {"initial": float(e0.mean()), "final": float(e1.mean()),
                            "relative_drift": float(np.max(np.abs(e1 - e0) / np.abs(e0))),
                            "units": "J, mean over realisations; drift the largest over the "

@@ -1,0 +1,208 @@
+"""Run control of the ``edmd`` model: SIGTERM and ``numerics.wall_time_limit_s`` leave resumable
+checkpoints, ``granpetsc run --resume`` continues them bit for bit, a sweep continues them."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from mpi4py import MPI
+
+from granpetsc.config import scene_from_dict
+from granpetsc.errors import InputError
+from granpetsc_edmd.model import EDMDModel, checkpoint_name
+
+from conftest import ROOT, mpi_env, shared_dir
+
+SMOKE = ROOT / "configs" / "edmd_smoke.yaml"
+EXE = str(Path(sys.executable).with_name("granpetsc"))
+
+
+def smoke_dict(**edmd):
+    d = yaml.safe_load(SMOKE.read_text())
+    d["edmd"].update(edmd)
+    return d
+
+
+def same_run(a, b):
+    """Two summaries of the same trajectory: profiles, counts, energies, base flux exactly (NaN
+    of an empty bin, or null in summary.json, equal to itself)."""
+    assert a["profiles"].keys() == b["profiles"].keys()
+    for key, value in a["profiles"].items():
+        if isinstance(value, list):
+            np.testing.assert_array_equal(np.array(value, dtype=float),
+                                          np.array(b["profiles"][key], dtype=float))
+    assert a["edmd"]["counts"] == b["edmd"]["counts"]
+    assert a["energy"] == b["energy"] and a["base"] == b["base"]
+    assert a["collisions"] == b["collisions"]
+
+
+class LimitAfter:
+    """A wall-time limit reached at its ``calls``-th look (the model looks after every piece of
+    the event loop; the smoke scene's tenths are one piece each)."""
+
+    seconds = 1.0
+
+    def __init__(self, calls):
+        self.calls = calls
+
+    def reached(self):
+        self.calls -= 1
+        return self.calls <= 0
+
+
+def test_wall_limit_in_the_sampled_part_truncates_and_resumes_bit_for_bit(tmp_path):
+    """Stopped after 3 of the 10 sampled tenths (2 realisations, on every rank count): status
+    truncated with the outputs of what was sampled, checkpoints written; continued from them
+    (``run(..., resume=OUTDIR/checkpoint.h5)``) it equals the uninterrupted run."""
+    comm = MPI.COMM_WORLD
+    d = smoke_dict(realisations=2)
+    a_dir, b_dir = shared_dir(tmp_path, "a"), shared_dir(tmp_path, "b")
+    full = EDMDModel(scene_from_dict(d), comm).run(str(a_dir))
+    model = EDMDModel(scene_from_dict(d), comm)
+    model.wall_limit = LimitAfter(13)            # 10 warm-up tenths, then 3 sampled ones
+    cut = model.run(str(b_dir))
+    assert cut["status"] == "truncated" and cut["truncated_by"] == "wall_time_limit"
+    ran = 2 if comm.size > 1 else 1              # one rank stops before its second realisation
+    assert cut["truncated_at_collisions"] == ran * 20_000 + 15_000 * ran
+    assert cut["goal_collisions"] == 2 * 70_000 and cut["realisations_complete"] == 0
+    assert cut["collisions"] == ran * 15_000 and len(cut["profiles"]["phi"]) == 16
+    comm.barrier()
+    assert {checkpoint_name(k) for k in range(ran)} <= {p.name for p in b_dir.iterdir()}
+    resumed = EDMDModel(scene_from_dict(d), comm).run(str(b_dir), resume=b_dir / "checkpoint.h5")
+    assert resumed["status"] == "end_time"
+    same_run(resumed, full)
+
+
+def test_resume_refuses_another_scene_or_no_checkpoint(tmp_path):
+    out = shared_dir(tmp_path)
+    EDMDModel(scene_from_dict(smoke_dict(collisions=5_000)), MPI.COMM_WORLD).run(str(out))
+    EDMDModel.check_resume(scene_from_dict(smoke_dict(collisions=5_000)), out / "checkpoint.h5")
+    with pytest.raises(InputError, match="another scene"):
+        EDMDModel.check_resume(scene_from_dict(smoke_dict(collisions=6_000)),
+                               out / "checkpoint.h5")
+    with pytest.raises(InputError, match="holds no checkpoint of an edmd run"):
+        EDMDModel.check_resume(scene_from_dict(smoke_dict()), out / "nothing" / "checkpoint.h5")
+
+
+def test_a_sweep_continues_edmd_checkpoints(tmp_path):
+    """The sweep's rule: a point whose checkpoints are all exact is continued (every edmd
+    checkpoint is); a continuum one taken within a cycle is not."""
+    from granpetsc.sweep.runner import continues
+
+    out = shared_dir(tmp_path, "edmd")
+    assert not continues(out)
+    EDMDModel(scene_from_dict(smoke_dict(collisions=5_000)), MPI.COMM_WORLD).run(str(out))
+    assert continues(out)
+    if MPI.COMM_WORLD.rank == 0:
+        other = tmp_path / "continuum"
+        other.mkdir()
+        with h5py.File(other / "checkpoint.h5", "w") as f:
+            f.attrs["exact_resume"] = False
+        assert not continues(other)
+
+
+# ------------------------------------------------------------------ the command line
+
+
+def _granpetsc(*args, check=None):
+    proc = subprocess.run([EXE, "run", *map(str, args)], capture_output=True, text=True,
+                          env=mpi_env(), timeout=600, cwd=ROOT)
+    if check is not None:
+        assert proc.returncode == check, proc.stdout[-2000:] + proc.stderr[-2000:]
+    return proc
+
+
+@pytest.mark.serial_only
+def test_cli_wall_limit_in_the_warm_up_exits_4_and_resumes(tmp_path):
+    """A 1 ns limit stops the run after the first piece of its warm-up: exit 4 with the
+    --resume hint, a truncated summary without profiles, no result.h5; ``--resume`` (without
+    the limit, which is not part of the scene hash) finishes it as the uninterrupted run."""
+    out = tmp_path / "o"
+    proc = _granpetsc(SMOKE, "-o", out, "--set", "numerics.wall_time_limit_s=1e-9", check=4)
+    assert "before its goal of 70000" in proc.stdout + proc.stderr and "--resume" in proc.stdout
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "truncated" and s["truncated_at_collisions"] == 2_000
+    assert s["profiles"]["phi"] == [] and s["base"]["heat_flux"] is None
+    assert not (out / "result.h5").exists() and (out / checkpoint_name(0)).exists()
+    _granpetsc(SMOKE, "-o", out, "--resume", check=0)
+    full = EDMDModel(scene_from_dict(smoke_dict()), MPI.COMM_SELF).run(str(shared_dir(tmp_path, "f")))
+    same_run(json.loads((out / "summary.json").read_text()), full)
+
+
+@pytest.mark.serial_only
+def test_cli_sigterm_writes_the_state_and_resume_continues_bit_for_bit(tmp_path):
+    """SIGTERM in the sampled part: exit 143, one line naming the realisation's checkpoint, no
+    summary; ``--resume`` then gives the uninterrupted run's numbers exactly."""
+    out = tmp_path / "o"
+    longer = ("--set", "edmd.collisions=4000000")
+    proc = subprocess.Popen([EXE, "run", str(SMOKE), "-o", str(out), *longer],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=mpi_env(), cwd=ROOT, start_new_session=True)
+    log = out / "run.log"
+    end = time.time() + 120
+    while not (log.exists() and "sampling:" in log.read_text()):
+        assert proc.poll() is None and time.time() < end, proc.communicate()
+        time.sleep(0.1)
+    os.kill(proc.pid, signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 143, stderr
+    assert stderr.strip() == (f"granpetsc: interrupted by SIGTERM at t = "
+                              f"{stderr.split('t = ')[1].split(' s;')[0]} s; the state is in "
+                              f"{out / checkpoint_name(0)}")
+    assert "interrupted after" in log.read_text() and not (out / "summary.json").exists()
+    with h5py.File(out / checkpoint_name(0)) as f:
+        assert f.attrs["stage"] == "sampling"
+        stopped = int(f["ist"][:5][1:].sum())
+    assert 20_000 < stopped < 4_020_000
+    _granpetsc(SMOKE, "-o", out, *longer, "--resume", check=0)
+    ref = tmp_path / "ref"
+    _granpetsc(SMOKE, "-o", ref, *longer, check=0)
+    a, b = (json.loads((p / "summary.json").read_text()) for p in (out, ref))
+    same_run(a, b)
+    with h5py.File(out / "result.h5") as fa, h5py.File(ref / "result.h5") as fb:
+        np.testing.assert_array_equal(fa["timeseries/kinetic_energy"][()],
+                                      fb["timeseries/kinetic_energy"][()])
+
+
+@pytest.mark.serial_only
+def test_sweep_of_edmd_points_continues_after_the_wall_time_limit(tmp_path):
+    """Two EDMD points (two seeds) stopped by a 1 ns numerics.wall_time_limit_s: the sweep exits
+    4 with both to do; rerun without the limit it resumes both and its table's physics equals
+    an uninterrupted sweep's."""
+    import csv
+
+    def sweep(spec_set, out, check):
+        path = tmp_path / f"sweep_{out}.yaml"
+        path.write_text(yaml.safe_dump({"scene": str(SMOKE), "parameters": {"edmd.seed": [1, 2]},
+                                        "set": {"output.plots": False, **spec_set}}))
+        cmd = [str(Path(sys.executable).with_name("granpetsc")), "sweep", str(path), "-o",
+               str(tmp_path / out)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, env=mpi_env(), cwd=ROOT,
+                              timeout=600)
+        assert proc.returncode == check, proc.stdout[-2000:] + proc.stderr[-2000:]
+        return proc
+
+    def physics(out):
+        with open(tmp_path / out / "table.csv", newline="") as fh:
+            rows = list(csv.DictReader(fh))
+        return [{k: v for k, v in r.items() if k.startswith(("base.", "energy.", "edmd.counts."))
+                 or k in ("hash", "collisions", "status")} for r in rows]
+
+    first = sweep({"numerics.wall_time_limit_s": 1e-9}, "cut", 4)
+    assert "2 point(s) stopped at numerics.wall_time_limit_s" in first.stdout
+    sweep({}, "cut", 0)
+    points = list((tmp_path / "cut").glob("*/sweep_point.json"))
+    assert len(points) == 2
+    assert all(json.loads(p.read_text())["resumed"] is True for p in points)
+    sweep({}, "ref", 0)
+    table = physics("ref")
+    assert len(table) == 2 and all(float(r["base.heat_flux"]) > 0 for r in table)
+    assert physics("cut") == table
