@@ -181,7 +181,10 @@ class ModelPlugin(Protocol):
     ranks the scene can use, default all: :mod:`granpetsc.ranks`); ``validate(scene, ranks)``
     and ``memory_estimate(scene, ranks)`` (static; :mod:`granpetsc.config.preflight`);
     ``check_resume(scene, path)`` (static; the model continues a checkpoint with ``run
-    --resume``, then ``run(outdir, resume=path)``); ``wall_time_limit`` (True: its runs honour
+    --resume``, then ``run(outdir, resume=path)``; its checkpoints are ``OUTDIR/checkpoint*.h5``,
+    attribute ``exact_resume`` True on those a sweep may continue exactly); ``resume_hint`` (a
+    model without ``check_resume``: how it continues instead, for the refusal of ``--resume``);
+    ``wall_time_limit`` (True: its runs honour
     ``numerics.wall_time_limit_s``, default False: the key is refused); ``scene_layout`` (a
     scene without a cell, :func:`granpetsc.config.validate.scene_layout`).
     """

@@ -392,6 +392,9 @@ def test_resume_refusals_write_nothing(tmp_path):
     _refused(_run(["run", ROOT / "configs" / "dem_smoke.yaml", "-o", missing, "--resume"]),
              "model dem cannot continue", "dem.restart")
     assert not missing.exists()
+    _refused(_run(["run", ROOT / "configs" / "edmd_smoke.yaml", "-o", missing, "--resume"]),
+             "holds no checkpoint of an edmd run", "without --resume")
+    assert not missing.exists()
     out = tmp_path / "o"
     done = _run(["run", SMOKE, "-o", out, "--set", "numerics.cycles=1", "--set",
                  "numerics.min_cycles=1"])

@@ -57,6 +57,8 @@ class DEMModel:
     """Soft-sphere DEM of ``scene`` (section ``dem``, defaults of thesis Table 5-2)."""
 
     name = "dem"
+    #: how a DEM run continues, given in the refusal of ``granpetsc run --resume``
+    resume_hint = "it continues from its checkpoint with --set dem.restart=FILE into another OUTDIR"
 
     @staticmethod
     def _with_dem(scene):
