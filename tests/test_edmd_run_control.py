@@ -81,6 +81,92 @@ def test_wall_limit_in_the_sampled_part_truncates_and_resumes_bit_for_bit(tmp_pa
     same_run(resumed, full)
 
 
+def test_a_limit_after_the_last_piece_leaves_the_run_complete(tmp_path):
+    """The smoke run's 20 tenths are 20 pieces and 19 looks: a limit first reached at the 20th
+    look (after the run's last piece) does not truncate it."""
+    model = EDMDModel(scene_from_dict(smoke_dict()), MPI.COMM_WORLD)
+    model.wall_limit = LimitAfter(20)
+    s = model.run(str(shared_dir(tmp_path)))
+    assert s["status"] == "end_time" and "truncated_by" not in s
+    assert model.wall_limit.calls == 1
+
+
+def tall_dict(**edmd):
+    """The smoke bed under a lid at 40 d: its cells are fitted to the bed after warm-up tenths
+    (the first ones, sized by the box average, are too wide), which re-predicts every event."""
+    d = smoke_dict(**edmd)
+    d["cell"]["height"] = "40d"
+    return d
+
+
+@pytest.mark.parametrize("looks", [1, 10])
+def test_a_stop_after_a_cell_fit_resumes_bit_for_bit(tmp_path, looks):
+    """The loop looks before each piece, never after a tenth's last: a stop at the end of the
+    first warm-up tenth (the first look; its cell fit re-grids) or of the warm-up (the tenth
+    look, before the sampling starts) comes after that tenth's cell fit and checkpoint, and the
+    continued run equals the uninterrupted one."""
+    comm = MPI.COMM_WORLD
+    a_dir, b_dir = shared_dir(tmp_path, "a"), shared_dir(tmp_path, "b")
+    full = EDMDModel(scene_from_dict(tall_dict(collisions=20_000)), comm).run(str(a_dir))
+    model = EDMDModel(scene_from_dict(tall_dict(collisions=20_000)), comm)
+    model.wall_limit = LimitAfter(looks)
+    cut = model.run(str(b_dir))
+    assert cut["status"] == "truncated"
+    assert cut["truncated_at_collisions"] == 2_000 * looks * comm.size
+    resumed = EDMDModel(scene_from_dict(tall_dict(collisions=20_000)), comm).run(
+        str(b_dir), resume=b_dir / "checkpoint.h5")
+    same_run(resumed, full)
+
+
+def test_resume_keeps_the_ensemble_of_the_run_it_continues(tmp_path):
+    """With edmd.realisations unset a run has one realisation per rank; continued on fewer
+    ranks it still runs (and averages) the realisations its checkpoints record."""
+    comm = MPI.COMM_SELF
+    a_dir, b_dir = shared_dir(tmp_path, "a"), shared_dir(tmp_path, "b")
+    if MPI.COMM_WORLD.rank:
+        return
+    full = EDMDModel(scene_from_dict(smoke_dict(realisations=3)), comm).run(str(a_dir))
+    model = EDMDModel(scene_from_dict(smoke_dict()), comm)
+    model.nreal = 3                              # as a run started on 3 ranks has
+    model.wall_limit = LimitAfter(12)            # in realisation 0's sampled part
+    assert model.run(str(b_dir))["status"] == "truncated"
+    resumed = EDMDModel(scene_from_dict(smoke_dict()), comm).run(
+        str(b_dir), resume=b_dir / "checkpoint.h5")
+    assert resumed["edmd"]["seeds"] == [1, 2, 3]
+    same_run(resumed, full)
+
+
+def test_resume_of_a_restarted_run_continues_its_restart(tmp_path):
+    """A run continued from another directory (edmd.restart) and stopped before its second
+    realisation: --resume continues that realisation from the edmd.restart directory, as the
+    uninterrupted run did, not afresh."""
+    comm = MPI.COMM_SELF
+    dirs = {name: shared_dir(tmp_path, name) for name in "abc"}
+    if MPI.COMM_WORLD.rank:
+        return
+    EDMDModel(scene_from_dict(smoke_dict(realisations=2, collisions=20_000)), comm).run(
+        str(dirs["a"]))
+    # a shorter warm-up: continuing a's realisations differs from starting them afresh
+    longer = smoke_dict(realisations=2, warmup_collisions=10_000, collisions=40_000,
+                        restart=str(dirs["a"]))
+    full = EDMDModel(scene_from_dict(longer), comm).run(str(dirs["b"]))
+    model = EDMDModel(scene_from_dict(longer), comm)
+    model.wall_limit = LimitAfter(2)
+    cut = model.run(str(dirs["c"]))
+    assert cut["status"] == "truncated" and cut["realisations_complete"] == 0
+    assert not (dirs["c"] / checkpoint_name(1)).exists()
+    resumed = EDMDModel(scene_from_dict(longer), comm).run(str(dirs["c"]),
+                                                          resume=dirs["c"] / "checkpoint.h5")
+    same_run(resumed, full)
+
+
+def test_restart_from_a_directory_without_checkpoints_is_an_input_error(tmp_path):
+    d = smoke_dict(restart=str(tmp_path / "nothing"))
+    with pytest.raises(InputError, match="holds no checkpoint") as info:
+        EDMDModel(scene_from_dict(d), MPI.COMM_SELF).run(str(tmp_path))
+    assert info.value.key == "edmd.restart"
+
+
 def test_resume_refuses_another_scene_or_no_checkpoint(tmp_path):
     out = shared_dir(tmp_path)
     EDMDModel(scene_from_dict(smoke_dict(collisions=5_000)), MPI.COMM_WORLD).run(str(out))

@@ -36,3 +36,19 @@ def yaml_scene_hash(scene) -> str:
     from granpetsc.config.yamlio import dump_yaml
 
     return hashlib.sha256(dump_yaml(hashed_scene(scene)).encode("utf-8")).hexdigest()
+
+
+def check_scene_hash(path, recorded, want) -> None:
+    """The InputError of ``run --resume`` unless the scene hash ``recorded`` in the checkpoint
+    ``path`` is ``want`` (this scene's)."""
+    if recorded == want:
+        return
+    from granpetsc.errors import InputError
+
+    free = " and ".join(".".join(key) for key in UNHASHED)
+    raise InputError(
+        f"--resume: the checkpoint {str(path)!r} was written by a run of another scene (its "
+        f"scene hash {str(recorded)[:12]}… differs from this scene's {want[:12]}…; every key "
+        f"counts except {free}). Resume with the scene and --set options of the run that wrote "
+        f"it (OUTDIR/scene.yaml is its resolved scene), or start this scene afresh in another "
+        f"directory.")

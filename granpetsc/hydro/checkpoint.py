@@ -33,7 +33,7 @@ import os
 
 import numpy as np
 
-from granpetsc.config.hashing import UNHASHED, scene_hash, yaml_scene_hash  # noqa: F401
+from granpetsc.config.hashing import check_scene_hash, scene_hash, yaml_scene_hash
 from granpetsc.errors import InputError
 from granpetsc.petsc_options import PETSc
 
@@ -224,13 +224,7 @@ def check(path, scene):
     """InputError unless ``path`` is a readable checkpoint of ``scene`` (same resolved scene)."""
     attrs = read_attrs(path)
     want = scene_hash(scene) if int(attrs["version"]) >= 4 else yaml_scene_hash(scene)
-    if attrs["scene_sha256"] != want:
-        raise InputError(
-            f"--resume: the checkpoint {str(path)!r} was written by a run of another scene (its "
-            f"scene hash {attrs['scene_sha256'][:12]}… differs from this scene's {want[:12]}…; "
-            f"every key counts except output.checkpoint_interval_s and numerics.wall_time_limit_s). Resume with the scene and "
-            f"--set options of the run that wrote it (OUTDIR/scene.yaml is its resolved scene), "
-            f"or start this scene afresh in another directory.")
+    check_scene_hash(path, attrs["scene_sha256"], want)
     return attrs
 
 

@@ -209,8 +209,8 @@ def _newton_column(balance, column, dz, solid_height):
         weight = balance.half * phi
         lhs, rhs, lhs_slope = p + weight, p - weight, slope + balance.half
         a, b = _bordered_step(lhs[1:] - rhs[:-1], lhs_slope, slope - balance.half)
-        if not b.sum() > 0.0:         # the grain count does not grow with the base value
-            return True                # (the caller's mass check refuses the column)
+        if not b.sum() > 0.0:         # the grain count does not grow with the base value:
+            return False               # no Newton step (the caller's mass check decides)
         base_step = (solid_height / dz - phi.sum() - a.sum()) / b.sum()   # Δz Σ(φ + δ) = H
         base_step = min(max(phi[0] + base_step, 0.0), PHI_CEILING) - phi[0]
         step = a + base_step * b

@@ -30,12 +30,13 @@ from __future__ import annotations
 import logging
 import math
 import os
+import re
 import time
 
 import numpy as np
 
 from granpetsc.config import build_forcing
-from granpetsc.config.hashing import scene_hash
+from granpetsc.config.hashing import check_scene_hash, scene_hash
 from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError, Interrupted
 from granpetsc.io import interrupt
@@ -56,11 +57,24 @@ log = logging.getLogger("granpetsc.edmd")
 CHECK_SECONDS = 0.5
 #: Collisions of the first piece, and the fewest of any
 FIRST_PIECE, SMALLEST_PIECE = 10_000, 1_000
+#: Seconds between two looks at a signal while a rank waits for the others' realisations
+WAIT_POLL_SECONDS = 0.01
+_CHECKPOINT = re.compile(r"checkpoint_r(\d{3,})\.h5")
 
 
 def checkpoint_name(k):
     """File name of realisation k's checkpoint."""
     return f"checkpoint_r{k:03d}.h5"
+
+
+def checkpoints_in(directory):
+    """{k: path} of the realisation checkpoints in ``directory`` ({} if there is none)."""
+    try:
+        names = os.listdir(directory)
+    except OSError:
+        return {}
+    found = ((_CHECKPOINT.fullmatch(name), name) for name in names)
+    return {int(m.group(1)): os.path.join(directory, name) for m, name in found if m}
 
 
 class _WallLimitReached(Exception):
@@ -101,6 +115,7 @@ class EDMDModel:
         # each rank's realisations are its own: its own clock decides for them
         self.wall_limit = WallClockLimit(scene.numerics.wall_time_limit_s, MPI.COMM_SELF)
         self._piece = FIRST_PIECE
+        self._progressed = False      # a piece has run: the next looks at the signal and limit
         self._running = None          # (system, checkpoint path, meta) of the realisation running
         try:
             self.make_system()
@@ -155,51 +170,50 @@ class EDMDModel:
     def check_resume(scene, path):
         """InputError unless the directory of ``path`` (``run --resume`` passes
         OUTDIR/checkpoint.h5) holds realisation checkpoints written by a run of ``scene``."""
-        import glob
-
         import h5py
 
         outdir = os.path.dirname(os.fspath(path))
-        found = sorted(glob.glob(os.path.join(glob.escape(outdir), "checkpoint_r[0-9][0-9][0-9].h5")))
+        found = checkpoints_in(outdir)
         if not found:
             raise InputError(
                 f"--resume: {outdir!r} holds no checkpoint of an edmd run (checkpoint_rKKK.h5); "
                 f"run the scene without --resume (with --overwrite to replace OUTDIR's files).")
         want = scene_hash(scene)
-        for name in found:
+        for _, name in sorted(found.items()):
             try:
                 with h5py.File(name, "r") as f:
                     got = f.attrs.get("scene_sha256")
             except OSError as exc:
                 raise InputError(f"--resume: cannot read the checkpoint {name!r}: {exc}; run "
                                  f"the scene afresh (with --overwrite).") from exc
-            if got != want:
-                what = ("has no scene hash (an older granpetsc wrote it: continue it with "
-                        "--set edmd.restart=OUTDIR into another OUTDIR)" if got is None else
-                        f"was written by a run of another scene (scene hash {str(got)[:12]}… "
-                        f"against this scene's {want[:12]}…; every key counts except "
-                        f"numerics.wall_time_limit_s and output.checkpoint_interval_s)")
+            if got is None:
                 raise InputError(
-                    f"--resume: the checkpoint {name!r} {what}. Resume with the scene and --set "
-                    f"options of the run that wrote it (OUTDIR/scene.yaml is its resolved "
-                    f"scene), or start this scene afresh in another directory.")
+                    f"--resume: the checkpoint {name!r} has no scene hash (an older granpetsc "
+                    f"wrote it): continue it with --set edmd.restart=OUTDIR into another "
+                    f"OUTDIR.")
+            check_scene_hash(name, got, want)
 
     # ------------------------------------------------------------------ one realisation
 
     def _advance(self, s, goal, sampling):
         """Run ``s`` to ``goal`` collisions in pieces of about :data:`CHECK_SECONDS` of wall
-        time, looking after each for a signal (:func:`granpetsc.io.interrupt.check` raises
-        Interrupted) and for the wall-time limit (raises :class:`_WallLimitReached`)."""
+        time, looking before each (but the process's first) for a signal
+        (:func:`granpetsc.io.interrupt.check` raises Interrupted) and for the wall-time limit
+        (raises :class:`_WallLimitReached`): never after a tenth's last piece, so a stop falls
+        after that tenth's cell fit and checkpoint, and a run whose last piece is done is
+        complete."""
         while s.collisions < goal:
+            if self._progressed:
+                interrupt.check()
+                if self.wall_limit.reached():
+                    raise _WallLimitReached
             before, clock = s.collisions, time.perf_counter()
             s.run(min(goal, before + self._piece), sampling=sampling)
             spent = time.perf_counter() - clock
+            self._progressed = True
             if spent > 0.0 and s.collisions > before:
                 self._piece = max(SMALLEST_PIECE,
                                   int((s.collisions - before) * CHECK_SECONDS / spent))
-            interrupt.check()
-            if self.wall_limit.reached():
-                raise _WallLimitReached
 
     def _stage(self, s, first, target, sampling, ck, meta, label):
         """Run the stage from ``first`` to ``target`` collisions in tenths (counted from
@@ -216,26 +230,23 @@ class EDMDModel:
                      s.collisions, s.time, "" if width is None else
                      f"; cells fitted to the bed, {width / s.P[K.DIAM]:.3g} d wide")
 
-    def run_realisation(self, k, outdir, source=None, fresh_if_missing=False):
-        """Warm-up and sampled run of realisation k, continued from its checkpoint in directory
-        ``source`` if given (absent: an error, or a fresh start with ``fresh_if_missing``);
-        returns its raw results (a dict; ``complete`` False when the wall-time limit stopped
-        it, its checkpoint written)."""
+    def run_realisation(self, k, outdir, previous=None):
+        """Warm-up and sampled run of realisation k, continued from the checkpoint ``previous``
+        if given (else from a random insertion); returns its raw results (a dict; ``complete``
+        False when the wall-time limit stopped it, its checkpoint written)."""
         ed = self.ed
         s = self.make_system()
         ck = os.path.join(outdir, checkpoint_name(k))
         meta = {"realisation": k, "seed": ed.seed + k, "stage": "warmup", "energy_initial": 0.0,
-                "t_sample_start": 0.0, "collisions_sample_start": 0, "events_sample_start": 0,
-                "scene_sha256": scene_hash(self.scene)}
-        previous = None if source is None else os.path.join(source, checkpoint_name(k))
-        if previous is not None and (os.path.exists(previous) or not fresh_if_missing):
-            meta.update({key: value for key, value in self.read_checkpoint(previous, s).items()
-                         if key != "scene_sha256"})
+                "t_sample_start": 0.0, "collisions_sample_start": 0, "events_sample_start": 0}
+        if previous is not None:
+            meta.update(self.read_checkpoint(previous, s))
             if int(meta["seed"]) != ed.seed + k:
                 raise InputError(f"the checkpoint of realisation {k} was made with seed "
                                  f"{meta['seed']}, the scene gives {ed.seed + k}", key="edmd.seed")
         else:
             s.place_random(ed.seed + k, ed.initial_speed)
+        meta.update(scene_sha256=scene_hash(self.scene), realisations_total=self.nreal)
         c0, ev0 = s.collisions, int(s.ist[K.EVENTS])
         clock, cpu = time.perf_counter(), time.process_time()
         warm, total = ed.warmup_collisions, ed.warmup_collisions + ed.collisions
@@ -287,16 +298,53 @@ class EDMDModel:
                              "written to %s", meta["realisation"], s.collisions, meta["stage"], ck)
                 raise
 
+    def _sources(self, resume):
+        """{k: checkpoint} each realisation continues from: OUTDIR's own (``resume``, the
+        OUTDIR/checkpoint.h5 of ``run --resume``), else ``edmd.restart``'s; a realisation with
+        neither starts afresh. With ``edmd.realisations`` unset the run's realisation count is
+        that of the checkpoints (``realisations_total``), so a run continued on another rank
+        count keeps its ensemble."""
+        import h5py
+
+        restart = checkpoints_in(self.ed.restart) if self.ed.restart else {}
+        if self.ed.restart and not restart:
+            raise InputError(f"edmd.restart: {self.ed.restart!r} holds no checkpoint of an edmd "
+                             f"run (checkpoint_rKKK.h5): give the OUTDIR of the run to continue.",
+                             key="edmd.restart")
+        own = checkpoints_in(os.path.dirname(os.fspath(resume))) if resume is not None else {}
+        sources = {**restart, **own}
+        if self.ed.realisations is None and sources:
+            try:
+                with h5py.File(sources[min(sources)], "r") as f:
+                    self.nreal = int(f.attrs.get("realisations_total", self.nreal))
+            except OSError as exc:
+                raise InputError(f"cannot read the checkpoint {sources[min(sources)]!r}: {exc}.",
+                                 key="edmd.restart") from exc
+        return sources
+
+    def _wait_for_the_other_ranks(self):
+        """Wait until every rank has run its realisations, sleeping between tests (Open MPI's
+        blocking wait would spin a core the ranks still running need) and looking for a signal,
+        so a rank done early still stops on SIGTERM."""
+        if self.comm.size == 1:
+            return
+        request = self.comm.Ibarrier()
+        while not request.Test():
+            interrupt.check()
+            time.sleep(WAIT_POLL_SECONDS)
+
     def _run(self, outdir, resume):
-        source = self.ed.restart if resume is None else os.path.dirname(os.fspath(resume))
+        sources = self._sources(resume)
         mine = [k for k in range(self.nreal) if k % self.comm.size == self.comm.rank]
         start = time.perf_counter()
         results = []
         for k in mine:
             if results and not results[-1]["complete"]:
                 break            # the wall-time limit passed: the rest start on --resume
-            results.append(self.run_realisation(k, outdir, source,
-                                                fresh_if_missing=resume is not None))
+            if sources and k not in sources:
+                log.info("realisation %d: no checkpoint to continue, it starts afresh", k)
+            results.append(self.run_realisation(k, outdir, sources.get(k)))
+        self._wait_for_the_other_ranks()
         gathered = self.comm.gather(results, root=0)
         summary = None
         if self.comm.rank == 0:
@@ -340,7 +388,7 @@ class EDMDModel:
                       "phi": []},
             base={"T_star": None, "phi": None, "heat_flux": None}, grid=[nr, nz],
             extra={**truncation, "collisions": 0,
-                   "edmd": {**self.ed.to_dict(), "realisations": self.nreal}})
+                   "edmd": {**self.ed.to_dict(), "realisations": 0}})
 
     def _outputs(self, outdir, run, wall):
         """Outputs and summary of the realisations' results ``run`` (in order of k): over those
