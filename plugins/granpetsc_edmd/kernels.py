@@ -31,6 +31,10 @@ again after it), and only from the layers of cells that reach down to max z_b + 
 lowest lid position − d/2): higher up no contact is possible before the next crossing
 (:func:`_walls_in_reach`).
 
+Argument passing: the per-event kernels reach the loop's arrays through one context address
+(:func:`bind`, :func:`_arrays`), not as numba array arguments, whose seven to nine words each
+are pushed at every call.
+
 Exact event times: pairs from the quadratic |r + v τ| = d (gravity is common, so the relative
 motion is straight); side wall |x_⊥ + v_⊥ τ| = R − d/2; the base from the first root of
 h(t) = z(t) − d/2 − z_b(t), bracketed by the times the parabola enters the band
@@ -59,7 +63,7 @@ import math
 
 import numpy as np
 from llvmlite import ir
-from numba import njit
+from numba import carray, njit
 from numba.core import cgutils, types
 from numba.extending import intrinsic
 
@@ -129,6 +133,59 @@ def _prefetch(typingctx, arr, i, col):
                           ir.Constant(i32, 1)])
         return context.get_dummy_value()
     return types.void(arr, i, col), codegen
+
+
+def _pointer_intrinsic(dtype):
+    """An intrinsic that reads an int64 address as a pointer to ``dtype``."""
+    @intrinsic
+    def pointer(typingctx, address):
+        sig = types.CPointer(dtype)(types.int64)
+
+        def codegen(context, builder, sig, args):
+            return builder.inttoptr(args[0], context.get_value_type(sig.return_type))
+        return sig, codegen
+    return pointer
+
+
+_f8_at, _i4_at, _i8_at = (_pointer_intrinsic(t) for t in (types.float64, types.int32, types.int64))
+# the loop's context ``ctx`` (int64): the addresses of its arrays and their sizes (:func:`bind`)
+C_P, C_GS, C_GI, C_HEAD, C_HKEY, C_HEAP, C_IST, C_ACC, C_LOG, C_SI, C_SC, C_N, C_NCELL, \
+    C_NLOG = range(14)
+NCTX = 16
+
+
+@njit(cache=True, error_model="numpy")
+def bind(ctx, P, gs, gi, head, hkey, heap, ist, acc, log, si, sc):
+    """Write into ``ctx`` the addresses and sizes of the event loop's arrays; returns the address
+    of ``ctx``, the one argument through which the per-event kernels (:func:`predict`,
+    :func:`crossing`, ...) reach them all (:func:`_arrays`).  A numba call passes each array as
+    seven to nine words on the stack: a 9-array call of a body too large to inline took 11.6 ns,
+    the same body reached through the context 2.4 ns (a scratch benchmark, 2026-12-20), and the
+    loop with its five per-event kernels called so ran 1.14-1.18x faster at 1 000 grains and
+    1.14x at 20 000 (bitwise the same trajectories; see the notes above :func:`_scan_list`).
+    The address is valid while the arrays live and keep their buffers: within the
+    :func:`advance` or :func:`initialise` call that bound them (they are its arguments)."""
+    ctx[C_P], ctx[C_GS], ctx[C_GI], ctx[C_HEAD] = (P.ctypes.data, gs.ctypes.data, gi.ctypes.data,
+                                                   head.ctypes.data)
+    ctx[C_HKEY], ctx[C_HEAP], ctx[C_IST], ctx[C_ACC] = (hkey.ctypes.data, heap.ctypes.data,
+                                                       ist.ctypes.data, acc.ctypes.data)
+    ctx[C_LOG], ctx[C_SI], ctx[C_SC] = log.ctypes.data, si.ctypes.data, sc.ctypes.data
+    ctx[C_N], ctx[C_NCELL], ctx[C_NLOG] = gs.shape[0], head.shape[0], log.shape[0]
+    return ctx.ctypes.data
+
+
+@njit(cache=True, error_model="numpy")
+def _arrays(cp):
+    """The arrays :func:`bind` put in the context at address ``cp``: (P, gs, gi, head, hkey,
+    heap, ist, acc, log, si, sc), views with the types of the originals."""
+    ctx = carray(_i8_at(cp), (NCTX,))
+    n = ctx[C_N]
+    return (carray(_f8_at(ctx[C_P]), (len(PARAM_NAMES),)), carray(_f8_at(ctx[C_GS]), (n, NGS)),
+            carray(_i4_at(ctx[C_GI]), (n, NGI)), carray(_i4_at(ctx[C_HEAD]), (ctx[C_NCELL],)),
+            carray(_f8_at(ctx[C_HKEY]), (n,)), carray(_i4_at(ctx[C_HEAP]), (2, n)),
+            carray(_i8_at(ctx[C_IST]), (NIST,)), carray(_f8_at(ctx[C_ACC]), (NACC,)),
+            carray(_f8_at(ctx[C_LOG]), (ctx[C_NLOG], LOG_COLS)), carray(_f8_at(ctx[C_SI]), (6,)),
+            carray(_i8_at(ctx[C_SC]), (27,)))
 
 
 # ----------------------------------------------------------------------------- base motion
@@ -626,6 +683,14 @@ def schedule(hkey, heap, i, t):
 # With these changes the automatic cell size is still as good as any near it: cubic cells of
 # 2.1, 2.6 (the automatic one), 3.0 and 3.2 d gave 0.67, 0.71, 0.71 and 0.71 M collisions/CPU-s
 # (means of two rounds of 500 collisions per grain, 04:06 UTC, load 0.7-0.8).
+# 2026-12-20 07:10 UTC, quiet: the per-event kernels predict, predict_after_crossing, crossing,
+# collide_pair and collide_wall take the address of the loop's context (bind) instead of 4-9
+# arrays: in-process alternating chunks against the commit before (medians of 40 ratios at
+# 1 000 grains, of 16 at 20 000) 1.18x and 1.14x, a second run 1.14x and 1.14x; reaching
+# cross_time and the heap's sifts through the context as well gave 0.99x (dropped); _arrays
+# inlined at numba IR level 1.02x against it as a plain call (which LLVM inlines), but the first
+# compile took 59 s instead of 26 s (19-23 s before this change; a 200-grain run with an empty
+# NUMBA_CACHE_DIR, 07:17 UTC), so it is a plain call.
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -675,7 +740,7 @@ def _walls_in_reach(P, cz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, axis):
+def _schedule_best(cp, P, gs, gi, ist, i, t, si, best, partner, walls, axis):
     """Finish grain i's prediction from its earliest pair / side event (``best``, ``partner``):
     with ``walls``, the base and the lid searched only up to its cell crossing (it is
     re-predicted there, so a later impact need not be found now); remember the earliest
@@ -704,13 +769,15 @@ def _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, a
         best, gi[i, EF] = tcross, face
     elif best >= INF:
         best = t + 1.0
+    _, _, _, _, hkey, heap, _, _, _, _, _ = _arrays(cp)
     schedule(hkey, heap, i, best)
 
 
 @njit(cache=True, error_model="numpy")
-def predict(P, gs, gi, head, hkey, heap, ist, i, t, si, sc):
+def predict(cp, i, t):
     """Schedule grain i's earliest event after time t: pairs over the 27 cells around it, the
-    walls, its cell crossing."""
+    walls, its cell crossing (the loop's arrays at context address ``cp``, :func:`bind`)."""
+    P, gs, gi, head, _, _, ist, _, _, si, sc = _arrays(cp)
     at_time(gs, i, t, P[GRAV], si)
     best, partner = INF, NONE
     cx, cy, cz = gi[i, CX], gi[i, CX + 1], gi[i, CX + 2]
@@ -738,12 +805,13 @@ def predict(P, gs, gi, head, hkey, heap, ist, i, t, si, sc):
         ts = side_time(P, si, t)
         if ts < best:
             best, partner = ts, SIDE
-    _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, not per, -1)
+    _schedule_best(cp, P, gs, gi, ist, i, t, si, best, partner, not per, -1)
 
 
 @njit(cache=True, error_model="numpy")
-def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si, sc):
-    """Re-schedule grain i after it crossed ``face`` into its current cell: its trajectory is
+def predict_after_crossing(cp, i, t, face):
+    """Re-schedule grain i after it crossed ``face`` into its current cell (the loop's arrays at
+    context address ``cp``, :func:`bind`): its trajectory is
     unchanged, so its remembered non-crossing event still holds, only the 9 cells that have
     just come into range (the slab beyond the new cell) are searched, and the base and lid
     again up to the next crossing unless the remembered event is one of them.  A remembered
@@ -751,6 +819,7 @@ def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si, sc)
     as a valid one (no grain whose flight is unchanged meets i before it; one that changed
     re-predicted itself, with i among its neighbours) and is found void when due, when i is
     re-predicted (lazy invalidation, as in :func:`advance`)."""
+    P, gs, gi, head, _, _, ist, _, _, si, sc = _arrays(cp)
     at_time(gs, i, t, P[GRAV], si)
     best, partner = gs[i, BT], gi[i, BP]
     per = P[GEOM] == 1.0
@@ -776,7 +845,7 @@ def predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, t, face, si, sc)
         for m in range(n):
             best, partner = _scan_list(P, gs, gi, i, t, sc[m], si, best, partner)
     walls = not per and gi[i, BP] != BASE and gi[i, BP] != LID
-    _schedule_best(P, gs, gi, hkey, heap, ist, i, t, si, best, partner, walls, ax)
+    _schedule_best(cp, P, gs, gi, ist, i, t, si, best, partner, walls, ax)
 
 
 # ----------------------------------------------------------------------------- collisions
@@ -807,8 +876,9 @@ def _restitution(P, gs, i, j, t, e, vn, ist):
 
 
 @njit(cache=True, error_model="numpy")
-def collide_pair(P, gs, i, j, t, acc, ist, log):
-    """Eq. 2.10 for grains i, j at time t."""
+def collide_pair(cp, i, j, t):
+    """Eq. 2.10 for grains i, j at time t (the loop's arrays at context address ``cp``)."""
+    P, gs, _, _, _, _, ist, acc, log, _, _ = _arrays(cp)
     g = P[GRAV]
     move(gs, i, t, g)
     move(gs, j, t, g)
@@ -842,8 +912,10 @@ def collide_pair(P, gs, i, j, t, acc, ist, log):
 
 
 @njit(cache=True, error_model="numpy")
-def collide_wall(P, gs, i, kind, t, acc, ist, log):
-    """Eq. 2.9 for grain i on the base, side wall or lid at time t (wall velocity z_b' ẑ)."""
+def collide_wall(cp, i, kind, t):
+    """Eq. 2.9 for grain i on the base, side wall or lid at time t (wall velocity z_b' ẑ; the
+    loop's arrays at context address ``cp``)."""
+    P, gs, _, _, _, _, ist, acc, log, _, _ = _arrays(cp)
     g, m = P[GRAV], P[MASS]
     move(gs, i, t, g)
     if kind == SIDE:
@@ -884,10 +956,11 @@ def collide_wall(P, gs, i, kind, t, acc, ist, log):
 
 
 @njit(cache=True, error_model="numpy")
-def crossing(P, gs, gi, head, i, face):
-    """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box).
-    Its stored state is not advanced: the flight is unchanged, and advancing it would only
-    round it differently."""
+def crossing(cp, i, face):
+    """Move grain i into the cell across ``face`` (wrapping its coordinate in a periodic box; the
+    loop's arrays at context address ``cp``).  Its stored state is not advanced: the flight is
+    unchanged, and advancing it would only round it differently."""
+    P, gs, gi, head, _, _, _, _, _, _, _ = _arrays(cp)
     c = cell_index(P, gi[i, CX], gi[i, CX + 1], gi[i, CX + 2])
     _unlink(head, gi, i, c)
     ax = face // 2
@@ -985,17 +1058,17 @@ def kinetic_temperature(P, gs, t):
 
 
 @njit(cache=True, error_model="numpy")
-def initialise(P, gs, gi, head, hkey, heap, ist, fst):
-    """Cell lists and one calendar entry per grain at the current time."""
+def initialise(P, gs, gi, head, hkey, heap, ist, fst, acc, log, ctx, si, sc):
+    """Cell lists and one calendar entry per grain at the current time (``ctx``, ``si``,
+    ``sc``: the loop's context and scratch arrays, :func:`bind`)."""
     build_cells(P, gs, head, gi)
     hkey[:] = INF
     for i in range(gs.shape[0]):
         heap[0, i] = i
         heap[1, i] = i
-    si = np.empty(6)
-    sc = np.empty(27, np.int64)
+    cp = bind(ctx, P, gs, gi, head, hkey, heap, ist, acc, log, si, sc)
     for i in range(gs.shape[0]):
-        predict(P, gs, gi, head, hkey, heap, ist, i, fst[T_NOW], si, sc)
+        predict(cp, i, fst[T_NOW])
 
 
 @njit(cache=True, error_model="numpy")
@@ -1018,17 +1091,17 @@ def _prefetch_next(gs, gi, hkey, heap):
 
 @njit(cache=True, error_model="numpy")
 def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_collisions, t_end,
-            sampling):
+            sampling, ctx, si, sc):
     """Process events until ``stop_collisions`` collisions in total, time ``t_end``, a full KE
     buffer or log; returns the reason (:data:`DONE_COLLISIONS`, ...).
 
     With ``sampling``, the grains are binned at t_k = k·``P[DTS]`` (k from ``ist[SAMPLE_K]``) into
     ``bins`` and the kinetic energy into ``ke[ist[NSAMP]]``.  The whole state lives in the arrays,
-    so stopping and calling again continues the same trajectory bit for bit.
+    so stopping and calling again continues the same trajectory bit for bit.  ``ctx``, ``si``,
+    ``sc``: the loop's context and scratch arrays (:func:`bind`).
     """
-    si = np.empty(6)
+    cp = bind(ctx, P, gs, gi, head, hkey, heap, ist, acc, log, si, sc)
     sj = np.empty(6)
-    sc = np.empty(27, np.int64)
     dts = P[DTS]
     debug = P[DEBUG] != 0.0
     while True:
@@ -1053,36 +1126,36 @@ def advance(P, gs, gi, head, hkey, heap, ist, fst, acc, bins, ke, log, stop_coll
         _prefetch_next(gs, gi, hkey, heap)
         if gi[i, EF] >= 0:
             face = gi[i, EF]
-            crossing(P, gs, gi, head, i, face)
+            crossing(cp, i, face)
             ist[NCROSS] += 1
             ist[EVENTS] += 1
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
-            predict_after_crossing(P, gs, gi, head, hkey, heap, ist, i, te, face, si, sc)
+            predict_after_crossing(cp, i, te, face)
             continue
         j = gi[i, BP]
         if j >= 0:
             if gi[i, BC] != gi[j, CNT]:
                 ist[REPREDICT] += 1
-                predict(P, gs, gi, head, hkey, heap, ist, i, te, si, sc)
+                predict(cp, i, te)
                 continue
-            collide_pair(P, gs, i, j, te, acc, ist, log)
+            collide_pair(cp, i, j, te)
             gi[i, CNT] += 1
             gi[j, CNT] += 1
             ist[EVENTS] += 1
             if debug:
                 overlap_check(P, gs, i, te, acc, ist, si, sj)
                 overlap_check(P, gs, j, te, acc, ist, si, sj)
-            predict(P, gs, gi, head, hkey, heap, ist, i, te, si, sc)
-            predict(P, gs, gi, head, hkey, heap, ist, j, te, si, sc)
+            predict(cp, i, te)
+            predict(cp, j, te)
             continue
         if j != NONE:
-            collide_wall(P, gs, i, j, te, acc, ist, log)
+            collide_wall(cp, i, j, te)
             gi[i, CNT] += 1
         ist[EVENTS] += 1
         if debug:
             overlap_check(P, gs, i, te, acc, ist, si, sj)
-        predict(P, gs, gi, head, hkey, heap, ist, i, te, si, sc)
+        predict(cp, i, te)
 
 
 # ----------------------------------------------------------------------------- insertion

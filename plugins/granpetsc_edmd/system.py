@@ -156,6 +156,9 @@ class EDMDSystem:
         self.bins = np.zeros((self.nphase + 1, nz, nr, NSAMP))
         self.ke = np.zeros(1024)
         self.log = np.zeros((int(log_capacity), K.LOG_COLS))
+        #: the event loop's context and scratch arrays (granpetsc_edmd.kernels.bind)
+        self.ctx = np.zeros(K.NCTX, np.int64)
+        self.scratch = (np.zeros(6), np.zeros(27, np.int64))
 
     #: Mean grains per cell aimed at by the automatic cell size (a dilute gas gets cells wider than
     #: d, fewer crossing events for a few more pair tests; capped at 3 d).
@@ -225,7 +228,8 @@ class EDMDSystem:
         lo = (P[K.X0], P[K.Y0], P[K.Z0])
         _set_grid(P, lo, ext, ncs)
         self.head = np.full(int(np.prod(ncs)), -1, np.int32)
-        K.initialise(P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist, self.fst)
+        K.initialise(P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist, self.fst,
+                     self.acc, self.log, self.ctx, *self.scratch)
         return self.cell_width
 
     # ------------------------------------------------------------------ state
@@ -300,7 +304,8 @@ class EDMDSystem:
         self.gi[:, K.CNT] = 0
         self.gs[:, K.T_LAST] = -1.0e300
         self.ist[:] = 0
-        K.initialise(self.P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist, self.fst)
+        K.initialise(self.P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist, self.fst,
+                     self.acc, self.log, self.ctx, *self.scratch)
 
     ARRAYS = ("gs", "gi", "head", "hkey", "heap", "ist", "fst", "acc", "bins", "ke", "P")
 
@@ -345,7 +350,8 @@ class EDMDSystem:
         while True:
             code = K.advance(self.P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist,
                              self.fst, self.acc, self.bins, self.ke, self.log,
-                             int(stop_collisions), float(min(t_end, 1e300)), bool(sampling))
+                             int(stop_collisions), float(min(t_end, 1e300)), bool(sampling),
+                             self.ctx, *self.scratch)
             if code == K.KE_FULL:
                 self.ke = np.concatenate([self.ke, np.zeros(self.ke.size)])
             else:
