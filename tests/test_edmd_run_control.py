@@ -259,15 +259,17 @@ def test_cli_sigterm_writes_the_state_and_resume_continues_bit_for_bit(tmp_path)
 
 
 @pytest.mark.serial_only
-def test_sweep_of_edmd_points_continues_after_the_wall_time_limit(tmp_path):
-    """Two EDMD points (two seeds) stopped by a 1 ns numerics.wall_time_limit_s: the sweep exits
-    4 with both to do; rerun without the limit it resumes both and its table's physics equals
-    an uninterrupted sweep's."""
+@pytest.mark.parametrize("scene, seed", [(SMOKE, "edmd.seed"),
+                                         (ROOT / "configs" / "dem_smoke.yaml", "dem.seed")])
+def test_sweep_of_particle_points_continues_after_the_wall_time_limit(tmp_path, scene, seed):
+    """Two EDMD (DEM) points, two seeds, stopped by a 1 ns numerics.wall_time_limit_s: the sweep
+    exits 4 with both to do; rerun without the limit it resumes both, and its table's physics
+    equals an uninterrupted sweep's (the DEM's bin sums to round-off)."""
     import csv
 
     def sweep(spec_set, out, check):
         path = tmp_path / f"sweep_{out}.yaml"
-        path.write_text(yaml.safe_dump({"scene": str(SMOKE), "parameters": {"edmd.seed": [1, 2]},
+        path.write_text(yaml.safe_dump({"scene": str(scene), "parameters": {seed: [1, 2]},
                                         "set": {"output.plots": False, **spec_set}}))
         cmd = [str(Path(sys.executable).with_name("granpetsc")), "sweep", str(path), "-o",
                str(tmp_path / out)]
@@ -279,8 +281,10 @@ def test_sweep_of_edmd_points_continues_after_the_wall_time_limit(tmp_path):
     def physics(out):
         with open(tmp_path / out / "table.csv", newline="") as fh:
             rows = list(csv.DictReader(fh))
-        return [{k: v for k, v in r.items() if k.startswith(("base.", "energy.", "edmd.counts."))
-                 or k in ("hash", "collisions", "status")} for r in rows]
+        kept = [{k: v for k, v in r.items() if k.startswith(("base.", "energy.", "edmd.counts."))
+                 or k in ("hash", "collisions", "steps", "status")} for r in rows]
+        return [{k: (float(v) if v.replace(".", "").replace("e-", "").replace("-", "").isdigit()
+                     else v) for k, v in r.items()} for r in kept]
 
     first = sweep({"numerics.wall_time_limit_s": 1e-9}, "cut", 4)
     assert "2 point(s) stopped at numerics.wall_time_limit_s" in first.stdout
@@ -290,5 +294,5 @@ def test_sweep_of_edmd_points_continues_after_the_wall_time_limit(tmp_path):
     assert all(json.loads(p.read_text())["resumed"] is True for p in points)
     sweep({}, "ref", 0)
     table = physics("ref")
-    assert len(table) == 2 and all(float(r["base.heat_flux"]) > 0 for r in table)
-    assert physics("cut") == table
+    assert len(table) == 2 and all(r["base.heat_flux"] > 0 for r in table)
+    assert physics("cut") == pytest.approx(table, rel=1e-12)

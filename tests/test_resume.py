@@ -390,7 +390,7 @@ def test_resume_refusals_write_nothing(tmp_path):
     _refused(_run(["run", SMOKE, "-o", missing, "--resume"]), "no checkpoint", "without --resume")
     assert not missing.exists()
     _refused(_run(["run", ROOT / "configs" / "dem_smoke.yaml", "-o", missing, "--resume"]),
-             "model dem cannot continue", "dem.restart")
+             "there is no checkpoint", "without --resume")
     assert not missing.exists()
     _refused(_run(["run", ROOT / "configs" / "edmd_smoke.yaml", "-o", missing, "--resume"]),
              "holds no checkpoint of an edmd run", "without --resume")

@@ -174,10 +174,10 @@ def test_wall_time_limit_is_validated(tmp_path):
     assert info.value.key == "numerics.wall_time_limit_s"
 
 
-@pytest.mark.parametrize("scene", ["dem_smoke.yaml", "ch7_column_N1_Fr4.yaml"])
+@pytest.mark.parametrize("scene", ["ch7_column_N1_Fr4.yaml"])
 def test_a_model_without_the_limit_refuses_it(scene):
-    """The soft-sphere DEM and the ch. 7 column have no wall-clock stop: the key is refused
-    before anything runs instead of being ignored (the edmd model has one:
+    """The ch. 7 column has no wall-clock stop: the key is refused before anything runs instead
+    of being ignored (the particle models have one: tests/test_dem_run_control.py,
     tests/test_edmd_run_control.py)."""
     from granpetsc.config import load_scene
     from granpetsc.config.preflight import check_run_control, model_class

@@ -157,12 +157,15 @@ def profiles(run_dir, path=None):
     """T*(z*) and φ(z*): cycle-averaged (black) and at every phase (coloured)."""
     run_dir = Path(run_dir)
     summary = load_summary(run_dir)
-    fig, axes = _figure(2, 1)
-    ax_t, ax_p = axes[0]
     try:
         f = Fields(result_path(run_dir))
     except InputError:
         f = None
+    if f is None and not any(_profile(summary, key)[1] for key in ("T_star", "phi")):
+        raise InputError(f"{str(run_dir)!r} has no profiles to plot yet (no result file, empty "
+                         f"summary profiles: a run stopped before it sampled).")
+    fig, axes = _figure(2, 1)
+    ax_t, ax_p = axes[0]
     if f is not None and f.r is not None:
         import matplotlib
 

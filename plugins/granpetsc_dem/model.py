@@ -2,9 +2,12 @@
 
 ``DEMModel(scene, comm).run(outdir)`` simulates ``dem.warmup`` s, then samples ``dem.duration`` s
 and writes ``result.h5`` (+ XDMF) with the same r–z bins, group names and summary keys as the
-continuum model, plus ``checkpoint.h5`` (positions, velocities, accelerations, step and the
-sampling sums) from which ``dem.restart`` continues bit for bit.  The force law (Eq. 5.1) has no
-contact history, so positions and velocities are the whole contact state.
+continuum model, plus ``checkpoint.h5`` (positions, velocities, accelerations, step, the sampling
+sums and the scene hash) after every tenth of each phase, on SIGINT/SIGTERM and at
+``numerics.wall_time_limit_s`` (status ``truncated``, the outputs of what was sampled), from which
+``granpetsc run --resume`` (the same OUTDIR) and ``dem.restart`` (into another) continue: the
+particles bit for bit.  The force law (Eq. 5.1) has no contact history, so positions and
+velocities are the whole contact state.
 """
 
 from __future__ import annotations
@@ -17,11 +20,13 @@ import time
 import numpy as np
 
 from granpetsc.config import build_forcing
+from granpetsc.config.hashing import check_scene_hash, scene_hash
 from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError, Interrupted, SolverError
 from granpetsc.io import interrupt
 from granpetsc.ranks import world_if_none
-from granpetsc.simulation.record import ResultFields, RunRecord, finish
+from granpetsc.simulation.record import ResultFields, RunRecord, finish, unsampled_record
+from granpetsc.simulation.stop import WallClockLimit
 
 from . import checks, measure, vdist
 from .collision import collide, contacts_from_dem
@@ -33,8 +38,13 @@ log = logging.getLogger("granpetsc.dem")
 CHECKPOINT = "checkpoint.h5"
 #: The state of a run that blew up (marked ``status = failed``; not a restart file).
 FAILED_CHECKPOINT = "failed_checkpoint.h5"
-#: Particle-steps between two checks of the state and of a pending SIGINT/SIGTERM.
+#: Particle-steps between two checks of the state, of a pending SIGINT/SIGTERM and of the
+#: wall-time limit.
 CHECK_EVERY = 2.0e6
+
+
+class _WallLimitReached(Exception):
+    """``numerics.wall_time_limit_s`` has passed (the checkpoint is written)."""
 
 
 def initial_state(n, diameter, cell_radius, lid_height, seed, sigma, lid=True):
@@ -57,8 +67,8 @@ class DEMModel:
     """Soft-sphere DEM of ``scene`` (section ``dem``, defaults of thesis Table 5-2)."""
 
     name = "dem"
-    #: how a DEM run continues, given in the refusal of ``granpetsc run --resume``
-    resume_hint = "it continues from its checkpoint with --set dem.restart=FILE into another OUTDIR"
+    #: honours numerics.wall_time_limit_s (granpetsc.config.preflight.check_run_control)
+    wall_time_limit = True
 
     @staticmethod
     def _with_dem(scene):
@@ -137,8 +147,9 @@ class DEMModel:
         self.steps = {"warmup": round(self.dem.warmup / self.dem.dt),
                       "sample": round(self.dem.duration / self.dem.dt),
                       "every": max(1, round(self.dem.sample_interval / self.dem.dt))}
-        #: Steps between two checks of the state and of a pending signal.
+        #: Steps between two checks of the state, of a pending signal and of the time limit.
         self.check_steps = max(1, min(4096, int(CHECK_EVERY / max(g.count, 1))))
+        self.wall_limit = WallClockLimit(n.wall_time_limit_s, comm)   # rank 0's clock decides
 
     # ------------------------------------------------------------------ restitution calibration
 
@@ -169,6 +180,24 @@ class DEMModel:
 
     # ------------------------------------------------------------------ checkpoints
 
+    @classmethod
+    def check_resume(cls, scene, path):
+        """InputError unless ``path`` (``run --resume``: OUTDIR/checkpoint.h5) is a DEM
+        checkpoint written by a run of ``scene``."""
+        if not os.path.isfile(path):
+            raise InputError(f"--resume: there is no checkpoint {str(path)!r} to continue (the "
+                             f"run stopped before its first tenth, or never ran there); run the "
+                             f"scene without --resume (with --overwrite to replace OUTDIR's "
+                             f"files).")
+        scene = cls._with_dem(scene)
+        _, attrs = checks.read_restart(path)
+        recorded = attrs.get("scene_sha256")
+        if recorded is None:
+            raise InputError(f"--resume: the checkpoint {str(path)!r} has no scene hash (an older "
+                             f"granpetsc wrote it): continue it with --set dem.restart=FILE into "
+                             f"another OUTDIR.")
+        check_scene_hash(path, recorded, scene_hash(scene))
+
     def write_checkpoint(self, path, status="ok"):
         """Global state and sampling sums to ``path`` (HDF5, written by rank 0, atomically);
         ``status`` "failed" marks a state that must not be restarted from."""
@@ -192,7 +221,8 @@ class DEMModel:
                                 "sample_every": s.sample_every, "ranks": self.comm.size,
                                 "vd_half_range": self.vd_half,
                                 "contact_state": "none: Eq. 5.1 depends only on overlap and its rate",
-                                "status": status, "diameter_m": self.scene.grains.diameter,
+                                "status": status, "scene_sha256": scene_hash(self.scene),
+                                "diameter_m": self.scene.grains.diameter,
                                 "mass_kg": self.scene.grains.mass,
                                 "cell_radius_m": self.scene.cell.radius,
                                 "lid_height_m": self.scene.cell.height})
@@ -226,7 +256,9 @@ class DEMModel:
 
         Every :attr:`check_steps` steps the state is checked (:func:`checks.state_problem`: a
         blow-up writes failed_checkpoint.h5 and raises SolverError) and so is a pending signal
-        (collectively: :func:`granpetsc.io.interrupt.check` raises Interrupted on every rank)."""
+        (collectively: :func:`granpetsc.io.interrupt.check` raises Interrupted on every rank), and
+        after every check but the last the wall-time limit (collectively, on rank 0's clock:
+        :class:`_WallLimitReached` with the checkpoint written)."""
         s = self.system
         chunk = max(1, nsteps // 10)
         done, tenth = 0, chunk
@@ -236,10 +268,18 @@ class DEMModel:
             done += m
             self._check_state(outdir)
             interrupt.check(self.comm)
-            if done in (tenth, nsteps):
+            written = done in (tenth, nsteps)
+            if written:
                 self.write_checkpoint(os.path.join(outdir, CHECKPOINT))
                 log.info("%s: t = %.4g s (%d%%)", label, s.k * s.dt, round(100 * done / nsteps))
                 tenth = min(tenth + chunk, nsteps)
+            if done < nsteps and self.wall_limit.reached():   # collective
+                if not written:
+                    self.write_checkpoint(os.path.join(outdir, CHECKPOINT))
+                log.info("%s: numerics.wall_time_limit_s = %g s reached at t = %.6g s (step %d); "
+                         "state written to %s", label, self.wall_limit.seconds, s.k * s.dt, s.k,
+                         os.path.join(outdir, CHECKPOINT))
+                raise _WallLimitReached
 
     def _check_state(self, outdir):
         s = self.system
@@ -260,12 +300,13 @@ class DEMModel:
             f"stiffer contacts or a gentler drive may help. The broken state is in {failed} "
             f"(marked failed); {CHECKPOINT} holds the last state that passed this check.")
 
-    def run(self, outdir):
-        """Warm up, sample, write the outputs; on SIGINT/SIGTERM write the checkpoint (from which
-        ``dem.restart`` continues) and raise Interrupted with its path."""
+    def run(self, outdir, resume=None):
+        """Warm up, sample, write the outputs; ``resume``: the checkpoint of ``run --resume`` to
+        continue (else ``dem.restart``'s, if set). On SIGINT/SIGTERM write the checkpoint (from
+        which ``--resume`` or ``dem.restart`` continues) and raise Interrupted with its path."""
         with interrupt.deferred():
             try:
-                return self._run(outdir)
+                return self._run(outdir, resume)
             except Interrupted as exc:
                 path = os.path.join(outdir, CHECKPOINT)
                 self.write_checkpoint(path)
@@ -275,13 +316,14 @@ class DEMModel:
                          exc.time_s, self.system.k, path)
                 raise
 
-    def _run(self, outdir):
+    def _run(self, outdir, resume):
         s, dem, scene = self.system, self.dem, self.scene
         start = time.perf_counter()
         self._restored_ke = None
-        if dem.restart:
-            self.read_checkpoint(dem.restart)
-            log.info("restarted from %s at step %d", dem.restart, s.k)
+        source = os.fspath(resume) if resume is not None else dem.restart
+        if source:
+            self.read_checkpoint(source)
+            log.info("continued from %s at step %d", source, s.k)
         else:
             gid, pos, vel = initial_state(scene.grains.count, scene.grains.diameter, scene.cell.radius,
                                           scene.cell.height, dem.seed, dem.initial_speed,
@@ -290,36 +332,58 @@ class DEMModel:
         n0 = self._count()
         warm, nsamp, every = self.steps["warmup"], self.steps["sample"], self.steps["every"]
         k_start = s.k
-        checkpoint = os.path.join(outdir, CHECKPOINT)
-        if s.k < warm:
-            self._advance(warm - s.k, False, "warm-up", outdir)
-        if self._restored_ke is not None and s.k > warm:  # restarted while sampling
-            k0, se, ke_old = self._restored_ke
-            s.sample_every, s.ke_k0 = se, k0
-            s.ke = np.zeros(max(0, (warm + nsamp - k0) // se + 1))
-            if s.comm.rank == 0:
-                m = min(ke_old.size, s.ke.size)
-                s.ke[:m] = ke_old[:m]
-        else:
-            s.start_sampling(nsamp, every)
-            self._start_histograms()
-        remaining = warm + nsamp - s.k
-        if remaining > 0:
-            self._advance(remaining, True, "sampling", outdir)
+        truncated = False
+        try:
+            if s.k < warm:
+                self._advance(warm - s.k, False, "warm-up", outdir)
+            if self._restored_ke is not None and s.k > warm:  # restarted while sampling
+                k0, se, ke_old = self._restored_ke
+                s.sample_every, s.ke_k0 = se, k0
+                s.ke = np.zeros(max(0, (warm + nsamp - k0) // se + 1))
+                if s.comm.rank == 0:
+                    m = min(ke_old.size, s.ke.size)
+                    s.ke[:m] = ke_old[:m]
+            else:
+                s.start_sampling(nsamp, every)
+                self._start_histograms()
+            remaining = warm + nsamp - s.k
+            if remaining > 0:
+                self._advance(remaining, True, "sampling", outdir)
+        except _WallLimitReached:
+            truncated = True
         wall = time.perf_counter() - start
-        self.write_checkpoint(checkpoint)
-        summary = self._outputs(outdir, n0, wall, s.k - k_start)
-        return summary
+        if not truncated:
+            self.write_checkpoint(os.path.join(outdir, CHECKPOINT))
+        truncation = {}
+        if truncated:
+            truncation = {"truncated_by": "wall_time_limit", "truncated_at_s": s.k * s.dt,
+                          "goal_s": (warm + nsamp) * s.dt}
+        if truncated and self._samples_taken() < 2:
+            record = unsampled_record(self.name, self.comm.size, scene, s.k * s.dt,
+                                      {**truncation, "steps_this_run": int(s.k - k_start)})
+            return finish(record, outdir, scene.output.path)
+        return self._outputs(outdir, n0, wall, s.k - k_start, truncation)
+
+    def _samples_taken(self):
+        """Kinetic-energy samples (and bin samples) taken so far: those at steps ke_k0,
+        ke_k0 + sample_every, ... up to the present step (0 before the sampling starts)."""
+        s = self.system
+        if s.sample_every <= 0 or s.k < s.ke_k0 or s.ke is None:
+            return 0
+        return min(s.ke.size, (s.k - s.ke_k0) // s.sample_every + 1)
 
     def _count(self):
         return int(self.system.comm.allreduce(self.system.nown))
 
     # ------------------------------------------------------------------ outputs
 
-    def _outputs(self, outdir, n0, wall, steps_run):
+    def _outputs(self, outdir, n0, wall, steps_run, truncation=None):
+        """result.h5 and the summary; ``truncation``: the keys of a run the wall-time limit
+        stopped (its outputs are over the samples taken)."""
         s, scene, dem = self.system, self.scene, self.dem
         g, c = scene.grains, scene.cell
         bins, ke, work = s.reduced()
+        ke = ke[:self._samples_taken()]
         n1 = self._count()
         gid, _, _, _ = s.gather()
         ids_ok = bool(np.array_equal(gid, np.arange(scene.grains.count)))
@@ -388,8 +452,10 @@ class DEMModel:
                 groups=groups, series={"t": t, "kinetic_energy": ke, "fft_frequency": freq,
                                        "fft_amplitude": amp},
                 attrs={"diameter_m": d}, r_edges=r_edges, z_edges=z_edges, writer=writer)
+        extra.update(truncation or {})
         record = RunRecord(
-            model=self.name, ranks=self.comm.size, status="end_time", steps=int(s.k),
+            model=self.name, ranks=self.comm.size,
+            status="truncated" if truncation else "end_time", steps=int(s.k),
             warnings=measure.phase_window_warnings(self.forcing, s.nphase, theta0),
             t_end_s=s.k * s.dt,
             grains={"initial": n0, "final": n1, "ids_conserved": ids_ok},

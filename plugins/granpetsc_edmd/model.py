@@ -41,7 +41,7 @@ from granpetsc.contracts import forcing_traits
 from granpetsc.errors import InputError, Interrupted
 from granpetsc.io import interrupt
 from granpetsc.ranks import world_if_none
-from granpetsc.simulation.record import ResultFields, RunRecord, finish
+from granpetsc.simulation.record import ResultFields, RunRecord, finish, unsampled_record
 from granpetsc.simulation.stop import WallClockLimit
 from granpetsc_dem import measure
 
@@ -375,29 +375,18 @@ class EDMDModel:
                 "goal_collisions": int(self.nreal * total),
                 "realisations_complete": int(sum(r["complete"] for r in run))}
 
-    def _unsampled_record(self, run, truncation):
-        """The run record of a run stopped before any realisation sampled twice: no profiles, no
-        result files; the checkpoints hold the state."""
-        sc = self.scene
-        nr, nz = sc.numerics.grid
-        return RunRecord(
-            model=self.name, ranks=self.comm.size, status="truncated",
-            t_end_s=float(max((r["t1"] for r in run), default=0.0)),
-            grains={"initial": sc.grains.count, "final": sc.grains.count},
-            profiles={"source": "none (nothing sampled yet)", "z_star": [], "T_star": [],
-                      "phi": []},
-            base={"T_star": None, "phi": None, "heat_flux": None}, grid=[nr, nz],
-            extra={**truncation, "collisions": 0,
-                   "edmd": {**self.ed.to_dict(), "realisations": 0}})
-
     def _outputs(self, outdir, run, wall):
         """Outputs and summary of the realisations' results ``run`` (in order of k): over those
         that sampled at least twice when the wall-time limit stopped the run."""
         truncation = self._truncation(run)
         res = [r for r in run if r["ke"].size >= 2] if truncation else run
-        if not res:
-            return finish(self._unsampled_record(run, truncation), outdir,
-                          self.scene.output.path)
+        if not res:    # stopped before any realisation sampled twice
+            record = unsampled_record(
+                self.name, self.comm.size, self.scene,
+                float(max((r["t1"] for r in run), default=0.0)),
+                {**truncation, "collisions": 0,
+                 "edmd": {**self.ed.to_dict(), "realisations": 0}})
+            return finish(record, outdir, self.scene.output.path)
         sc, ed = self.scene, self.ed
         g, c = sc.grains, sc.cell
         nr, nz = sc.numerics.grid

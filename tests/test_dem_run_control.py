@@ -1,0 +1,110 @@
+"""Run control of the ``dem`` model: ``numerics.wall_time_limit_s`` stops it resumably (status
+truncated, the outputs of what was sampled), ``granpetsc run --resume`` continues its
+checkpoint.h5 to the uninterrupted run's numbers, another scene's checkpoint is refused."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+import pytest
+import yaml
+from mpi4py import MPI
+
+from granpetsc.config import scene_from_dict
+from granpetsc.errors import InputError
+from granpetsc_dem.model import CHECKPOINT, DEMModel
+
+from conftest import ROOT, mpi_env, shared_dir
+
+SMOKE = ROOT / "configs" / "dem_smoke.yaml"
+EXE = str(Path(sys.executable).with_name("granpetsc"))
+
+
+def smoke_dict(**dem):
+    d = yaml.safe_load(SMOKE.read_text())
+    d["dem"].update(dem)
+    return d
+
+
+def same_run(a, b):
+    """Summaries of the same run: profiles, base flux and steps (the particles are restored bit
+    for bit; the bin sums to round-off)."""
+    assert a["steps"] == b["steps"]
+    for key in ("T_star", "phi", "v"):
+        np.testing.assert_allclose(np.array(a["profiles"][key], dtype=float),
+                                   np.array(b["profiles"][key], dtype=float), rtol=1e-12)
+    assert a["base"]["heat_flux"] == pytest.approx(b["base"]["heat_flux"], rel=1e-12)
+
+
+class LimitAfter:
+    """A wall-time limit reached at its ``calls``-th look (the model looks after every check
+    chunk but each phase's last; the smoke scene's tenths are one chunk each)."""
+
+    seconds = 1.0
+
+    def __init__(self, calls):
+        self.calls = calls
+
+    def reached(self):
+        self.calls -= 1
+        return self.calls <= 0
+
+
+def test_wall_limit_in_the_sampled_part_truncates_and_resumes(tmp_path):
+    """Stopped after 3 of the 10 sampled tenths (9 looks in the warm-up, 3 in the sampling):
+    status truncated, the time series and bins of the 600 sampled steps; continued with
+    ``run(..., resume=OUTDIR/checkpoint.h5)`` it equals the uninterrupted run."""
+    comm = MPI.COMM_WORLD
+    a_dir, b_dir = shared_dir(tmp_path, "a"), shared_dir(tmp_path, "b")
+    full = DEMModel(scene_from_dict(smoke_dict()), comm).run(str(a_dir))
+    model = DEMModel(scene_from_dict(smoke_dict()), comm)
+    model.wall_limit = LimitAfter(12)
+    cut = model.run(str(b_dir))
+    assert cut["status"] == "truncated" and cut["truncated_by"] == "wall_time_limit"
+    assert cut["truncated_at_s"] == pytest.approx(1.6e-3) and cut["goal_s"] == pytest.approx(3e-3)
+    assert cut["steps"] == 1600 and len(cut["profiles"]["phi"]) == 10
+    comm.barrier()
+    with h5py.File(b_dir / "result.h5") as f:
+        ke = f["timeseries/kinetic_energy"][()]
+        assert ke.size == f["cycle_average"].attrs["samples"] == 60 and np.all(ke > 0)
+    resumed = DEMModel(scene_from_dict(smoke_dict()), comm).run(str(b_dir),
+                                                               resume=b_dir / CHECKPOINT)
+    assert resumed["status"] == "end_time"
+    same_run(resumed, full)
+
+
+def test_resume_refuses_another_scene_or_no_checkpoint(tmp_path):
+    out = shared_dir(tmp_path)
+    DEMModel(scene_from_dict(smoke_dict()), MPI.COMM_WORLD).run(str(out))
+    DEMModel.check_resume(scene_from_dict(smoke_dict()), out / CHECKPOINT)
+    with pytest.raises(InputError, match="another scene"):
+        DEMModel.check_resume(scene_from_dict(smoke_dict(duration=4e-3)), out / CHECKPOINT)
+    with pytest.raises(InputError, match="no checkpoint"):
+        DEMModel.check_resume(scene_from_dict(smoke_dict()), out / "nothing" / CHECKPOINT)
+
+
+@pytest.mark.serial_only
+def test_cli_wall_limit_in_the_warm_up_exits_4_and_resumes(tmp_path):
+    """A 1 ns limit stops the run after its first warm-up tenth: exit 4 naming --resume, a
+    truncated summary without profiles, no result.h5 and no plots; ``--resume`` (without the
+    limit) finishes it as the uninterrupted run."""
+    def run(*args, check):
+        proc = subprocess.run([EXE, "run", str(SMOKE), *map(str, args)], capture_output=True,
+                              text=True, env=mpi_env(), timeout=600, cwd=ROOT)
+        assert proc.returncode == check, proc.stdout[-2000:] + proc.stderr[-2000:]
+        return proc
+
+    out, ref = tmp_path / "o", tmp_path / "ref"
+    proc = run("-o", out, "--set", "numerics.wall_time_limit_s=1e-9", check=4)
+    assert "before its goal t = 0.003 s" in proc.stdout + proc.stderr and "--resume" in proc.stdout
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "truncated" and s["truncated_at_s"] == pytest.approx(1e-4)
+    assert s["profiles"]["phi"] == [] and s["base"]["heat_flux"] is None
+    assert {p.name for p in out.iterdir()} == {CHECKPOINT, "run.log", "scene.yaml",
+                                                "summary.json"}
+    run("-o", out, "--resume", check=0)
+    run("-o", ref, check=0)
+    same_run(*(json.loads((p / "summary.json").read_text()) for p in (out, ref)))
