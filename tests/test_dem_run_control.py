@@ -76,6 +76,54 @@ def test_wall_limit_in_the_sampled_part_truncates_and_resumes(tmp_path):
     same_run(resumed, full)
 
 
+def test_a_stop_between_tenths_resumes_and_its_flux_spans_the_steps_run(tmp_path):
+    """Checks every 33 steps (tenths of 100 and 200 steps: 39 looks in the warm-up): a stop at
+    the third sampling look, 1099 steps, falls between tenths (its checkpoint written at the
+    stop) and between two samples; the truncated run's base heat flux is the work over the 99
+    sampled steps run, and the continued run equals the uninterrupted one."""
+    comm = MPI.COMM_WORLD
+    a_dir, b_dir = shared_dir(tmp_path, "a"), shared_dir(tmp_path, "b")
+    full = DEMModel(scene_from_dict(smoke_dict()), comm).run(str(a_dir))
+    model = DEMModel(scene_from_dict(smoke_dict()), comm)
+    model.check_steps = 33
+    model.wall_limit = LimitAfter(42)
+    cut = model.run(str(b_dir))
+    steps = cut["steps"]
+    assert cut["status"] == "truncated" and steps == 1099
+    comm.barrier()
+    with h5py.File(b_dir / CHECKPOINT) as f:
+        assert f.attrs["step"] == steps
+        work = f["work"][()]
+    area = np.pi * 7.0e-3**2
+    assert cut["base"]["heat_flux"] == pytest.approx(work[2] / ((steps - 1000) * 1e-6) / area,
+                                                     rel=1e-12)
+    resumed = DEMModel(scene_from_dict(smoke_dict()), comm).run(str(b_dir),
+                                                               resume=b_dir / CHECKPOINT)
+    assert resumed["resumed_from_step"] == steps
+    same_run(resumed, full)
+
+
+def test_decomposed_run_stopped_by_its_clock_resumes(tmp_path, monkeypatch):
+    """On 2 ranks with the grains split between them (the domain decomposition forced on the
+    20-grain bed), a 1 ns limit on rank 0's clock stops both ranks at the same step; the run
+    continued without the limit equals the uninterrupted decomposed run."""
+    from granpetsc_dem.system import DEMSystem
+
+    monkeypatch.setattr(DEMSystem, "MIN_GRAINS_PER_RANK", 1)
+    comm = MPI.COMM_WORLD
+    a_dir, b_dir = shared_dir(tmp_path, "a"), shared_dir(tmp_path, "b")
+    full = DEMModel(scene_from_dict(smoke_dict()), comm).run(str(a_dir))
+    limited = smoke_dict()
+    limited["numerics"]["wall_time_limit_s"] = 1e-9
+    model = DEMModel(scene_from_dict(limited), comm)
+    assert model.system.decomposed == (comm.size > 1)
+    cut = model.run(str(b_dir))
+    assert cut["status"] == "truncated" and cut["steps"] == 100
+    resumed = DEMModel(scene_from_dict(smoke_dict()), comm).run(str(b_dir),
+                                                               resume=b_dir / CHECKPOINT)
+    same_run(resumed, full)
+
+
 def test_resume_refuses_another_scene_or_no_checkpoint(tmp_path):
     out = shared_dir(tmp_path)
     DEMModel(scene_from_dict(smoke_dict()), MPI.COMM_WORLD).run(str(out))
@@ -105,6 +153,10 @@ def test_cli_wall_limit_in_the_warm_up_exits_4_and_resumes(tmp_path):
     assert s["profiles"]["phi"] == [] and s["base"]["heat_flux"] is None
     assert {p.name for p in out.iterdir()} == {CHECKPOINT, "run.log", "scene.yaml",
                                                 "summary.json"}
+    from granpetsc.plot import figures
+
+    with pytest.raises(InputError, match="--resume"):
+        figures.profiles(out)
     run("-o", out, "--resume", check=0)
     run("-o", ref, check=0)
     same_run(*(json.loads((p / "summary.json").read_text()) for p in (out, ref)))

@@ -2,6 +2,7 @@
 checkpoints, ``granpetsc run --resume`` continues them bit for bit, a sweep continues them."""
 
 import json
+import math
 import os
 import signal
 import subprocess
@@ -281,10 +282,15 @@ def test_sweep_of_particle_points_continues_after_the_wall_time_limit(tmp_path, 
     def physics(out):
         with open(tmp_path / out / "table.csv", newline="") as fh:
             rows = list(csv.DictReader(fh))
-        kept = [{k: v for k, v in r.items() if k.startswith(("base.", "energy.", "edmd.counts."))
+        return [{k: v for k, v in r.items() if k.startswith(("base.", "energy.", "edmd.counts."))
                  or k in ("hash", "collisions", "steps", "status")} for r in rows]
-        return [{k: (float(v) if v.replace(".", "").replace("e-", "").replace("-", "").isdigit()
-                     else v) for k, v in r.items()} for r in kept]
+
+    def close(a, b):
+        """Table cells equal, numbers to 1e-12 relative."""
+        try:
+            return math.isclose(float(a), float(b), rel_tol=1e-12)
+        except ValueError:
+            return a == b
 
     first = sweep({"numerics.wall_time_limit_s": 1e-9}, "cut", 4)
     assert "2 point(s) stopped at numerics.wall_time_limit_s" in first.stdout
@@ -294,5 +300,7 @@ def test_sweep_of_particle_points_continues_after_the_wall_time_limit(tmp_path, 
     assert all(json.loads(p.read_text())["resumed"] is True for p in points)
     sweep({}, "ref", 0)
     table = physics("ref")
-    assert len(table) == 2 and all(r["base.heat_flux"] > 0 for r in table)
-    assert physics("cut") == pytest.approx(table, rel=1e-12)
+    assert len(table) == 2 and all(float(r["base.heat_flux"]) > 0 for r in table)
+    cut = physics("cut")
+    assert [r.keys() for r in cut] == [r.keys() for r in table]
+    assert all(close(r[k], q[k]) for r, q in zip(cut, table) for k in r)

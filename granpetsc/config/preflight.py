@@ -153,7 +153,8 @@ def check_resources(scene, model_cls, ranks=1, ranks_on_node=1):
 def check_run_control(scene, cls):
     """InputError unless the model honours the scene's run-control keys: a model whose class
     does not set ``wall_time_limit = True`` (the continuum models, whose Simulation has it as a
-    stop criterion, and the edmd model) would silently ignore ``numerics.wall_time_limit_s``."""
+    stop criterion, and the dem and edmd models) would silently ignore
+    ``numerics.wall_time_limit_s``."""
     if scene.numerics.wall_time_limit_s is not None and not getattr(cls, "wall_time_limit", False):
         raise InputError(
             f"model {scene.model_name} does not stop at a wall-clock limit (its class does not "

@@ -162,8 +162,9 @@ def profiles(run_dir, path=None):
     except InputError:
         f = None
     if f is None and not any(_profile(summary, key)[1] for key in ("T_star", "phi")):
-        raise InputError(f"{str(run_dir)!r} has no profiles to plot yet (no result file, empty "
-                         f"summary profiles: a run stopped before it sampled).")
+        raise InputError(f"{str(run_dir)!r} has no profiles to plot yet: its run stopped before "
+                         f"it sampled (no result file, empty summary profiles). Continue it with "
+                         f"granpetsc run SCENE -o {run_dir} --resume, then plot it.")
     fig, axes = _figure(2, 1)
     ax_t, ax_p = axes[0]
     if f is not None and f.r is not None:

@@ -188,13 +188,14 @@ def write_result_files(record: RunRecord, outdir, output_path) -> str | None:
     return h5
 
 
-def unsampled_record(model, ranks, scene, t_end_s, extra) -> RunRecord:
+def unsampled_record(model, ranks, scene, t_end_s, extra, steps=None) -> RunRecord:
     """The record of a particle run its wall-time limit stopped before it had sampled: status
     ``truncated``, empty profiles, no base values, no result files (its checkpoint holds the
-    state); ``extra``: the model's keys (``truncated_by`` ...)."""
+    state); ``extra``: the model's keys (``truncated_by`` ...); ``steps`` its time steps, if it
+    has them."""
     nr, nz = scene.numerics.grid
     return RunRecord(
-        model=model, ranks=ranks, status="truncated", t_end_s=t_end_s,
+        model=model, ranks=ranks, status="truncated", t_end_s=t_end_s, steps=steps,
         grains={"initial": scene.grains.count, "final": scene.grains.count},
         profiles={"source": "none (nothing sampled yet)", "z_star": [], "T_star": [], "phi": []},
         base={"T_star": None, "phi": None, "heat_flux": None}, grid=[nr, nz], extra=extra)

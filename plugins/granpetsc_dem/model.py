@@ -321,9 +321,11 @@ class DEMModel:
         start = time.perf_counter()
         self._restored_ke = None
         source = os.fspath(resume) if resume is not None else dem.restart
+        resumed = {}
         if source:
             self.read_checkpoint(source)
             log.info("continued from %s at step %d", source, s.k)
+            resumed = {"resumed_from_step": int(s.k)}
         else:
             gid, pos, vel = initial_state(scene.grains.count, scene.grains.diameter, scene.cell.radius,
                                           scene.cell.height, dem.seed, dem.initial_speed,
@@ -360,15 +362,17 @@ class DEMModel:
                           "goal_s": (warm + nsamp) * s.dt}
         if truncated and self._samples_taken() < 2:
             record = unsampled_record(self.name, self.comm.size, scene, s.k * s.dt,
-                                      {**truncation, "steps_this_run": int(s.k - k_start)})
+                                      {**truncation, **resumed,
+                                       "steps_this_run": int(s.k - k_start)}, steps=int(s.k))
             return finish(record, outdir, scene.output.path)
-        return self._outputs(outdir, n0, wall, s.k - k_start, truncation)
+        return self._outputs(outdir, n0, wall, s.k - k_start, {**truncation, **resumed},
+                             truncated)
 
     def _samples_taken(self):
         """Kinetic-energy samples (and bin samples) taken so far: those at steps ke_k0,
         ke_k0 + sample_every, ... up to the present step (0 before the sampling starts)."""
         s = self.system
-        if s.sample_every <= 0 or s.k < s.ke_k0 or s.ke is None:
+        if s.sample_every <= 0 or s.k < s.ke_k0:
             return 0
         return min(s.ke.size, (s.k - s.ke_k0) // s.sample_every + 1)
 
@@ -377,9 +381,10 @@ class DEMModel:
 
     # ------------------------------------------------------------------ outputs
 
-    def _outputs(self, outdir, n0, wall, steps_run, truncation=None):
-        """result.h5 and the summary; ``truncation``: the keys of a run the wall-time limit
-        stopped (its outputs are over the samples taken)."""
+    def _outputs(self, outdir, n0, wall, steps_run, keys=None, truncated=False):
+        """result.h5 and the summary; ``keys``: summary keys of the run (``truncated_by`` ...,
+        ``resumed_from_step``); ``truncated``: the wall-time limit stopped it (its outputs are
+        over the samples taken)."""
         s, scene, dem = self.system, self.scene, self.dem
         g, c = scene.grains, scene.cell
         bins, ke, work = s.reduced()
@@ -405,7 +410,11 @@ class DEMModel:
         prof = measure.row_profiles(cycle, nsamples, volume, gv, d, grav)
         t = s.ke_k0 * s.dt + s.sample_every * s.dt * np.arange(nsamples)
         freq, amp = measure.spectrum(ke, s.sample_every * s.dt)
-        duration = nsamples * s.sample_every * s.dt
+        # the time the work sums cover: every step since the sampling started (for a finished
+        # run the samples' span, as before; a stop between two samples adds the steps after
+        # the last one)
+        duration = ((s.k - self.steps["warmup"]) * s.dt if truncated
+                    else nsamples * s.sample_every * s.dt)
         area = math.pi * c.radius**2
         heat_flux = work[2] / duration / area if duration > 0 else None
         base_work_flux = work[0] / duration / area if duration > 0 else None
@@ -452,10 +461,10 @@ class DEMModel:
                 groups=groups, series={"t": t, "kinetic_energy": ke, "fft_frequency": freq,
                                        "fft_amplitude": amp},
                 attrs={"diameter_m": d}, r_edges=r_edges, z_edges=z_edges, writer=writer)
-        extra.update(truncation or {})
+        extra.update(keys or {})
         record = RunRecord(
             model=self.name, ranks=self.comm.size,
-            status="truncated" if truncation else "end_time", steps=int(s.k),
+            status="truncated" if truncated else "end_time", steps=int(s.k),
             warnings=measure.phase_window_warnings(self.forcing, s.nphase, theta0),
             t_end_s=s.k * s.dt,
             grains={"initial": n0, "final": n1, "ids_conserved": ids_ok},

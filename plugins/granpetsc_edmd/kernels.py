@@ -159,12 +159,14 @@ def bind(ctx, P, gs, gi, head, hkey, heap, ist, acc, log, si, sc):
     """Write into ``ctx`` the addresses and sizes of the event loop's arrays; returns the address
     of ``ctx``, the one argument through which the per-event kernels (:func:`predict`,
     :func:`crossing`, ...) reach them all (:func:`_arrays`).  A numba call passes each array as
-    seven to nine words on the stack: a 9-array call of a body too large to inline took 11.6 ns,
-    the same body reached through the context 2.4 ns (a scratch benchmark, 2026-12-20), and the
-    loop with its five per-event kernels called so ran 1.14-1.18x faster at 1 000 grains and
-    1.14x at 20 000 (bitwise the same trajectories; see the notes above :func:`_scan_list`).
-    The address is valid while the arrays live and keep their buffers: within the
-    :func:`advance` or :func:`initialise` call that bound them (they are its arguments)."""
+    seven to nine words on the stack; with its five per-event kernels called through the context
+    the loop ran 1.22x faster at 1 000 grains and 1.11x at 20 000 (bitwise the same
+    trajectories; the notes above :func:`_scan_list`).  The address is valid while the arrays
+    live and keep their buffers: within the :func:`advance` or :func:`initialise` call that
+    bound them (they are its arguments; ``ctx`` keeps stale addresses after it returns, so the
+    per-event kernels must not be called from elsewhere).  The views trust the arrays' dtypes,
+    shapes and C order: :meth:`granpetsc_edmd.system.EDMDSystem._check_layout` checks them
+    before every call."""
     ctx[C_P], ctx[C_GS], ctx[C_GI], ctx[C_HEAD] = (P.ctypes.data, gs.ctypes.data, gi.ctypes.data,
                                                    head.ctypes.data)
     ctx[C_HKEY], ctx[C_HEAP], ctx[C_IST], ctx[C_ACC] = (hkey.ctypes.data, heap.ctypes.data,
@@ -683,14 +685,14 @@ def schedule(hkey, heap, i, t):
 # With these changes the automatic cell size is still as good as any near it: cubic cells of
 # 2.1, 2.6 (the automatic one), 3.0 and 3.2 d gave 0.67, 0.71, 0.71 and 0.71 M collisions/CPU-s
 # (means of two rounds of 500 collisions per grain, 04:06 UTC, load 0.7-0.8).
-# 2026-12-20 07:10 UTC, quiet: the per-event kernels predict, predict_after_crossing, crossing,
-# collide_pair and collide_wall take the address of the loop's context (bind) instead of 4-9
-# arrays: in-process alternating chunks against the commit before (medians of 40 ratios at
-# 1 000 grains, of 16 at 20 000) 1.18x and 1.14x, a second run 1.14x and 1.14x; reaching
-# cross_time and the heap's sifts through the context as well gave 0.99x (dropped); _arrays
-# inlined at numba IR level 1.02x against it as a plain call (which LLVM inlines), but the first
-# compile took 59 s instead of 26 s (19-23 s before this change; a 200-grain run with an empty
-# NUMBA_CACHE_DIR, 07:17 UTC), so it is a plain call.
+# 2026-12-20 07:10-07:23 UTC, quiet: the per-event kernels predict, predict_after_crossing,
+# crossing, collide_pair and collide_wall take the address of the loop's context (bind) instead
+# of 4-9 arrays.  In-process alternating chunks against the loop before (medians of 40 ratios at
+# 1 000 grains, of 16 at 20 000): with _arrays inlined at numba IR level 1.18x and 1.14x; as a
+# plain call (the final code) 1.22x and 1.11x, and 1.02x against the inlined one,
+# whose first compile took 59 s instead of 26 s (19-23 s before this change; a 200-grain run with
+# an empty NUMBA_CACHE_DIR, 07:17 UTC).  Reaching cross_time and the heap's sifts through the
+# context as well: 0.99x against the five kernels alone (dropped).
 
 
 @njit(cache=True, error_model="numpy", inline="always")

@@ -378,13 +378,16 @@ class EDMDModel:
     def _outputs(self, outdir, run, wall):
         """Outputs and summary of the realisations' results ``run`` (in order of k): over those
         that sampled at least twice when the wall-time limit stopped the run."""
-        truncation = self._truncation(run)
-        res = [r for r in run if r["ke"].size >= 2] if truncation else run
+        run_keys = self._truncation(run)
+        continued = sum(r["collisions_total"] - r["collisions_run"] for r in run)
+        if continued:         # collisions the continued realisations had run before
+            run_keys["resumed_from_collisions"] = int(continued)
+        res = [r for r in run if r["ke"].size >= 2] if "truncated_by" in run_keys else run
         if not res:    # stopped before any realisation sampled twice
             record = unsampled_record(
                 self.name, self.comm.size, self.scene,
                 float(max((r["t1"] for r in run), default=0.0)),
-                {**truncation, "collisions": 0,
+                {**run_keys, "collisions": 0,
                  "edmd": {**self.ed.to_dict(), "realisations": 0}})
             return finish(record, outdir, self.scene.output.path)
         sc, ed = self.scene, self.ed
@@ -461,7 +464,7 @@ class EDMDModel:
                               r_edges=r_edges, z_edges=z_edges)
         record = RunRecord(
             model=self.name, ranks=self.comm.size,
-            status="truncated" if truncation else "end_time",
+            status="truncated" if "truncated_by" in run_keys else "end_time",
             warnings=measure.phase_window_warnings(self.forcing, bins.shape[0] - 1, theta0),
             t_end_s=float(max(r["t1"] for r in res)),
             grains={"initial": g.count, "final": g.count},
@@ -495,7 +498,7 @@ class EDMDModel:
                    "peak_velocity_m_s": drive.peak_velocity,
                    "rms_velocity_m_s": math.sqrt(vms)},
             extra={
-                **truncation,
+                **run_keys,
                 "energy": {"initial": float(e0.mean()), "final": float(e1.mean()),
                            "relative_drift": float(np.max(np.abs(e1 - e0) / np.abs(e0))),
                            "units": "J, mean over realisations; drift the largest over the "

@@ -228,8 +228,7 @@ class EDMDSystem:
         lo = (P[K.X0], P[K.Y0], P[K.Z0])
         _set_grid(P, lo, ext, ncs)
         self.head = np.full(int(np.prod(ncs)), -1, np.int32)
-        K.initialise(P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist, self.fst,
-                     self.acc, self.log, self.ctx, *self.scratch)
+        self._initialise()
         return self.cell_width
 
     # ------------------------------------------------------------------ state
@@ -304,8 +303,7 @@ class EDMDSystem:
         self.gi[:, K.CNT] = 0
         self.gs[:, K.T_LAST] = -1.0e300
         self.ist[:] = 0
-        K.initialise(self.P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist, self.fst,
-                     self.acc, self.log, self.ctx, *self.scratch)
+        self._initialise()
 
     ARRAYS = ("gs", "gi", "head", "hkey", "heap", "ist", "fst", "acc", "bins", "ke", "P")
 
@@ -344,9 +342,36 @@ class EDMDSystem:
         self.bins[...] = 0.0
         self.acc[:] = 0.0
 
+    #: (dtype, shape) of the arrays the event loop reaches through its context
+    #: (:func:`.kernels.bind`), which reads them as C-contiguous buffers of exactly these
+    LAYOUT = {"P": (np.float64, lambda n, c: (len(K.PARAM_NAMES),)),
+              "gs": (np.float64, lambda n, c: (n, K.NGS)), "gi": (np.int32, lambda n, c: (n, K.NGI)),
+              "head": (np.int32, lambda n, c: (c,)), "hkey": (np.float64, lambda n, c: (n,)),
+              "heap": (np.int32, lambda n, c: (2, n)), "ist": (np.int64, lambda n, c: (K.NIST,)),
+              "acc": (np.float64, lambda n, c: (K.NACC,))}
+
+    def _check_layout(self):
+        """RuntimeError unless every array of :data:`LAYOUT` has its dtype and shape and is
+        C-contiguous (a wrong one would be misread through the loop's context, not refused)."""
+        ncell = int(np.prod([self.P[K.NCX + a] for a in range(3)]))
+        for name, (dtype, shape) in self.LAYOUT.items():
+            a = getattr(self, name)
+            want = shape(self.n, ncell)
+            if a.dtype != dtype or a.shape != want or not a.flags.c_contiguous:
+                raise RuntimeError(f"EDMD array {name} is {a.dtype}{a.shape} "
+                                   f"(C-contiguous: {a.flags.c_contiguous}), the loop needs "
+                                   f"{np.dtype(dtype)}{want}: a bug in granpetsc_edmd")
+
+    def _initialise(self):
+        """Cell lists and every grain's event anew (:func:`.kernels.initialise`)."""
+        self._check_layout()
+        K.initialise(self.P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist, self.fst,
+                     self.acc, self.log, self.ctx, *self.scratch)
+
     def run(self, stop_collisions, t_end=math.inf, sampling=False):
         """Advance until ``stop_collisions`` collisions in total (or time ``t_end``); returns the
         kernel's reason code.  Grows the KE buffer as needed."""
+        self._check_layout()
         while True:
             code = K.advance(self.P, self.gs, self.gi, self.head, self.hkey, self.heap, self.ist,
                              self.fst, self.acc, self.bins, self.ke, self.log,
