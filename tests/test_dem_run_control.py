@@ -124,6 +124,36 @@ def test_decomposed_run_stopped_by_its_clock_resumes(tmp_path, monkeypatch):
     same_run(resumed, full)
 
 
+def test_checkpoint_interval_writes_between_tenths_without_changing_the_run(tmp_path,
+                                                                          monkeypatch):
+    """output.checkpoint_interval_s (1 ns: due at every check) writes the checkpoint after every
+    check chunk between the tenths' ones; the run is the same."""
+    comm = MPI.COMM_WORLD
+    plain = DEMModel(scene_from_dict(smoke_dict()), comm).run(str(shared_dir(tmp_path, "a")))
+    d = smoke_dict()
+    d["output"] = {"checkpoint_interval_s": 1e-9}
+    model = DEMModel(scene_from_dict(d), comm)
+    model.check_steps = 33
+    steps = []
+    real = model.write_checkpoint
+    monkeypatch.setattr(model, "write_checkpoint",
+                        lambda *a, **k: (steps.append(model.system.k), real(*a, **k)))
+    often = model.run(str(shared_dir(tmp_path, "b")))
+    same_run(often, plain)
+    assert 1033 in steps and 1066 in steps and 1200 in steps
+
+
+def test_a_model_without_the_interval_refuses_it():
+    from granpetsc.config import load_scene
+    from granpetsc.config.preflight import check_run_control, model_class
+
+    scene = load_scene(ROOT / "configs" / "ch7_column_N1_Fr4.yaml",
+                       ["output.checkpoint_interval_s=60"])
+    with pytest.raises(InputError) as info:
+        check_run_control(scene, model_class(scene))
+    assert info.value.key == "output.checkpoint_interval_s" and "remove" in str(info.value)
+
+
 def test_resume_refuses_another_scene_or_no_checkpoint(tmp_path):
     out = shared_dir(tmp_path)
     DEMModel(scene_from_dict(smoke_dict()), MPI.COMM_WORLD).run(str(out))

@@ -92,6 +92,28 @@ def test_a_limit_after_the_last_piece_leaves_the_run_complete(tmp_path):
     assert model.wall_limit.calls == 1
 
 
+def test_checkpoint_interval_writes_between_tenths_without_changing_the_run(tmp_path,
+                                                                          monkeypatch):
+    """output.checkpoint_interval_s (1 ns: due at every look) writes the running realisation's
+    checkpoint before every piece, on top of the tenths' ones; the run is the same."""
+    comm = MPI.COMM_WORLD
+    import granpetsc_edmd.model as M
+
+    plain = EDMDModel(scene_from_dict(smoke_dict()), comm).run(str(shared_dir(tmp_path, "a")))
+    monkeypatch.setattr(M, "FIRST_PIECE", 1_000)   # pieces of 1 000 collisions, the fewest
+    monkeypatch.setattr(M, "CHECK_SECONDS", 1e-9)
+    writes = []
+    real = EDMDModel.write_checkpoint
+    monkeypatch.setattr(EDMDModel, "write_checkpoint",
+                        staticmethod(lambda *a: (writes.append(a[1].collisions), real(*a))))
+    d = smoke_dict()
+    d["output"] = {"checkpoint_interval_s": 1e-9}
+    often = EDMDModel(scene_from_dict(d), comm).run(str(shared_dir(tmp_path, "b")))
+    same_run(often, plain)
+    between = [c for c in writes if c % 2_000 and (c - 20_000) % 5_000]
+    assert len(between) > 10 and len(writes) > 20 + len(between) - 1
+
+
 def tall_dict(**edmd):
     """The smoke bed under a lid at 40 d: its cells are fitted to the bed after warm-up tenths
     (the first ones, sized by the box average, are too wide), which re-predicts every event."""

@@ -154,12 +154,19 @@ def check_run_control(scene, cls):
     """InputError unless the model honours the scene's run-control keys: a model whose class
     does not set ``wall_time_limit = True`` (the continuum models, whose Simulation has it as a
     stop criterion, and the dem and edmd models) would silently ignore
-    ``numerics.wall_time_limit_s``."""
+    ``numerics.wall_time_limit_s``, one without ``checkpoint_interval = True`` (the same
+    models) ``output.checkpoint_interval_s``."""
     if scene.numerics.wall_time_limit_s is not None and not getattr(cls, "wall_time_limit", False):
         raise InputError(
             f"model {scene.model_name} does not stop at a wall-clock limit (its class does not "
             "declare wall_time_limit = True): remove numerics.wall_time_limit_s, and bound the "
             "run by its own length settings instead.", key="numerics.wall_time_limit_s")
+    if (scene.output.checkpoint_interval_s is not None
+            and not getattr(cls, "checkpoint_interval", False)):
+        raise InputError(
+            f"model {scene.model_name} writes no checkpoints at a wall-clock interval (its class "
+            "does not declare checkpoint_interval = True): remove output.checkpoint_interval_s.",
+            key="output.checkpoint_interval_s")
 
 
 def preflight(scene, petsc_args=(), ranks=1, ranks_on_node=1):

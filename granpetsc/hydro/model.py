@@ -40,6 +40,8 @@ class KineticRZModel:
     summary_extra = {}
     #: its runs honour numerics.wall_time_limit_s (:mod:`granpetsc.simulation.stop`)
     wall_time_limit = True
+    #: honours output.checkpoint_interval_s (the Simulation's checkpoint schedule)
+    checkpoint_interval = True
 
     def __init__(self, scene, comm=None):
         if comm is None:

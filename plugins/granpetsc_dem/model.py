@@ -26,6 +26,7 @@ from granpetsc.errors import InputError, Interrupted, SolverError
 from granpetsc.io import interrupt
 from granpetsc.ranks import world_if_none
 from granpetsc.simulation.record import ResultFields, RunRecord, finish, unsampled_record
+from granpetsc.simulation.schedule import EveryWallSeconds, Instant
 from granpetsc.simulation.stop import WallClockLimit
 
 from . import checks, measure, vdist
@@ -69,6 +70,8 @@ class DEMModel:
     name = "dem"
     #: honours numerics.wall_time_limit_s (granpetsc.config.preflight.check_run_control)
     wall_time_limit = True
+    #: honours output.checkpoint_interval_s (checked with the wall-time limit)
+    checkpoint_interval = True
 
     @staticmethod
     def _with_dem(scene):
@@ -150,6 +153,7 @@ class DEMModel:
         #: Steps between two checks of the state, of a pending signal and of the time limit.
         self.check_steps = max(1, min(4096, int(CHECK_EVERY / max(g.count, 1))))
         self.wall_limit = WallClockLimit(n.wall_time_limit_s, comm)   # rank 0's clock decides
+        self.checkpoint_every = EveryWallSeconds(scene.output.checkpoint_interval_s, comm)
 
     # ------------------------------------------------------------------ restitution calibration
 
@@ -258,7 +262,8 @@ class DEMModel:
         blow-up writes failed_checkpoint.h5 and raises SolverError) and so is a pending signal
         (collectively: :func:`granpetsc.io.interrupt.check` raises Interrupted on every rank), and
         after every check but the last the wall-time limit (collectively, on rank 0's clock:
-        :class:`_WallLimitReached` with the checkpoint written)."""
+        :class:`_WallLimitReached` with the checkpoint written); between tenths the checkpoint
+        is also written every ``output.checkpoint_interval_s`` of wall time."""
         s = self.system
         chunk = max(1, nsteps // 10)
         done, tenth = 0, chunk
@@ -271,8 +276,12 @@ class DEMModel:
             written = done in (tenth, nsteps)
             if written:
                 self.write_checkpoint(os.path.join(outdir, CHECKPOINT))
+                self.checkpoint_every.reset()
                 log.info("%s: t = %.4g s (%d%%)", label, s.k * s.dt, round(100 * done / nsteps))
                 tenth = min(tenth + chunk, nsteps)
+            elif self.checkpoint_every.due(Instant("step", s.k * s.dt, None, s.k)):  # collective
+                self.write_checkpoint(os.path.join(outdir, CHECKPOINT))
+                written = True
             if done < nsteps and self.wall_limit.reached():   # collective
                 if not written:
                     self.write_checkpoint(os.path.join(outdir, CHECKPOINT))

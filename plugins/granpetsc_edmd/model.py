@@ -42,6 +42,7 @@ from granpetsc.errors import InputError, Interrupted
 from granpetsc.io import interrupt
 from granpetsc.ranks import world_if_none
 from granpetsc.simulation.record import ResultFields, RunRecord, finish, unsampled_record
+from granpetsc.simulation.schedule import EveryWallSeconds, Instant
 from granpetsc.simulation.stop import WallClockLimit
 from granpetsc_dem import measure
 
@@ -95,6 +96,8 @@ class EDMDModel:
     name = "edmd"
     #: honours numerics.wall_time_limit_s (granpetsc.config.preflight.check_run_control)
     wall_time_limit = True
+    #: honours output.checkpoint_interval_s (checked with the wall-time limit, between pieces)
+    checkpoint_interval = True
 
     def __init__(self, scene, comm=None):
         comm = world_if_none(comm)
@@ -114,6 +117,8 @@ class EDMDModel:
 
         # each rank's realisations are its own: its own clock decides for them
         self.wall_limit = WallClockLimit(scene.numerics.wall_time_limit_s, MPI.COMM_SELF)
+        self.checkpoint_every = EveryWallSeconds(scene.output.checkpoint_interval_s,
+                                                 MPI.COMM_SELF)
         self._piece = FIRST_PIECE
         self._progressed = False      # a piece has run: the next looks at the signal and limit
         self._running = None          # (system, checkpoint path, meta) of the realisation running
@@ -198,15 +203,18 @@ class EDMDModel:
     def _advance(self, s, goal, sampling):
         """Run ``s`` to ``goal`` collisions in pieces of about :data:`CHECK_SECONDS` of wall
         time, looking before each (but the process's first) for a signal
-        (:func:`granpetsc.io.interrupt.check` raises Interrupted) and for the wall-time limit
-        (raises :class:`_WallLimitReached`): never after a tenth's last piece, so a stop falls
-        after that tenth's cell fit and checkpoint, and a run whose last piece is done is
-        complete."""
+        (:func:`granpetsc.io.interrupt.check` raises Interrupted), for the wall-time limit
+        (raises :class:`_WallLimitReached`) and for ``output.checkpoint_interval_s`` (writes the
+        checkpoint): never after a tenth's last piece, so a stop falls after that tenth's cell
+        fit and checkpoint, and a run whose last piece is done is complete."""
         while s.collisions < goal:
             if self._progressed:
                 interrupt.check()
                 if self.wall_limit.reached():
                     raise _WallLimitReached
+                if self.checkpoint_every.due(Instant("step", s.time, None, s.collisions)):
+                    _, ck, meta = self._running
+                    self.write_checkpoint(ck, s, meta)
             before, clock = s.collisions, time.perf_counter()
             s.run(min(goal, before + self._piece), sampling=sampling)
             spent = time.perf_counter() - clock
@@ -226,6 +234,7 @@ class EDMDModel:
             self._advance(s, min(target, first + done * chunk), sampling)
             width = None if sampling else s.fit_cells()
             self.write_checkpoint(ck, s, meta)
+            self.checkpoint_every.reset()
             log.info("realisation %d %s: %d collisions, t = %.4g s%s", meta["realisation"], label,
                      s.collisions, s.time, "" if width is None else
                      f"; cells fitted to the bed, {width / s.P[K.DIAM]:.3g} d wide")
