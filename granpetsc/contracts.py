@@ -185,7 +185,8 @@ class ModelPlugin(Protocol):
     attribute ``exact_resume`` True on those a sweep may continue exactly); ``resume_hint`` (a
     model without ``check_resume``: how it continues instead, for the refusal of ``--resume``);
     ``wall_time_limit`` (True: its runs honour
-    ``numerics.wall_time_limit_s``, default False: the key is refused); ``scene_layout`` (a
+    ``numerics.wall_time_limit_s``, default False: the key is refused); ``checkpoint_interval``
+    (likewise for ``output.checkpoint_interval_s``); ``scene_layout`` (a
     scene without a cell, :func:`granpetsc.config.validate.scene_layout`).
     """
 
