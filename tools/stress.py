@@ -175,7 +175,7 @@ def _dem(name, gamma=8.8, frequency=100.0, expect=None, **kw) -> Variant:
 
 
 def build_matrix() -> list[Variant]:
-    """The 55 variants: extremes of e, Γ, loading, frequency, lid, grid; the DEM near its dt limit."""
+    """The 56 variants: extremes of e, Γ, loading, frequency, lid, grid; the DEM near its dt limit."""
     m = []
     # A: every restitution at both drive extremes, thesis loading, coarse grid (8)
     m += [_v(e, 110, g, COARSE) for e in (0.3, 0.6, 0.9, 1.0) for g in (2, 50)]
@@ -185,10 +185,10 @@ def build_matrix() -> list[Variant]:
     # C: drive frequency 10 Hz – 20 kHz at Γ = 2 and 50 (10)
     m += [_v(0.9, 110, g, COARSE, frequency=f) for f in (10.0, 100.0, 1000.0, 5000.0, 20000.0)
           for g in (2, 50)]
-    # D: lids from 1.2 d (110 grains of configs/nmr_38hz.yaml, R = 9 mm, would fill 0.78 of the
-    #    cell: invalid; under 4 d they fill 0.24) to 200 d (5)
-    m += [_v(0.9, 110, 8.8, COARSE, expect="invalid" if h == 1.2 else None, lid_d=h)
-          for h in (1.2, 8, 20, 50, 200)]
+    # D: lids from 4 d to 200 d (5), and one the 110 grains of configs/nmr_38hz.yaml (R = 9 mm)
+    #    cannot fit under: 1.2 d, where they would fill 0.78 of the cell (under 4 d 0.24) (1)
+    m += [_v(0.9, 110, 8.8, COARSE, lid_d=h) for h in (4, 8, 20, 50, 200)]
+    m += [_v(0.9, 110, 8.8, COARSE, expect="invalid", lid_d=1.2)]
     # E: grids 4×16 … 64×256 on the thesis scene (5), 128×512 and 256×1024 for a few steps (2)
     m += [_v(None, 110, 8.8, g) for g in ((4, 16), (8, 32), (16, 64), (32, 128), (64, 256))]
     m += [_v(None, 110, 8.8, g, end_steps=3) for g in ((128, 512), (256, 1024))]

@@ -143,8 +143,9 @@ def test_stress_matrix_covers_the_extremes():
     freqs = {v.frequency for v in m if v.frequency}
     assert min(freqs) == 10 and max(freqs) == 20000
     assert max(v.packing or 0 for v in m if v.expect is None) == pytest.approx(0.6)
-    lids = {v.lid_d for v in m if v.lid_d}
+    lids = {v.lid_d for v in m if v.lid_d and v.expect is None}
     assert min(lids) == 4 and max(lids) == 200
+    assert any(v.lid_d and v.expect == "invalid" for v in m if not v.dem)   # an over-full cell
     grids = {v.grid for v in m if not v.dem}
     assert {(4, 16), (64, 256), (256, 1024)} <= grids
     assert all(v.end_steps for v in m if v.grid == (256, 1024))
