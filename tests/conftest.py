@@ -150,3 +150,24 @@ def shared_dir(tmp_path, name=None) -> Path:
         path.mkdir(parents=True, exist_ok=True)
     comm.barrier()
     return path
+
+
+def scene_with(path, section, **values) -> dict:
+    """The YAML scene at ``path`` as a mapping, its ``section`` updated with ``values``."""
+    d = yaml.safe_load(Path(path).read_text())
+    d[section].update(values)
+    return d
+
+
+class LimitAfter:
+    """A stand-in for a model's wall-time limit (``numerics.wall_time_limit_s``) reached at its
+    ``calls``-th look, so a test stops a run at a chosen point of its loop."""
+
+    seconds = 1.0
+
+    def __init__(self, calls):
+        self.calls = calls
+
+    def reached(self):
+        self.calls -= 1
+        return self.calls <= 0

@@ -10,23 +10,20 @@ from pathlib import Path
 import h5py
 import numpy as np
 import pytest
-import yaml
 from mpi4py import MPI
 
 from granpetsc.config import scene_from_dict
 from granpetsc.errors import InputError
 from granpetsc_dem.model import CHECKPOINT, DEMModel
 
-from conftest import ROOT, mpi_env, shared_dir
+from conftest import ROOT, LimitAfter, mpi_env, scene_with, shared_dir
 
 SMOKE = ROOT / "configs" / "dem_smoke.yaml"
 EXE = str(Path(sys.executable).with_name("granpetsc"))
 
 
 def smoke_dict(**dem):
-    d = yaml.safe_load(SMOKE.read_text())
-    d["dem"].update(dem)
-    return d
+    return scene_with(SMOKE, "dem", **dem)
 
 
 def same_run(a, b):
@@ -37,20 +34,6 @@ def same_run(a, b):
         np.testing.assert_allclose(np.array(a["profiles"][key], dtype=float),
                                    np.array(b["profiles"][key], dtype=float), rtol=1e-12)
     assert a["base"]["heat_flux"] == pytest.approx(b["base"]["heat_flux"], rel=1e-12)
-
-
-class LimitAfter:
-    """A wall-time limit reached at its ``calls``-th look (the model looks after every check
-    chunk but each phase's last; the smoke scene's tenths are one chunk each)."""
-
-    seconds = 1.0
-
-    def __init__(self, calls):
-        self.calls = calls
-
-    def reached(self):
-        self.calls -= 1
-        return self.calls <= 0
 
 
 def test_wall_limit_in_the_sampled_part_truncates_and_resumes(tmp_path):

@@ -17,15 +17,13 @@ from granpetsc.errors import InputError
 from granpetsc_edmd.model import EDMDModel, checkpoint_name
 from granpetsc_forcing.sine import NoForcing
 
-from conftest import ROOT, run_granpetsc, write_scene
+from conftest import ROOT, run_granpetsc, scene_with, write_scene
 
 SMOKE = ROOT / "configs" / "edmd_smoke.yaml"
 
 
 def smoke_dict(**edmd):
-    d = yaml.safe_load(SMOKE.read_text())
-    d["edmd"].update(edmd)
-    return d
+    return scene_with(SMOKE, "edmd", **edmd)
 
 
 @pytest.mark.serial_only

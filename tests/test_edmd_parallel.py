@@ -7,22 +7,19 @@ same ensemble run on MPI.COMM_SELF by every rank.
 
 import numpy as np
 import pytest
-import yaml
 from mpi4py import MPI
 
 from granpetsc.config import scene_from_dict
 from granpetsc_edmd.model import EDMDModel
 
-from conftest import ROOT, run_granpetsc, write_scene
+from conftest import ROOT, run_granpetsc, scene_with, write_scene
 
 SMOKE = ROOT / "configs" / "edmd_smoke.yaml"
 KEYS = ("T_star", "Tz_star", "phi", "v", "T_star_spread", "phi_spread")
 
 
 def ensemble_dict():
-    d = yaml.safe_load(SMOKE.read_text())
-    d["edmd"].update(warmup_collisions=5_000, collisions=20_000, realisations=2)
-    return d
+    return scene_with(SMOKE, "edmd", warmup_collisions=5_000, collisions=20_000, realisations=2)
 
 
 def assert_same(a, b):

@@ -20,16 +20,14 @@ from granpetsc.config import scene_from_dict
 from granpetsc.errors import InputError
 from granpetsc_edmd.model import EDMDModel, checkpoint_name
 
-from conftest import ROOT, mpi_env, shared_dir
+from conftest import ROOT, LimitAfter, mpi_env, scene_with, shared_dir
 
 SMOKE = ROOT / "configs" / "edmd_smoke.yaml"
 EXE = str(Path(sys.executable).with_name("granpetsc"))
 
 
 def smoke_dict(**edmd):
-    d = yaml.safe_load(SMOKE.read_text())
-    d["edmd"].update(edmd)
-    return d
+    return scene_with(SMOKE, "edmd", **edmd)
 
 
 def same_run(a, b):
@@ -43,20 +41,6 @@ def same_run(a, b):
     assert a["edmd"]["counts"] == b["edmd"]["counts"]
     assert a["energy"] == b["energy"] and a["base"] == b["base"]
     assert a["collisions"] == b["collisions"]
-
-
-class LimitAfter:
-    """A wall-time limit reached at its ``calls``-th look (the model looks after every piece of
-    the event loop; the smoke scene's tenths are one piece each)."""
-
-    seconds = 1.0
-
-    def __init__(self, calls):
-        self.calls = calls
-
-    def reached(self):
-        self.calls -= 1
-        return self.calls <= 0
 
 
 def test_wall_limit_in_the_sampled_part_truncates_and_resumes_bit_for_bit(tmp_path):
