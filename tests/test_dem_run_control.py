@@ -145,6 +145,13 @@ def test_resume_refuses_another_scene_or_no_checkpoint(tmp_path):
         DEMModel.check_resume(scene_from_dict(smoke_dict(duration=4e-3)), out / CHECKPOINT)
     with pytest.raises(InputError, match="no checkpoint"):
         DEMModel.check_resume(scene_from_dict(smoke_dict()), out / "nothing" / CHECKPOINT)
+    MPI.COMM_WORLD.barrier()
+    if MPI.COMM_WORLD.rank == 0:                 # a checkpoint of a granpetsc without the hash
+        with h5py.File(out / CHECKPOINT, "a") as f:
+            del f.attrs["scene_sha256"]
+    MPI.COMM_WORLD.barrier()
+    with pytest.raises(InputError, match="no scene hash.*dem.restart"):
+        DEMModel.check_resume(scene_from_dict(smoke_dict()), out / CHECKPOINT)
 
 
 @pytest.mark.serial_only

@@ -183,6 +183,13 @@ def test_resume_refuses_another_scene_or_no_checkpoint(tmp_path):
                                out / "checkpoint.h5")
     with pytest.raises(InputError, match="holds no checkpoint of an edmd run"):
         EDMDModel.check_resume(scene_from_dict(smoke_dict()), out / "nothing" / "checkpoint.h5")
+    MPI.COMM_WORLD.barrier()
+    if MPI.COMM_WORLD.rank == 0:                 # a checkpoint of a granpetsc without the hash
+        with h5py.File(out / checkpoint_name(0), "a") as f:
+            del f.attrs["scene_sha256"]
+    MPI.COMM_WORLD.barrier()
+    with pytest.raises(InputError, match="no scene hash.*edmd.restart"):
+        EDMDModel.check_resume(scene_from_dict(smoke_dict(collisions=5_000)), out / "checkpoint.h5")
 
 
 def test_a_sweep_continues_edmd_checkpoints(tmp_path):

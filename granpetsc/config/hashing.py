@@ -38,13 +38,17 @@ def yaml_scene_hash(scene) -> str:
     return hashlib.sha256(dump_yaml(hashed_scene(scene)).encode("utf-8")).hexdigest()
 
 
-def check_scene_hash(path, recorded, want) -> None:
+def check_scene_hash(path, recorded, want, unhashed_fix=None) -> None:
     """The InputError of ``run --resume`` unless the scene hash ``recorded`` in the checkpoint
-    ``path`` is ``want`` (this scene's)."""
+    ``path`` is ``want`` (this scene's); ``recorded`` None (a checkpoint of a granpetsc that
+    wrote none) is refused with ``unhashed_fix``, how to continue it instead."""
     if recorded == want:
         return
     from granpetsc.errors import InputError
 
+    if recorded is None:
+        raise InputError(f"--resume: the checkpoint {str(path)!r} has no scene hash (an older "
+                         f"granpetsc wrote it): {unhashed_fix}")
     free = " and ".join(".".join(key) for key in UNHASHED)
     raise InputError(
         f"--resume: the checkpoint {str(path)!r} was written by a run of another scene (its "

@@ -195,12 +195,8 @@ class DEMModel:
                              f"files).")
         scene = cls._with_dem(scene)
         _, attrs = checks.read_restart(path)
-        recorded = attrs.get("scene_sha256")
-        if recorded is None:
-            raise InputError(f"--resume: the checkpoint {str(path)!r} has no scene hash (an older "
-                             f"granpetsc wrote it): continue it with --set dem.restart=FILE into "
-                             f"another OUTDIR.")
-        check_scene_hash(path, recorded, scene_hash(scene))
+        check_scene_hash(path, attrs.get("scene_sha256"), scene_hash(scene),
+                         "continue it with --set dem.restart=FILE into another OUTDIR.")
 
     def write_checkpoint(self, path, status="ok"):
         """Global state and sampling sums to ``path`` (HDF5, written by rank 0, atomically);

@@ -191,12 +191,8 @@ class EDMDModel:
             except OSError as exc:
                 raise InputError(f"--resume: cannot read the checkpoint {name!r}: {exc}; run "
                                  f"the scene afresh (with --overwrite).") from exc
-            if got is None:
-                raise InputError(
-                    f"--resume: the checkpoint {name!r} has no scene hash (an older granpetsc "
-                    f"wrote it): continue it with --set edmd.restart=OUTDIR into another "
-                    f"OUTDIR.")
-            check_scene_hash(name, got, want)
+            check_scene_hash(name, got, want,
+                             "continue it with --set edmd.restart=OUTDIR into another OUTDIR.")
 
     # ------------------------------------------------------------------ one realisation
 
