@@ -742,13 +742,15 @@ def _walls_in_reach(P, cz):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _schedule_best(cp, P, gs, gi, ist, i, t, si, best, partner, walls, axis):
+def _schedule_best(cp, i, t, best, partner, walls, axis):
     """Finish grain i's prediction from its earliest pair / side event (``best``, ``partner``):
     with ``walls``, the base and the lid searched only up to its cell crossing (it is
     re-predicted there, so a later impact need not be found now); remember the earliest
     non-crossing event (columns BT, BP, BC) and schedule it or the earlier crossing.  ``axis``
     ≥ 0 (after a crossing): ``best``, ``partner`` may be the remembered event, whose partner's
-    counter at prediction is kept, so it is found void when due if the partner collided since."""
+    counter at prediction is kept, so it is found void when due if the partner collided since.
+    The loop's arrays at context address ``cp`` (:func:`bind`); grain i's state at t in ``si``."""
+    P, gs, gi, _, hkey, heap, ist, _, _, si, _ = _arrays(cp)
     tcross, face = cross_time(P, si, gs, gi, i, t, axis)
     if walls:
         reach_base, reach_lid = _walls_in_reach(P, gi[i, CX + 2])
@@ -771,7 +773,6 @@ def _schedule_best(cp, P, gs, gi, ist, i, t, si, best, partner, walls, axis):
         best, gi[i, EF] = tcross, face
     elif best >= INF:
         best = t + 1.0
-    _, _, _, _, hkey, heap, _, _, _, _, _ = _arrays(cp)
     schedule(hkey, heap, i, best)
 
 
@@ -779,7 +780,7 @@ def _schedule_best(cp, P, gs, gi, ist, i, t, si, best, partner, walls, axis):
 def predict(cp, i, t):
     """Schedule grain i's earliest event after time t: pairs over the 27 cells around it, the
     walls, its cell crossing (the loop's arrays at context address ``cp``, :func:`bind`)."""
-    P, gs, gi, head, _, _, ist, _, _, si, sc = _arrays(cp)
+    P, gs, gi, head, _, _, _, _, _, si, sc = _arrays(cp)
     at_time(gs, i, t, P[GRAV], si)
     best, partner = INF, NONE
     cx, cy, cz = gi[i, CX], gi[i, CX + 1], gi[i, CX + 2]
@@ -807,7 +808,7 @@ def predict(cp, i, t):
         ts = side_time(P, si, t)
         if ts < best:
             best, partner = ts, SIDE
-    _schedule_best(cp, P, gs, gi, ist, i, t, si, best, partner, not per, -1)
+    _schedule_best(cp, i, t, best, partner, not per, -1)
 
 
 @njit(cache=True, error_model="numpy")
@@ -821,7 +822,7 @@ def predict_after_crossing(cp, i, t, face):
     as a valid one (no grain whose flight is unchanged meets i before it; one that changed
     re-predicted itself, with i among its neighbours) and is found void when due, when i is
     re-predicted (lazy invalidation, as in :func:`advance`)."""
-    P, gs, gi, head, _, _, ist, _, _, si, sc = _arrays(cp)
+    P, gs, gi, head, _, _, _, _, _, si, sc = _arrays(cp)
     at_time(gs, i, t, P[GRAV], si)
     best, partner = gs[i, BT], gi[i, BP]
     per = P[GEOM] == 1.0
@@ -847,7 +848,7 @@ def predict_after_crossing(cp, i, t, face):
         for m in range(n):
             best, partner = _scan_list(P, gs, gi, i, t, sc[m], si, best, partner)
     walls = not per and gi[i, BP] != BASE and gi[i, BP] != LID
-    _schedule_best(cp, P, gs, gi, ist, i, t, si, best, partner, walls, ax)
+    _schedule_best(cp, i, t, best, partner, walls, ax)
 
 
 # ----------------------------------------------------------------------------- collisions
