@@ -471,10 +471,9 @@ def _check_resume(args, scene, model_cls, outdir: Path):
                          "one of them.")
     check = getattr(model_cls, "check_resume", None)
     if check is None:
-        hint = getattr(model_cls, "resume_hint", None)   # how the model continues instead
         raise InputError(f"--resume: model {scene.model_name} cannot continue from a checkpoint "
-                         f"with --resume{f' ({hint})' if hint else ''}. Run it without --resume "
-                         "(with --overwrite to replace OUTDIR's files).")
+                         "with --resume. Run it without --resume (with --overwrite to replace "
+                         "OUTDIR's files).")
     check(scene, outdir / "checkpoint.h5")
 
 

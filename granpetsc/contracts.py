@@ -182,8 +182,7 @@ class ModelPlugin(Protocol):
     and ``memory_estimate(scene, ranks)`` (static; :mod:`granpetsc.config.preflight`);
     ``check_resume(scene, path)`` (static; the model continues a checkpoint with ``run
     --resume``, then ``run(outdir, resume=path)``; its checkpoints are ``OUTDIR/checkpoint*.h5``,
-    attribute ``exact_resume`` True on those a sweep may continue exactly); ``resume_hint`` (a
-    model without ``check_resume``: how it continues instead, for the refusal of ``--resume``);
+    attribute ``exact_resume`` True on those a sweep may continue exactly);
     ``wall_time_limit`` (True: its runs honour
     ``numerics.wall_time_limit_s``, default False: the key is refused); ``checkpoint_interval``
     (likewise for ``output.checkpoint_interval_s``); ``scene_layout`` (a
